@@ -1,0 +1,31 @@
+//! # hilbench-core
+//!
+//! The vocabulary every other hilbench crate speaks: virtual time ([`SimTime`]), CAN frames and
+//! ids (re-exported from `embedded-can`), the DBC-driven codec ([`dbc`]), the [`Plant`] and
+//! [`Controller`] traits, the shared sensor and actuator [`blocks`], per-component seeded
+//! generators ([`rng`]), reference signals ([`reference`]), the scenario schema ([`scenario`]) and
+//! the serialisable result types ([`result`]).
+//!
+//! ```
+//! use hilbench_core::{SimTime, CanFrame};
+//! let t = SimTime::from_millis(5);
+//! assert_eq!(t.as_nanos(), 5_000_000);
+//! let f = CanFrame::standard(0x100, &[0x12, 0x34]).unwrap();
+//! assert_eq!(f.raw_id(), 0x100);
+//! ```
+
+pub mod blocks;
+pub mod can;
+pub mod controller;
+pub mod dbc;
+pub mod plant;
+pub mod reference;
+pub mod result;
+pub mod rng;
+pub mod scenario;
+pub mod time;
+
+pub use can::{CanFrame, ExtendedId, Frame, Id, StandardId, TimedFrame};
+pub use controller::{Controller, ControllerError, DutInfo};
+pub use plant::{Plant, PlantEvent, SignalSpec};
+pub use time::SimTime;

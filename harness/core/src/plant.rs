@@ -1,0 +1,76 @@
+//! The [`Plant`] trait: a rig and its specimen as a pure step function.
+//!
+//! # Contract
+//!
+//! A plant owns its physics state, its sensor chains and its actuator chains, and nothing else:
+//! no clocks, threads, sockets or files. The engine drives it:
+//!
+//! 1. [`Plant::step`] advances the physics by exactly one [`Plant::step_period`]; `now` is the
+//!    time at the end of that step. Steps are contiguous from time zero.
+//! 2. [`Plant::command`] hands the plant a command value at the time its frame came off the bus.
+//!    The plant's actuator chain (transport delay, PWM frame, rate limits…) decides when it takes
+//!    effect physically.
+//! 3. [`Plant::sample`] reads a sensor through its chain (noise, spikes, ADC…) at `now`. Sampling
+//!    may consume the sensor's random stream, so the engine samples each sensor exactly once per
+//!    publication.
+//! 4. [`Plant::probe`] reads ground truth and diagnostics for grading and traces; it never
+//!    consumes randomness and the controller under test never sees it.
+//!
+//! Signals are addressed by index into the plant's static signal tables, looked up once by name
+//! when a scenario is bound, so the per-step path does no string work.
+
+use crate::time::SimTime;
+
+/// A named signal with its unit.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct SignalSpec {
+    /// The name a DBC signal or a scenario uses to refer to it, e.g. `pot_adc_counts`.
+    pub name: &'static str,
+    /// Unit, e.g. `deg`, `counts`, `servo-write` (empty when dimensionless).
+    pub unit: &'static str,
+    /// One line on what it is.
+    pub doc: &'static str,
+}
+
+/// Finds a signal's index by name.
+pub fn signal_index(table: &[SignalSpec], name: &str) -> Option<usize> {
+    table.iter().position(|s| s.name == name)
+}
+
+/// A safety-relevant event the plant observed (limit switch, overload, …).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlantEvent {
+    /// When it happened.
+    pub t: SimTime,
+    /// A stable machine-readable kind, e.g. `limit_switch`.
+    pub kind: &'static str,
+    /// What happened, for a person.
+    pub detail: String,
+}
+
+/// A rig and its specimen: physics, sensor chains and actuator chains.
+pub trait Plant {
+    /// Short name, as scenarios spell it (`servo`, `cpm`, `elbow`).
+    fn name(&self) -> &'static str;
+    /// The fixed physics step.
+    fn step_period(&self) -> SimTime;
+    /// Command inputs the plant accepts, by index.
+    fn inputs(&self) -> &'static [SignalSpec];
+    /// Sensor outputs the plant reports to the controller, by index.
+    fn outputs(&self) -> &'static [SignalSpec];
+    /// Ground truth and diagnostics, by index: for grading and traces only.
+    fn probes(&self) -> &'static [SignalSpec];
+    /// The probes a scenario grades by default: (ground truth, as measured by the rig's sensor).
+    fn graded_probes(&self) -> (&'static str, &'static str);
+
+    /// Command input `input` received `value` at `now`.
+    fn command(&mut self, now: SimTime, input: usize, value: f64);
+    /// Advance the physics by one step ending at `now`.
+    fn step(&mut self, now: SimTime);
+    /// Sample sensor output `output` at `now` through its sensor chain.
+    fn sample(&mut self, now: SimTime, output: usize) -> f64;
+    /// Read probe `probe` (ground truth or a diagnostic) without side effects.
+    fn probe(&self, probe: usize) -> f64;
+    /// Safety events since the last call, oldest first. The default reports none.
+    fn drain_events(&mut self, _out: &mut Vec<PlantEvent>) {}
+}
