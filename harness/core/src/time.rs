@@ -124,6 +124,9 @@ mod tests {
     fn arithmetic_saturates() {
         assert_eq!(SimTime::MAX + SimTime::from_nanos(1), SimTime::MAX);
         assert_eq!(SimTime::ZERO - SimTime::from_nanos(1), SimTime::ZERO);
-        assert_eq!(SimTime::from_nanos(3).saturating_mul(u64::MAX), SimTime::MAX);
+        assert_eq!(
+            SimTime::from_nanos(3).saturating_mul(u64::MAX),
+            SimTime::MAX
+        );
     }
 }
