@@ -1,1 +1,196 @@
-//! placeholder
+//! Run results: what a run found, as plain serialisable data.
+//!
+//! Metrics are named values with the unit in the name (`overshoot_pct`, `rise_time_s`), so
+//! reports, baselines and CI outputs handle every plant's metrics alike. A metric that could not
+//! be computed (a step that never reached 90 %) is `None`, never a made-up number.
+
+use crate::controller::DutInfo;
+use crate::scenario::{GradedSignal, Thresholds};
+use serde::{Deserialize, Serialize};
+
+/// A named metric value.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Metric {
+    /// Name with unit, e.g. `settling_time_s`.
+    pub name: String,
+    /// The value; `None` when it does not exist for this trial.
+    pub value: Option<f64>,
+}
+
+impl Metric {
+    /// A metric.
+    pub fn new(name: &str, value: Option<f64>) -> Self {
+        Metric {
+            name: name.into(),
+            value,
+        }
+    }
+}
+
+/// Looks a metric up by name.
+pub fn metric(metrics: &[Metric], name: &str) -> Option<f64> {
+    metrics
+        .iter()
+        .find(|m| m.name == name)
+        .and_then(|m| m.value)
+}
+
+/// Whether the controlled loop ended stable, judged on the ground-truth error.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Stability {
+    /// Error within the oscillation threshold over the end window.
+    Stable,
+    /// A bounded oscillation that does not decay.
+    SustainedOscillation {
+        /// Half peak-to-peak of the error, deg.
+        amplitude_deg: f64,
+        /// Estimated frequency, Hz.
+        frequency_hz: f64,
+    },
+    /// A growing error (or a non-finite one).
+    Diverging {
+        /// Amplitude of the second half of the window over the first.
+        growth_ratio: f64,
+    },
+    /// Not judged: the error oscillates by design (a sine sweep).
+    NotAssessed,
+}
+
+impl Stability {
+    /// True for [`Stability::Stable`].
+    pub fn is_stable(&self) -> bool {
+        matches!(self, Stability::Stable)
+    }
+}
+
+/// Why a trial ended.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum EndReason {
+    /// It ran its full length.
+    Finished,
+    /// The controller failed; the message says how.
+    ControllerFailed {
+        /// What happened.
+        message: String,
+    },
+}
+
+/// One threshold applied to one trial.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Check {
+    /// Metric name, or `stability`.
+    pub metric: String,
+    /// The trial's value (`None`: the metric does not exist, which fails the check).
+    pub value: Option<f64>,
+    /// `<=` or `>=`.
+    pub op: String,
+    /// The threshold.
+    pub limit: f64,
+    /// Whether it held.
+    pub passed: bool,
+}
+
+/// Bus figures for one trial.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BusSummary {
+    /// Frames that completed on the wire.
+    pub frames: u64,
+    /// Fraction of the trial the bus was occupied, 0..1.
+    pub load: f64,
+    /// Frames refused because a node's transmit queue was full.
+    pub queue_overflows: u64,
+    /// Frames from the controller with an id the DBC does not define.
+    pub unknown_frames: u64,
+    /// Frames from the controller the DBC could not decode (wrong length).
+    pub bad_frames: u64,
+}
+
+/// One trial of one case.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialResult {
+    /// Trial index from 0 (for sweeps: the frequency index).
+    pub trial: u32,
+    /// The seed this trial ran with.
+    pub seed: u64,
+    /// Metrics on the graded signal.
+    pub metrics: Vec<Metric>,
+    /// Stability verdict.
+    pub stability: Stability,
+    /// Thresholds applied.
+    pub checks: Vec<Check>,
+    /// All checks held and the trial finished.
+    pub passed: bool,
+    /// Why it ended.
+    pub end: EndReason,
+    /// Bus figures.
+    pub bus: BusSummary,
+    /// Controller wake-ups.
+    pub dut_wakeups: u64,
+}
+
+/// Mean and sample SD of one metric over a case's trials.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MetricSummary {
+    /// Metric name.
+    pub name: String,
+    /// Mean over the trials that have it.
+    pub mean: Option<f64>,
+    /// Population SD over the trials (divisor n), 0 for one trial: 003 Table 7's "Standard
+    /// Deviation" row is the population SD of its ten trials (recomputed from its rows: only the
+    /// divisor n reproduces 0.239, 1.175 and 0.871), so the tables line up with the thesis.
+    pub sd: Option<f64>,
+    /// Trials that have it.
+    pub n: u32,
+    /// Trials that lack it.
+    pub missing: u32,
+}
+
+/// One case: a gain set (or the controller's defaults) with all its trials.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CaseResult {
+    /// Label, e.g. `Kp=2 Ki=0.5`.
+    pub label: String,
+    /// The case's parameters (gains).
+    pub params: Vec<Metric>,
+    /// Every trial.
+    pub trials: Vec<TrialResult>,
+    /// Mean ± SD of each metric.
+    pub summary: Vec<MetricSummary>,
+    /// Metrics of the case as a whole (sweeps: `bandwidth_3db_hz`).
+    pub case_metrics: Vec<Metric>,
+    /// Case-level checks (sweeps: the bandwidth threshold).
+    pub case_checks: Vec<Check>,
+    /// Every trial and case check passed.
+    pub passed: bool,
+}
+
+/// A whole run of a scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunResult {
+    /// hilbench version that produced it.
+    pub hilbench_version: String,
+    /// Scenario name.
+    pub scenario: String,
+    /// Scenario file.
+    pub file: String,
+    /// Plant.
+    pub plant: String,
+    /// The controller under test.
+    pub dut: DutInfo,
+    /// Base seed.
+    pub seed: u64,
+    /// Trials per case.
+    pub trials: u32,
+    /// Signal graded.
+    pub graded_signal: GradedSignal,
+    /// Settling band, % of the step.
+    pub band_pct: f64,
+    /// Thresholds applied.
+    pub thresholds: Thresholds,
+    /// Cases.
+    pub cases: Vec<CaseResult>,
+    /// Every case passed.
+    pub passed: bool,
+}

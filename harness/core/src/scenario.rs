@@ -1,1 +1,801 @@
-//! placeholder
+//! The scenario schema: TOML in, a validated [`Scenario`] out.
+//!
+//! Parsing follows "parse, don't validate": [`RawScenario`] mirrors the file with
+//! `deny_unknown_fields`, and [`Scenario::from_toml`] turns it into a [`Scenario`] whose existence
+//! proves the ranges hold. Every error names the file and the field, and gives the allowed range.
+//! Plant- and controller-specific tables (`[plant_params]`, `[[dut.gains]]`, `[dut.params]`) are
+//! kept as TOML tables here and parsed by the plant and adapter crates, which report errors the
+//! same way.
+//!
+//! ```toml
+//! name = "servo-step"
+//! plant = "servo"
+//! duration_s = 15.0
+//! trials = 10
+//! seed = 2014
+//!
+//! [reference]
+//! kind = "step"
+//! t_s = 1.0
+//! from = 0.0
+//! to = 90.0
+//!
+//! [[dut.gains]]
+//! kp = 2.0
+//! ki = 0.5
+//! ```
+
+use crate::reference::{parse_trace_csv, Reference};
+use crate::time::SimTime;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Why a scenario was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file (or a file it names) could not be read.
+    #[error("{file}: cannot read: {source}")]
+    Read {
+        /// The file.
+        file: String,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The TOML does not match the schema (toml's message names the line and the field).
+    #[error("{file}: {message}")]
+    Parse {
+        /// The file.
+        file: String,
+        /// What the parser said.
+        message: String,
+    },
+    /// A field is out of its allowed range.
+    #[error("{file}: field `{field}` = {value}: allowed {allowed}")]
+    Invalid {
+        /// The file.
+        file: String,
+        /// Dotted path of the field, e.g. `grading.band_pct`.
+        field: String,
+        /// The value given.
+        value: String,
+        /// The allowed range or set.
+        allowed: String,
+    },
+}
+
+/// The file as written. See the module docs for an example.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawScenario {
+    /// Scenario name, used in reports.
+    pub name: String,
+    /// What the scenario exercises and why; cites its source.
+    #[serde(default)]
+    pub description: String,
+    /// Plant name: `servo`.
+    pub plant: String,
+    /// Length of each trial, s (not used by sweeps, whose length follows from their cycles).
+    pub duration_s: Option<f64>,
+    /// Trials per gain set (1..=100000). Signed here so a negative count gets a range message.
+    #[serde(default = "one")]
+    pub trials: i64,
+    /// Base seed; trial k of a run uses a seed derived from this and k.
+    #[serde(default)]
+    pub seed: u64,
+    /// What the controller is asked to follow.
+    pub reference: RawReference,
+    /// The controller under test.
+    #[serde(default)]
+    pub dut: RawDut,
+    /// The simulated bus.
+    #[serde(default)]
+    pub bus: RawBus,
+    /// When the controller wakes.
+    #[serde(default)]
+    pub loop_period: RawLoop,
+    /// Plant parameter overrides, parsed by the plant (see its docs for fields and sources).
+    #[serde(default)]
+    pub plant_params: toml::Table,
+    /// Metrics and pass/fail thresholds.
+    #[serde(default)]
+    pub grading: RawGrading,
+    /// Period of the recorded time series, s (default: the loop period).
+    pub trace_period_s: Option<f64>,
+}
+
+fn one() -> i64 {
+    1
+}
+
+/// `[reference]` as written.
+#[derive(Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RawReference {
+    /// See [`Reference::Constant`].
+    Constant {
+        /// The value.
+        value: f64,
+    },
+    /// See [`Reference::Step`].
+    Step {
+        /// Step instant, s.
+        t_s: f64,
+        /// Before.
+        from: f64,
+        /// After.
+        to: f64,
+    },
+    /// See [`Reference::Triangle`].
+    Triangle {
+        /// Start, s.
+        t0_s: f64,
+        /// Low value.
+        low: f64,
+        /// High value.
+        high: f64,
+        /// Rise duration, s.
+        rise_s: f64,
+        /// Fall duration, s.
+        fall_s: f64,
+        /// Cycles.
+        cycles: u32,
+    },
+    /// See [`Reference::Sine`].
+    Sine {
+        /// Mean.
+        offset: f64,
+        /// Amplitude.
+        amplitude: f64,
+        /// Frequency, Hz.
+        freq_hz: f64,
+        /// Start, s.
+        #[serde(default)]
+        t0_s: f64,
+    },
+    /// A two-column CSV `t_s,value` (path relative to the scenario file).
+    Trace {
+        /// The CSV file.
+        file: String,
+    },
+    /// Stepped sines for the closed-loop frequency response: one trial per frequency.
+    Sweep {
+        /// Mean, deg.
+        offset: f64,
+        /// Amplitude, deg (small enough that the actuator does not slew-limit).
+        amplitude: f64,
+        /// Frequencies, Hz.
+        frequencies_hz: Vec<f64>,
+        /// Cycles run before measuring (transient).
+        settle_cycles: u32,
+        /// Cycles measured.
+        measure_cycles: u32,
+        /// Time at the offset before the sine starts, s.
+        #[serde(default)]
+        t0_s: f64,
+    },
+}
+
+/// `[dut]` as written.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDut {
+    /// `reference`: the plant's in-process reference controller.
+    #[serde(default = "reference_kind")]
+    pub kind: String,
+    /// Gain sets; each is run with every trial (parsed by the controller).
+    #[serde(default)]
+    pub gains: Vec<toml::Table>,
+    /// Other controller parameters (parsed by the controller).
+    #[serde(default)]
+    pub params: toml::Table,
+}
+
+impl Default for RawDut {
+    fn default() -> Self {
+        RawDut {
+            kind: reference_kind(),
+            gains: Vec::new(),
+            params: toml::Table::new(),
+        }
+    }
+}
+
+fn reference_kind() -> String {
+    "reference".into()
+}
+
+/// `[bus]` as written.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBus {
+    /// Bit rate, bit/s (default 500000).
+    pub bitrate: Option<u32>,
+    /// DBC file relative to the scenario (default: the plant's shipped DBC).
+    pub dbc: Option<String>,
+}
+
+/// `[loop_period]` as written.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawLoop {
+    /// Nominal period, s (default 0.005: the 200 Hz of 003 section 6.2).
+    pub period_s: Option<f64>,
+    /// Offset of the first wake-up, s (default 0.001).
+    pub phase_s: Option<f64>,
+    /// Wake-up latency added to each nominal wake-up.
+    pub jitter: Option<Jitter>,
+}
+
+/// Wake-up latency of the controller's loop: added to each nominal wake-up time (it never
+/// accumulates, as with a periodic timer; a wake-up is never early).
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Jitter {
+    /// Latency uniform in `[0, max_s]`.
+    Uniform {
+        /// Largest latency, s.
+        max_s: f64,
+    },
+    /// Latency `|N(0, sd_s)|` (half-normal).
+    Normal {
+        /// SD of the underlying normal, s.
+        sd_s: f64,
+    },
+}
+
+/// `[grading]` as written.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawGrading {
+    /// `measured` (the rig's own sensor, as the theses graded) or `truth` (default `measured`).
+    pub signal: Option<String>,
+    /// Settling band, % of the step size (default 5, as 003 section 3.2).
+    pub band_pct: Option<f64>,
+    /// Steady-state averaging window at the end of a trial, s (default 1).
+    pub steady_window_s: Option<f64>,
+    /// Window at the end of a trial judged for instability, s (default 3).
+    pub stability_window_s: Option<f64>,
+    /// Half peak-to-peak of the ground-truth error above which the end window counts as
+    /// oscillating, deg (default 2).
+    pub oscillation_threshold: Option<f64>,
+    /// Pass/fail thresholds, each optional.
+    #[serde(default)]
+    pub pass: Thresholds,
+}
+
+/// Pass/fail thresholds; a trial passes when every threshold given holds.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Thresholds {
+    /// Largest overshoot, % of the step.
+    pub max_overshoot_pct: Option<f64>,
+    /// Largest rise time, s.
+    pub max_rise_time_s: Option<f64>,
+    /// Largest settling time, s.
+    pub max_settling_time_s: Option<f64>,
+    /// Largest steady-state error, deg.
+    pub max_steady_state_error_deg: Option<f64>,
+    /// Largest mean absolute tracking error, deg.
+    pub max_mean_abs_error_deg: Option<f64>,
+    /// Largest maximum absolute tracking error, deg.
+    pub max_max_abs_error_deg: Option<f64>,
+    /// Smallest closed-loop -3 dB bandwidth, Hz.
+    pub min_bandwidth_hz: Option<f64>,
+    /// The trial must end stable (default true).
+    pub require_stable: Option<bool>,
+}
+
+/// What the controller follows in each trial.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ReferencePlan {
+    /// One reference for every trial.
+    Single(Reference),
+    /// One sine per frequency; see [`RawReference::Sweep`].
+    Sweep {
+        /// Mean, deg.
+        offset: f64,
+        /// Amplitude, deg.
+        amplitude: f64,
+        /// Frequencies, Hz, ascending.
+        frequencies_hz: Vec<f64>,
+        /// Transient cycles.
+        settle_cycles: u32,
+        /// Measured cycles.
+        measure_cycles: u32,
+        /// Lead-in, s.
+        t0_s: f64,
+    },
+}
+
+/// Which signal the metrics are computed on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GradedSignal {
+    /// The rig's sensor as the controller reads it (spikes, quantisation, backlash included).
+    Measured,
+    /// Ground truth from the plant.
+    Truth,
+}
+
+/// Grading settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Grading {
+    /// Signal the step and tracking metrics use.
+    pub signal: GradedSignal,
+    /// Settling band as a fraction of the step.
+    pub band_frac: f64,
+    /// Steady-state window, s.
+    pub steady_window_s: f64,
+    /// Instability window, s.
+    pub stability_window_s: f64,
+    /// Oscillation threshold, deg.
+    pub oscillation_threshold: f64,
+    /// Thresholds.
+    pub pass: Thresholds,
+}
+
+/// Where the bus description comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum DbcSource {
+    /// The plant's shipped DBC.
+    Default,
+    /// A file the scenario names, with its text.
+    File {
+        /// Path as resolved.
+        path: PathBuf,
+        /// Contents.
+        text: String,
+    },
+}
+
+/// A validated scenario.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// Name.
+    pub name: String,
+    /// Description.
+    pub description: String,
+    /// The file it came from (for messages), or `<embedded>`.
+    pub file: String,
+    /// Plant name.
+    pub plant: String,
+    /// Trial length (single-reference scenarios).
+    pub duration: SimTime,
+    /// Trials per gain set.
+    pub trials: u32,
+    /// Base seed.
+    pub seed: u64,
+    /// Reference plan.
+    pub reference: ReferencePlan,
+    /// DUT kind.
+    pub dut_kind: String,
+    /// Gain sets (empty: the controller's defaults).
+    pub gains: Vec<toml::Table>,
+    /// Other DUT parameters.
+    pub dut_params: toml::Table,
+    /// Bus bit rate, bit/s.
+    pub bitrate: u32,
+    /// Bus description.
+    pub dbc: DbcSource,
+    /// Controller loop period.
+    pub loop_period: SimTime,
+    /// First wake-up offset.
+    pub loop_phase: SimTime,
+    /// Wake-up latency.
+    pub jitter: Option<Jitter>,
+    /// Plant overrides.
+    pub plant_params: toml::Table,
+    /// Grading.
+    pub grading: Grading,
+    /// Trace period.
+    pub trace_period: SimTime,
+    /// The file's text, kept for recordings and reproducers.
+    pub source_text: String,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+            file: file.clone(),
+            source,
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        Scenario::from_toml(&text, &file, dir)
+    }
+
+    /// Validates scenario text; `file` names it in errors and `dir` resolves relative paths.
+    pub fn from_toml(text: &str, file: &str, dir: &Path) -> Result<Scenario, ScenarioError> {
+        let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            file: file.into(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let v = Validator { file };
+        let trials = v.int_in("trials", raw.trials, 1..=100_000)? as u32;
+        let reference = v.reference(raw.reference, dir)?;
+        let duration_s = match (&reference, raw.duration_s) {
+            (ReferencePlan::Sweep { .. }, d) => d.unwrap_or(1.0),
+            (_, Some(d)) => d,
+            (_, None) => {
+                return Err(v.invalid("duration_s", "missing", "a duration in 0.01..=86400 s"))
+            }
+        };
+        let duration = v.secs_in("duration_s", duration_s, 0.01..=86_400.0)?;
+        let bitrate = raw.bus.bitrate.unwrap_or(500_000);
+        if !(10_000..=1_000_000).contains(&bitrate) {
+            return Err(v.invalid("bus.bitrate", bitrate, "10000..=1000000 bit/s"));
+        }
+        let dbc = match raw.bus.dbc {
+            None => DbcSource::Default,
+            Some(p) => {
+                let path = dir.join(&p);
+                let text =
+                    std::fs::read_to_string(&path).map_err(|source| ScenarioError::Read {
+                        file: format!("{} (bus.dbc in {file})", path.display()),
+                        source,
+                    })?;
+                DbcSource::File { path, text }
+            }
+        };
+        let loop_period = v.secs_in(
+            "loop_period.period_s",
+            raw.loop_period.period_s.unwrap_or(0.005),
+            0.000_01..=10.0,
+        )?;
+        let loop_phase = v.secs_in(
+            "loop_period.phase_s",
+            raw.loop_period.phase_s.unwrap_or(0.001),
+            0.0..=10.0,
+        )?;
+        match raw.loop_period.jitter {
+            Some(Jitter::Uniform { max_s }) if !(0.0..=1.0).contains(&max_s) => {
+                return Err(v.invalid("loop_period.jitter.max_s", max_s, "0..=1 s"))
+            }
+            Some(Jitter::Normal { sd_s }) if !(0.0..=1.0).contains(&sd_s) => {
+                return Err(v.invalid("loop_period.jitter.sd_s", sd_s, "0..=1 s"))
+            }
+            _ => {}
+        }
+        let trace_period = v.secs_in(
+            "trace_period_s",
+            raw.trace_period_s.unwrap_or(loop_period.as_secs_f64()),
+            0.000_01..=10.0,
+        )?;
+        let g = raw.grading;
+        let signal = match g.signal.as_deref() {
+            None | Some("measured") => GradedSignal::Measured,
+            Some("truth") => GradedSignal::Truth,
+            Some(other) => {
+                return Err(v.invalid(
+                    "grading.signal",
+                    format!("\"{other}\""),
+                    "\"measured\" or \"truth\"",
+                ))
+            }
+        };
+        let grading = Grading {
+            signal,
+            band_frac: v.num_in("grading.band_pct", g.band_pct.unwrap_or(5.0), 0.01..=100.0)?
+                / 100.0,
+            steady_window_s: v.num_in(
+                "grading.steady_window_s",
+                g.steady_window_s.unwrap_or(1.0),
+                0.001..=86_400.0,
+            )?,
+            stability_window_s: v.num_in(
+                "grading.stability_window_s",
+                g.stability_window_s.unwrap_or(3.0),
+                0.01..=86_400.0,
+            )?,
+            oscillation_threshold: v.num_in(
+                "grading.oscillation_threshold",
+                g.oscillation_threshold.unwrap_or(2.0),
+                0.0..=1e6,
+            )?,
+            pass: v.thresholds(g.pass)?,
+        };
+        if raw.dut.kind != "reference" {
+            return Err(v.invalid(
+                "dut.kind",
+                format!("\"{}\"", raw.dut.kind),
+                "\"reference\" (the plant's in-process reference controller)",
+            ));
+        }
+        Ok(Scenario {
+            name: raw.name,
+            description: raw.description,
+            file: file.into(),
+            plant: raw.plant,
+            duration,
+            trials,
+            seed: raw.seed,
+            reference,
+            dut_kind: raw.dut.kind,
+            gains: raw.dut.gains,
+            dut_params: raw.dut.params,
+            bitrate,
+            dbc,
+            loop_period,
+            loop_phase,
+            jitter: raw.loop_period.jitter,
+            plant_params: raw.plant_params,
+            grading,
+            trace_period,
+            source_text: text.into(),
+        })
+    }
+
+    /// Trial length for sweep point `f_hz` (lead-in plus settle and measured cycles).
+    pub fn sweep_duration(t0_s: f64, settle: u32, measure: u32, f_hz: f64) -> SimTime {
+        SimTime::from_secs_f64(t0_s + f64::from(settle + measure) / f_hz).unwrap_or(SimTime::MAX)
+    }
+}
+
+struct Validator<'a> {
+    file: &'a str,
+}
+
+impl Validator<'_> {
+    fn invalid(&self, field: &str, value: impl ToString, allowed: &str) -> ScenarioError {
+        ScenarioError::Invalid {
+            file: self.file.into(),
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
+    }
+
+    fn num_in(
+        &self,
+        field: &str,
+        x: f64,
+        r: std::ops::RangeInclusive<f64>,
+    ) -> Result<f64, ScenarioError> {
+        if r.contains(&x) {
+            Ok(x)
+        } else {
+            Err(self.invalid(field, x, &format!("{}..={}", r.start(), r.end())))
+        }
+    }
+
+    fn int_in(
+        &self,
+        field: &str,
+        x: i64,
+        r: std::ops::RangeInclusive<i64>,
+    ) -> Result<i64, ScenarioError> {
+        if r.contains(&x) {
+            Ok(x)
+        } else {
+            Err(self.invalid(field, x, &format!("{}..={}", r.start(), r.end())))
+        }
+    }
+
+    fn secs_in(
+        &self,
+        field: &str,
+        x: f64,
+        r: std::ops::RangeInclusive<f64>,
+    ) -> Result<SimTime, ScenarioError> {
+        let s = self.num_in(field, x, r.clone())?;
+        SimTime::from_secs_f64(s)
+            .ok_or_else(|| self.invalid(field, x, &format!("{}..={} s", r.start(), r.end())))
+    }
+
+    fn reference(&self, raw: RawReference, dir: &Path) -> Result<ReferencePlan, ScenarioError> {
+        let single = |r: Reference| -> Result<ReferencePlan, ScenarioError> {
+            r.check().map_err(|(f, allowed)| {
+                self.invalid(&format!("reference.{f}"), "given", &allowed)
+            })?;
+            Ok(ReferencePlan::Single(r))
+        };
+        match raw {
+            RawReference::Constant { value } => single(Reference::Constant { value }),
+            RawReference::Step { t_s, from, to } => single(Reference::Step { t_s, from, to }),
+            RawReference::Triangle {
+                t0_s,
+                low,
+                high,
+                rise_s,
+                fall_s,
+                cycles,
+            } => single(Reference::Triangle {
+                t0_s,
+                low,
+                high,
+                rise_s,
+                fall_s,
+                cycles,
+            }),
+            RawReference::Sine {
+                offset,
+                amplitude,
+                freq_hz,
+                t0_s,
+            } => single(Reference::Sine {
+                offset,
+                amplitude,
+                freq_hz,
+                t0_s,
+            }),
+            RawReference::Trace { file } => {
+                let path = dir.join(&file);
+                let text =
+                    std::fs::read_to_string(&path).map_err(|source| ScenarioError::Read {
+                        file: format!("{} (reference.file in {})", path.display(), self.file),
+                        source,
+                    })?;
+                let r = parse_trace_csv(&text).map_err(|message| ScenarioError::Parse {
+                    file: format!("{} (reference.file in {})", path.display(), self.file),
+                    message,
+                })?;
+                Ok(ReferencePlan::Single(r))
+            }
+            RawReference::Sweep {
+                offset,
+                amplitude,
+                mut frequencies_hz,
+                settle_cycles,
+                measure_cycles,
+                t0_s,
+            } => {
+                if frequencies_hz.is_empty() {
+                    return Err(self.invalid(
+                        "reference.frequencies_hz",
+                        "[]",
+                        "at least one frequency",
+                    ));
+                }
+                for f in &frequencies_hz {
+                    self.num_in("reference.frequencies_hz", *f, 0.001..=1000.0)?;
+                }
+                frequencies_hz.sort_by(f64::total_cmp);
+                self.num_in("reference.amplitude", amplitude, 1e-6..=1e6)?;
+                self.num_in("reference.offset", offset, -1e6..=1e6)?;
+                self.num_in("reference.t0_s", t0_s, 0.0..=3600.0)?;
+                self.int_in(
+                    "reference.measure_cycles",
+                    i64::from(measure_cycles),
+                    1..=10_000,
+                )?;
+                self.int_in(
+                    "reference.settle_cycles",
+                    i64::from(settle_cycles),
+                    0..=10_000,
+                )?;
+                Ok(ReferencePlan::Sweep {
+                    offset,
+                    amplitude,
+                    frequencies_hz,
+                    settle_cycles,
+                    measure_cycles,
+                    t0_s,
+                })
+            }
+        }
+    }
+
+    fn thresholds(&self, t: Thresholds) -> Result<Thresholds, ScenarioError> {
+        let fields = [
+            ("grading.pass.max_overshoot_pct", t.max_overshoot_pct),
+            ("grading.pass.max_rise_time_s", t.max_rise_time_s),
+            ("grading.pass.max_settling_time_s", t.max_settling_time_s),
+            (
+                "grading.pass.max_steady_state_error_deg",
+                t.max_steady_state_error_deg,
+            ),
+            (
+                "grading.pass.max_mean_abs_error_deg",
+                t.max_mean_abs_error_deg,
+            ),
+            (
+                "grading.pass.max_max_abs_error_deg",
+                t.max_max_abs_error_deg,
+            ),
+            ("grading.pass.min_bandwidth_hz", t.min_bandwidth_hz),
+        ];
+        for (name, value) in fields {
+            if let Some(x) = value {
+                self.num_in(name, x, 0.0..=1e9)?;
+            }
+        }
+        Ok(t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const STEP: &str = r#"
+name = "t"
+plant = "servo"
+duration_s = 15.0
+trials = 3
+[reference]
+kind = "step"
+t_s = 1.0
+from = 0.0
+to = 90.0
+"#;
+
+    fn parse(text: &str) -> Result<Scenario, ScenarioError> {
+        Scenario::from_toml(text, "test.toml", Path::new("."))
+    }
+
+    #[test]
+    fn minimal_step_has_defaults() {
+        let s = parse(STEP).expect("valid");
+        assert_eq!(s.trials, 3);
+        assert_eq!(s.bitrate, 500_000);
+        assert_eq!(s.loop_period, SimTime::from_millis(5));
+        assert_eq!(s.trace_period, SimTime::from_millis(5));
+        assert_eq!(s.grading.band_frac, 0.05);
+        assert_eq!(s.grading.signal, GradedSignal::Measured);
+    }
+
+    #[test]
+    fn unknown_field_is_named_with_its_line() {
+        let e = parse(&format!("{STEP}\ncolour = 3\n")).expect_err("unknown field");
+        let m = e.to_string();
+        assert!(m.starts_with("test.toml:"), "{m}");
+        assert!(m.contains("colour"), "{m}");
+        assert!(m.contains("line"), "{m}");
+    }
+
+    #[test]
+    fn negative_trials_names_field_and_range() {
+        let e = parse(&STEP.replace("trials = 3", "trials = -2")).expect_err("negative");
+        let m = e.to_string();
+        assert!(m.contains("`trials`") && m.contains("1..=100000"), "{m}");
+    }
+
+    #[test]
+    fn nan_threshold_and_bad_band_are_refused() {
+        let e = parse(&format!("{STEP}\n[grading]\nband_pct = nan\n")).expect_err("nan");
+        assert!(e.to_string().contains("grading.band_pct"), "{e}");
+        let e = parse(&format!(
+            "{STEP}\n[grading.pass]\nmax_overshoot_pct = -1.0\n"
+        ))
+        .expect_err("neg");
+        assert!(
+            e.to_string().contains("grading.pass.max_overshoot_pct"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn missing_trace_file_names_both_files() {
+        let text = STEP.replace(
+            "kind = \"step\"\nt_s = 1.0\nfrom = 0.0\nto = 90.0",
+            "kind = \"trace\"\nfile = \"nope.csv\"",
+        );
+        let e = parse(&text).expect_err("missing");
+        let m = e.to_string();
+        assert!(m.contains("nope.csv") && m.contains("test.toml"), "{m}");
+    }
+
+    #[test]
+    fn sweep_sorts_frequencies_and_needs_no_duration() {
+        let text = r#"
+name = "sweep"
+plant = "servo"
+[reference]
+kind = "sweep"
+offset = 45.0
+amplitude = 5.0
+frequencies_hz = [4.0, 1.0, 2.0]
+settle_cycles = 2
+measure_cycles = 4
+"#;
+        let s = parse(text).expect("valid");
+        match s.reference {
+            ReferencePlan::Sweep { frequencies_hz, .. } => {
+                assert_eq!(frequencies_hz, [1.0, 2.0, 4.0])
+            }
+            other => panic!("expected a sweep, got {other:?}"),
+        }
+    }
+}
