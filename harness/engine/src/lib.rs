@@ -1,1 +1,33 @@
-//! placeholder
+//! # hilbench-engine
+//!
+//! Runs plants and controllers together in virtual time and grades the result:
+//!
+//! - [`sched`]: the discrete-event calendar;
+//! - [`bus`]: the simulated CAN bus (exact frame lengths with stuffing, arbitration by id);
+//! - [`binding`]: a DBC bound to a plant's signals (the DBC is a scenario input);
+//! - [`loop_period`]: the controller's wake-up models (fixed, jittered);
+//! - [`trial`]: one trial — plant steps, sensor publications, bus frames, controller wake-ups;
+//! - [`metrics`] and [`grade`]: the source theses' metric definitions and pass/fail checks;
+//! - [`run`]: every case and trial of a scenario.
+//!
+//! The engine works through the core traits only and never names a concrete plant.
+//!
+//! ```
+//! use hilbench_engine::sched::Calendar;
+//! use hilbench_core::SimTime;
+//! let mut cal = Calendar::new(2);
+//! cal.set(1, SimTime::from_millis(1));
+//! assert_eq!(cal.peek(), Some((1, SimTime::from_millis(1))));
+//! ```
+
+pub mod binding;
+pub mod bus;
+pub mod grade;
+pub mod loop_period;
+pub mod metrics;
+pub mod run;
+pub mod sched;
+pub mod trace;
+pub mod trial;
+
+pub use run::{run_scenario, CaseSpec, Rig, RunError, RunOutput};

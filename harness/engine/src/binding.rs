@@ -1,0 +1,185 @@
+//! Binding a DBC to a plant: which message carries which plant signal, sent by whom.
+//!
+//! The DBC is a scenario input, not a compile-time constant. Its nodes name the roles: `PLANT`
+//! (the rig's sensors), `HARNESS` (the test supervisor: the reference) and `DUT` (the controller
+//! under test). Every signal of a `PLANT` message must name a plant output, every signal of a
+//! `HARNESS` message a harness source (`setpoint_deg`: the reference), and every signal of a `DUT`
+//! message a plant input; anything else is refused when the scenario is bound, with the names
+//! that would have been accepted. `PLANT` and `HARNESS` messages are published at their DBC
+//! cycle time (`GenMsgCycleTime`).
+
+use crate::bus::NodeId;
+use hilbench_core::dbc::Dbc;
+use hilbench_core::plant::{signal_index, SignalSpec};
+use hilbench_core::SimTime;
+
+/// Bus node of the rig.
+pub const NODE_PLANT: NodeId = 0;
+/// Bus node of the harness (reference publisher).
+pub const NODE_HARNESS: NodeId = 1;
+/// Bus node of the controller under test.
+pub const NODE_DUT: NodeId = 2;
+/// Nodes on the bus.
+pub const NODES: usize = 3;
+
+/// The harness's own signal names.
+pub const HARNESS_SIGNALS: &[&str] = &["setpoint_deg"];
+
+/// Where a published signal's value comes from.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// Plant output (sensor) index.
+    PlantOutput(usize),
+    /// The reference trajectory.
+    Reference,
+}
+
+/// A periodic message the harness side publishes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Publication {
+    /// Index into [`Dbc::messages`].
+    pub message: usize,
+    /// Sending node.
+    pub node: NodeId,
+    /// Cycle time.
+    pub period: SimTime,
+    /// One source per signal, in signal order.
+    pub sources: Vec<Source>,
+}
+
+/// A DBC bound to a plant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bindings {
+    /// Periodic publications, in DBC order.
+    pub publications: Vec<Publication>,
+    /// Per DBC message: for `DUT` messages, the plant input of each signal; `None` otherwise.
+    pub commands: Vec<Option<Vec<usize>>>,
+}
+
+/// Why a DBC cannot drive a plant.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum BindError {
+    /// A message is sent by a node that is not a known role.
+    #[error(
+        "message `{message}` is sent by node `{node}`; the harness knows PLANT, HARNESS and DUT"
+    )]
+    UnknownSender {
+        /// Message.
+        message: String,
+        /// Its sender.
+        node: String,
+    },
+    /// A signal names nothing the plant or harness has.
+    #[error("signal `{message}.{signal}` (sent by {sender}) names no {what}; known: {known}")]
+    UnboundSignal {
+        /// Message.
+        message: String,
+        /// Signal.
+        signal: String,
+        /// Sender role.
+        sender: &'static str,
+        /// What it should have named.
+        what: &'static str,
+        /// Accepted names.
+        known: String,
+    },
+    /// A published message has no cycle time.
+    #[error(
+        "message `{message}` sent by {sender} has no GenMsgCycleTime: the harness needs its period"
+    )]
+    NoCycleTime {
+        /// Message.
+        message: String,
+        /// Sender role.
+        sender: &'static str,
+    },
+    /// No message carries any command from the DUT.
+    #[error("the DBC has no message sent by DUT: the controller could not command the plant")]
+    NoCommands,
+}
+
+fn names(table: &[SignalSpec]) -> String {
+    table.iter().map(|s| s.name).collect::<Vec<_>>().join(", ")
+}
+
+/// Binds `dbc` to a plant with the given signal tables.
+pub fn bind(
+    dbc: &Dbc,
+    inputs: &[SignalSpec],
+    outputs: &[SignalSpec],
+) -> Result<Bindings, BindError> {
+    let mut publications = Vec::new();
+    let mut commands = Vec::with_capacity(dbc.messages().len());
+    for (i, m) in dbc.messages().iter().enumerate() {
+        let unbound = |signal: &str, sender, what, known: String| BindError::UnboundSignal {
+            message: m.name.clone(),
+            signal: signal.into(),
+            sender,
+            what,
+            known,
+        };
+        match m.sender.to_ascii_uppercase().as_str() {
+            "PLANT" | "HARNESS" => {
+                let plant = m.sender.eq_ignore_ascii_case("PLANT");
+                let sender = if plant { "PLANT" } else { "HARNESS" };
+                let mut sources = Vec::with_capacity(m.signals.len());
+                for s in &m.signals {
+                    let src = if plant {
+                        signal_index(outputs, &s.name)
+                            .map(Source::PlantOutput)
+                            .ok_or_else(|| {
+                                unbound(&s.name, sender, "plant output", names(outputs))
+                            })?
+                    } else if HARNESS_SIGNALS.contains(&s.name.as_str()) {
+                        Source::Reference
+                    } else {
+                        return Err(unbound(
+                            &s.name,
+                            sender,
+                            "harness signal",
+                            HARNESS_SIGNALS.join(", "),
+                        ));
+                    };
+                    sources.push(src);
+                }
+                let period = m.cycle_time.filter(|t| *t > SimTime::ZERO).ok_or_else(|| {
+                    BindError::NoCycleTime {
+                        message: m.name.clone(),
+                        sender,
+                    }
+                })?;
+                let node = if plant { NODE_PLANT } else { NODE_HARNESS };
+                publications.push(Publication {
+                    message: i,
+                    node,
+                    period,
+                    sources,
+                });
+                commands.push(None);
+            }
+            "DUT" => {
+                let mut targets = Vec::with_capacity(m.signals.len());
+                for s in &m.signals {
+                    targets
+                        .push(signal_index(inputs, &s.name).ok_or_else(|| {
+                            unbound(&s.name, "DUT", "plant input", names(inputs))
+                        })?);
+                }
+                commands.push(Some(targets));
+            }
+            _ => {
+                return Err(BindError::UnknownSender {
+                    message: m.name.clone(),
+                    node: m.sender.clone(),
+                })
+            }
+        }
+    }
+    if commands.iter().all(Option::is_none) {
+        return Err(BindError::NoCommands);
+    }
+    Ok(Bindings {
+        publications,
+        commands,
+    })
+}

@@ -1,0 +1,339 @@
+//! Running a whole scenario: every case (gain set) × every trial, graded and summarised.
+//!
+//! The composition root (the CLI, or a test) supplies a factory that builds a fresh plant and
+//! controller for a case and a trial seed; this module never names a concrete plant. Trial `k`
+//! of every case uses the same seed, so gain sets are compared on the same noise realisations
+//! (common random numbers), and a scenario plus its seed reproduces every figure bit for bit.
+
+use crate::binding::{bind, BindError};
+use crate::grade::{checks, grade, threshold_metrics, TrialKind};
+use crate::metrics::sine::bandwidth_3db;
+use crate::metrics::stats::summarize;
+use crate::trace::Trace;
+use crate::trial::{run_trial, TrialConfig, TrialError};
+use hilbench_core::dbc::Dbc;
+use hilbench_core::plant::signal_index;
+use hilbench_core::reference::Reference;
+use hilbench_core::result::{
+    metric, CaseResult, Check, EndReason, Metric, MetricSummary, RunResult, TrialResult,
+};
+use hilbench_core::rng::trial_seed;
+use hilbench_core::scenario::{GradedSignal, ReferencePlan, Scenario};
+use hilbench_core::{Controller, Plant};
+
+/// A case of a run: a label and the parameters that distinguish it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CaseSpec {
+    /// e.g. `Kp=2 Ki=0.5`.
+    pub label: String,
+    /// e.g. `kp = 2`, `ki = 0.5`.
+    pub params: Vec<Metric>,
+}
+
+/// A freshly built plant and controller for one trial.
+pub type Rig = (Box<dyn Plant>, Box<dyn Controller>);
+
+/// Builds the plant and controller of case `case` for a trial seeded `seed`.
+pub type Factory<'a> = dyn FnMut(usize, u64) -> Result<Rig, String> + 'a;
+
+/// A run's result and, when asked for, its traces.
+#[derive(Clone, Debug)]
+pub struct RunOutput {
+    /// The graded result.
+    pub result: RunResult,
+    /// `(case, trial, trace)` when traces were kept.
+    pub traces: Vec<(usize, u32, Trace)>,
+    /// The plant's probe names (the trace columns after `t_s` and `reference`).
+    pub probe_names: Vec<&'static str>,
+}
+
+/// Why a run could not be carried out (bad set-up, not a graded failure).
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The factory failed.
+    #[error("{0}")]
+    Build(String),
+    /// The DBC does not fit the plant.
+    #[error("{file}: bus description: {source}")]
+    Bind {
+        /// Scenario file.
+        file: String,
+        /// Cause (boxed: it carries the accepted names).
+        #[source]
+        source: Box<BindError>,
+    },
+    /// A trial hit a harness fault.
+    #[error("{file}: case {case}, trial {trial}: {source}")]
+    Trial {
+        /// Scenario file.
+        file: String,
+        /// Case label.
+        case: String,
+        /// Trial.
+        trial: u32,
+        /// Cause (boxed: it carries an encode error).
+        #[source]
+        source: Box<TrialError>,
+    },
+    /// The scenario asks for something this run cannot grade.
+    #[error("{file}: {message}")]
+    Unsupported {
+        /// Scenario file.
+        file: String,
+        /// What.
+        message: String,
+    },
+}
+
+/// One trial's reference and grading kind.
+fn trial_plan(sc: &Scenario, trial: u32) -> (Reference, TrialKind, hilbench_core::SimTime) {
+    match &sc.reference {
+        ReferencePlan::Single(r) => {
+            let kind = if matches!(r, Reference::Step { .. }) {
+                TrialKind::Step
+            } else {
+                TrialKind::Tracking
+            };
+            (r.clone(), kind, sc.duration)
+        }
+        ReferencePlan::Sweep {
+            offset,
+            amplitude,
+            frequencies_hz,
+            settle_cycles,
+            measure_cycles,
+            t0_s,
+        } => {
+            let f = frequencies_hz[trial as usize];
+            let r = Reference::Sine {
+                offset: *offset,
+                amplitude: *amplitude,
+                freq_hz: f,
+                t0_s: *t0_s,
+            };
+            let kind = TrialKind::SweepPoint {
+                freq_hz: f,
+                measure_from_s: t0_s + f64::from(*settle_cycles) / f,
+            };
+            (
+                r,
+                kind,
+                Scenario::sweep_duration(*t0_s, *settle_cycles, *measure_cycles, f),
+            )
+        }
+    }
+}
+
+/// Trials per case: the scenario's count, or one per frequency for a sweep.
+pub fn trials_per_case(sc: &Scenario) -> u32 {
+    match &sc.reference {
+        ReferencePlan::Single(_) => sc.trials,
+        ReferencePlan::Sweep { frequencies_hz, .. } => frequencies_hz.len() as u32,
+    }
+}
+
+fn check_thresholds(sc: &Scenario) -> Result<(), RunError> {
+    let step = matches!(sc.reference, ReferencePlan::Single(Reference::Step { .. }));
+    let sweep = matches!(sc.reference, ReferencePlan::Sweep { .. });
+    let unsupported = |name: &str, kind: &str| RunError::Unsupported {
+        file: sc.file.clone(),
+        message: format!("grading.pass: `{name}` does not apply to a {kind} scenario"),
+    };
+    for (name, _, _) in threshold_metrics(&sc.grading.pass) {
+        let step_metric = matches!(
+            name,
+            "overshoot_pct" | "rise_time_s" | "settling_time_s" | "steady_state_error_deg"
+        );
+        if sweep {
+            return Err(unsupported(name, "sweep"));
+        }
+        if step_metric && !step {
+            return Err(unsupported(name, "tracking"));
+        }
+        if !step_metric && step {
+            return Err(unsupported(name, "step"));
+        }
+    }
+    if sc.grading.pass.min_bandwidth_hz.is_some() && !sweep {
+        return Err(unsupported(
+            "min_bandwidth_hz",
+            if step { "step" } else { "tracking" },
+        ));
+    }
+    Ok(())
+}
+
+/// Runs every case and trial of `sc`. `progress(done, total)` is called after each trial.
+pub fn run_scenario(
+    sc: &Scenario,
+    dbc: &Dbc,
+    cases: &[CaseSpec],
+    build: &mut Factory<'_>,
+    keep_traces: bool,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<RunOutput, RunError> {
+    check_thresholds(sc)?;
+    let trials = trials_per_case(sc);
+    let total = cases.len() * trials as usize;
+    let mut out_cases = Vec::with_capacity(cases.len());
+    let mut traces = Vec::new();
+    let mut dut_info = None;
+    let mut probe_names = Vec::new();
+    let mut bound = None;
+    for (ci, case) in cases.iter().enumerate() {
+        let mut trial_results = Vec::with_capacity(trials as usize);
+        let mut sweep_points = Vec::new();
+        for k in 0..trials {
+            let seed = trial_seed(sc.seed, k);
+            let (mut plant, mut dut) = build(ci, seed).map_err(RunError::Build)?;
+            // Every plant the factory builds has the same static signal tables: bind once.
+            if bound.is_none() {
+                let b = bind(dbc, plant.inputs(), plant.outputs()).map_err(|e| RunError::Bind {
+                    file: sc.file.clone(),
+                    source: Box::new(e),
+                })?;
+                bound = Some(b);
+            }
+            let Some(bindings) = &bound else { continue };
+            let (truth_name, measured_name) = plant.graded_probes();
+            let probe = |name: &str| {
+                signal_index(plant.probes(), name).ok_or_else(|| {
+                    RunError::Build(format!("plant `{}` has no probe `{name}`", plant.name()))
+                })
+            };
+            let truth = probe(truth_name)?;
+            let graded = match sc.grading.signal {
+                GradedSignal::Truth => truth,
+                GradedSignal::Measured => probe(measured_name)?,
+            };
+            let (reference, kind, duration) = trial_plan(sc, k);
+            let cfg = TrialConfig {
+                duration,
+                bitrate: sc.bitrate,
+                loop_period: sc.loop_period,
+                loop_phase: sc.loop_phase,
+                jitter: sc.jitter,
+                trace_period: sc.trace_period,
+                seed,
+            };
+            let out = run_trial(
+                plant.as_mut(),
+                dut.as_mut(),
+                dbc,
+                bindings,
+                &reference,
+                &cfg,
+            )
+            .map_err(|source| RunError::Trial {
+                file: sc.file.clone(),
+                case: case.label.clone(),
+                trial: k,
+                source: Box::new(source),
+            })?;
+            let (metrics, stability) =
+                grade(&out.trace, &reference, kind, &sc.grading, graded, truth);
+            let checks = checks(&metrics, &stability, &sc.grading.pass);
+            let finished = out.end == EndReason::Finished;
+            if let TrialKind::SweepPoint { freq_hz, .. } = kind {
+                if let Some(g) = metric(&metrics, "gain") {
+                    sweep_points.push((freq_hz, g));
+                }
+            }
+            trial_results.push(TrialResult {
+                trial: k,
+                seed,
+                passed: finished && checks.iter().all(|c| c.passed),
+                metrics,
+                stability,
+                checks,
+                end: out.end,
+                bus: out.bus,
+                dut_wakeups: out.dut_wakeups,
+            });
+            if dut_info.is_none() {
+                dut_info = Some(dut.info());
+                probe_names = plant.probes().iter().map(|s| s.name).collect();
+            }
+            if keep_traces {
+                traces.push((ci, k, out.trace));
+            }
+            progress(ci * trials as usize + k as usize + 1, total);
+        }
+        out_cases.push(case_result(case, trial_results, &sweep_points, sc));
+    }
+    let passed = out_cases.iter().all(|c| c.passed);
+    let result = RunResult {
+        hilbench_version: env!("CARGO_PKG_VERSION").into(),
+        scenario: sc.name.clone(),
+        file: sc.file.clone(),
+        plant: sc.plant.clone(),
+        dut: dut_info.unwrap_or(hilbench_core::DutInfo {
+            name: "none".into(),
+            transport: "none".into(),
+            version: None,
+        }),
+        seed: sc.seed,
+        trials,
+        graded_signal: sc.grading.signal,
+        band_pct: sc.grading.band_frac * 100.0,
+        thresholds: sc.grading.pass.clone(),
+        cases: out_cases,
+        passed,
+    };
+    Ok(RunOutput {
+        result,
+        traces,
+        probe_names,
+    })
+}
+
+fn case_result(
+    case: &CaseSpec,
+    trials: Vec<TrialResult>,
+    sweep: &[(f64, f64)],
+    sc: &Scenario,
+) -> CaseResult {
+    let names: Vec<String> = trials
+        .first()
+        .map(|t| t.metrics.iter().map(|m| m.name.clone()).collect())
+        .unwrap_or_default();
+    let summary = names
+        .iter()
+        .map(|name| {
+            let s = summarize(trials.iter().map(|t| metric(&t.metrics, name)));
+            let n = s.stats.n as u32;
+            MetricSummary {
+                name: name.clone(),
+                mean: (n > 0).then_some(s.stats.mean),
+                sd: (n > 0).then_some(s.stats.sd_population),
+                n,
+                missing: s.missing as u32,
+            }
+        })
+        .collect();
+    let mut case_metrics = Vec::new();
+    let mut case_checks = Vec::new();
+    if matches!(sc.reference, ReferencePlan::Sweep { .. }) {
+        let bw = bandwidth_3db(sweep);
+        case_metrics.push(Metric::new("bandwidth_3db_hz", bw));
+        if let Some(limit) = sc.grading.pass.min_bandwidth_hz {
+            case_checks.push(Check {
+                metric: "bandwidth_3db_hz".into(),
+                value: bw,
+                op: ">=".into(),
+                limit,
+                passed: bw.is_some_and(|b| b >= limit),
+            });
+        }
+    }
+    let passed = trials.iter().all(|t| t.passed) && case_checks.iter().all(|c| c.passed);
+    CaseResult {
+        label: case.label.clone(),
+        params: case.params.clone(),
+        trials,
+        summary,
+        case_metrics,
+        case_checks,
+        passed,
+    }
+}

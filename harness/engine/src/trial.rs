@@ -1,0 +1,273 @@
+//! One trial in virtual time: plant, bus and controller under the scheduler.
+//!
+//! Each event is handled with the plant stepped up to the last step boundary at or before the
+//! event's time (the physics is on a fixed grid; events fall anywhere between). In order of
+//! precedence at equal times:
+//!
+//! 1. **Bus completion**: the frame in flight comes off the wire. Frames from the controller are
+//!    decoded with the DBC and handed to the plant's inputs; frames from the rig and the harness
+//!    go to the controller's inbox.
+//! 2. **Publication** of a periodic message: its plant sensors are sampled (the sample time is the
+//!    publication time), the reference is evaluated, and the frame is queued on the bus.
+//! 3. **Controller wake-up**: the controller gets its inbox and its frames are queued.
+//! 4. **Trace sample**: the reference and every plant probe are recorded.
+//! 5. **End** of the trial.
+//!
+//! The controller sees the plant only through frames; frames take their real time on the wire.
+
+use crate::binding::{Bindings, Source, NODES, NODE_DUT};
+use crate::bus::{BusError, NodeId, SimBus};
+use crate::loop_period::LoopPeriod;
+use crate::sched::Calendar;
+use crate::trace::Trace;
+use hilbench_core::dbc::{Dbc, EncodeError};
+use hilbench_core::reference::Reference;
+use hilbench_core::result::{BusSummary, EndReason};
+use hilbench_core::scenario::Jitter;
+use hilbench_core::{CanFrame, Controller, Frame, Plant, PlantEvent, SimTime, TimedFrame};
+
+/// Timing of one trial.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrialConfig {
+    /// Length.
+    pub duration: SimTime,
+    /// Bus bit rate, bit/s.
+    pub bitrate: u32,
+    /// Controller loop period.
+    pub loop_period: SimTime,
+    /// First controller wake-up.
+    pub loop_phase: SimTime,
+    /// Wake-up latency.
+    pub jitter: Option<Jitter>,
+    /// Trace sample period.
+    pub trace_period: SimTime,
+    /// Seed of the trial (the loop-period draws; the plant and controller own theirs).
+    pub seed: u64,
+}
+
+/// What a trial produced.
+#[derive(Clone, Debug)]
+pub struct TrialOutput {
+    /// The recorded time series.
+    pub trace: Trace,
+    /// Why it ended.
+    pub end: EndReason,
+    /// Bus figures.
+    pub bus: BusSummary,
+    /// Controller wake-ups.
+    pub dut_wakeups: u64,
+    /// Plant safety events.
+    pub events: Vec<PlantEvent>,
+}
+
+/// A harness fault that stops a trial (as opposed to a controller fault, which is graded).
+#[derive(Debug, thiserror::Error)]
+pub enum TrialError {
+    /// A published value does not fit its DBC signal (e.g. a reference beyond the setpoint's range).
+    #[error("cannot encode message `{message}` at t = {t}: {source}")]
+    Encode {
+        /// Message.
+        message: String,
+        /// When.
+        t: SimTime,
+        /// Why.
+        #[source]
+        source: EncodeError,
+    },
+    /// The bus refused an operation (an engine bug if it happens).
+    #[error("bus: {0}")]
+    Bus(#[from] BusError),
+}
+
+const SLOT_BUS: usize = 0;
+const SLOT_PUB: usize = 1;
+
+/// Runs one trial of `plant` under `dut`.
+pub fn run_trial<P: Plant + ?Sized, C: Controller + ?Sized>(
+    plant: &mut P,
+    dut: &mut C,
+    dbc: &Dbc,
+    bindings: &Bindings,
+    reference: &Reference,
+    cfg: &TrialConfig,
+) -> Result<TrialOutput, TrialError> {
+    let n_pub = bindings.publications.len();
+    let slot_dut = SLOT_PUB + n_pub;
+    let slot_trace = slot_dut + 1;
+    let slot_end = slot_trace + 1;
+    let mut cal = Calendar::new(slot_end + 1);
+    for (i, p) in bindings.publications.iter().enumerate() {
+        cal.set(SLOT_PUB + i, SimTime::ZERO);
+        let _ = p;
+    }
+    let mut loop_period = LoopPeriod::new(cfg.loop_period, cfg.loop_phase, cfg.jitter, cfg.seed);
+    cal.set(slot_dut, loop_period.next_wake());
+    cal.set(slot_trace, SimTime::ZERO);
+    cal.set(slot_end, cfg.duration);
+
+    let mut bus = SimBus::new(cfg.bitrate, NODES)?;
+    let dt = plant.step_period();
+    let mut plant_t = SimTime::ZERO;
+    let n_probes = plant.probes().len();
+    let expected = (cfg.duration.as_nanos() / cfg.trace_period.as_nanos().max(1)) as usize + 2;
+    let mut trace = Trace::with_capacity(n_probes, expected);
+    let widest = dbc
+        .messages()
+        .iter()
+        .map(|m| m.signals.len())
+        .max()
+        .unwrap_or(0);
+    let mut values = vec![0.0; widest];
+    let mut inbox: Vec<TimedFrame> = Vec::new();
+    let mut outbox: Vec<CanFrame> = Vec::new();
+    let mut batch: Vec<(NodeId, CanFrame)> = Vec::new();
+    let mut summary = BusSummary::default();
+    let mut events = Vec::new();
+    let mut wakeups = 0u64;
+    let mut end = EndReason::Finished;
+    let mut probes = vec![0.0; n_probes];
+
+    while let Some((slot, now)) = cal.peek() {
+        // Physics up to the last step boundary at or before `now`.
+        while plant_t + dt <= now {
+            plant_t += dt;
+            plant.step(plant_t);
+        }
+        match slot {
+            SLOT_BUS => {
+                let (done, next) = bus.complete(now)?;
+                match next {
+                    Some(t) => cal.set(SLOT_BUS, t),
+                    None => cal.clear(SLOT_BUS),
+                }
+                if done.from == NODE_DUT {
+                    deliver_command(
+                        plant,
+                        dbc,
+                        bindings,
+                        &done.frame,
+                        now,
+                        &mut values,
+                        &mut summary,
+                    );
+                } else {
+                    inbox.push(TimedFrame {
+                        t: now,
+                        frame: done.frame,
+                    });
+                }
+            }
+            s if s < slot_dut => {
+                let p = &bindings.publications[s - SLOT_PUB];
+                let m = &dbc.messages()[p.message];
+                let now_s = now.as_secs_f64();
+                for (v, src) in values.iter_mut().zip(&p.sources) {
+                    *v = match *src {
+                        Source::PlantOutput(o) => plant.sample(now, o),
+                        Source::Reference => reference.value(now_s),
+                    };
+                }
+                let frame =
+                    m.encode(&values[..p.sources.len()])
+                        .map_err(|source| TrialError::Encode {
+                            message: m.name.clone(),
+                            t: now,
+                            source,
+                        })?;
+                batch.push((p.node, frame));
+                cal.set(s, now + p.period);
+                // Publications due at the same instant arbitrate together.
+                if !matches!(cal.peek(), Some((next, t)) if t == now && next < slot_dut) {
+                    submit(&mut bus, &mut cal, now, &mut batch, &mut summary)?;
+                }
+            }
+            s if s == slot_dut => {
+                wakeups += 1;
+                outbox.clear();
+                let result = dut.step(now, &inbox, &mut outbox);
+                inbox.clear();
+                if let Err(e) = result {
+                    end = EndReason::ControllerFailed {
+                        message: e.to_string(),
+                    };
+                    break;
+                }
+                batch.extend(outbox.iter().map(|f| (NODE_DUT, *f)));
+                submit(&mut bus, &mut cal, now, &mut batch, &mut summary)?;
+                cal.set(slot_dut, loop_period.next_wake());
+            }
+            s if s == slot_trace => {
+                for (i, v) in probes.iter_mut().enumerate() {
+                    *v = plant.probe(i);
+                }
+                trace.push(
+                    now.as_secs_f64(),
+                    reference.value(now.as_secs_f64()),
+                    &probes,
+                );
+                cal.set(slot_trace, now + cfg.trace_period);
+            }
+            _ => break, // the end
+        }
+        plant.drain_events(&mut events);
+    }
+    let stats = bus.stats();
+    summary.frames = stats.frames;
+    summary.load = stats.load(cfg.duration);
+    Ok(TrialOutput {
+        trace,
+        end,
+        bus: summary,
+        dut_wakeups: wakeups,
+        events,
+    })
+}
+
+fn submit(
+    bus: &mut SimBus,
+    cal: &mut Calendar,
+    now: SimTime,
+    batch: &mut Vec<(NodeId, CanFrame)>,
+    summary: &mut BusSummary,
+) -> Result<(), TrialError> {
+    if batch.is_empty() {
+        return Ok(());
+    }
+    match bus.submit_batch(now, batch) {
+        Ok(Some(t_end)) => cal.set(SLOT_BUS, t_end),
+        Ok(None) => {}
+        // A full transmit queue drops the batch's frames, as a controller's full mailbox would;
+        // counted, never fatal.
+        Err(BusError::QueueFull { .. }) => summary.queue_overflows += batch.len() as u64,
+        Err(e) => return Err(e.into()),
+    }
+    batch.clear();
+    Ok(())
+}
+
+fn deliver_command<P: Plant + ?Sized>(
+    plant: &mut P,
+    dbc: &Dbc,
+    bindings: &Bindings,
+    frame: &CanFrame,
+    now: SimTime,
+    values: &mut [f64],
+    summary: &mut BusSummary,
+) {
+    let Some(i) = dbc.message_index_by_id(frame.id()) else {
+        summary.unknown_frames += 1;
+        return;
+    };
+    let Some(Some(targets)) = bindings.commands.get(i) else {
+        summary.unknown_frames += 1; // a rig-side id sent by the controller
+        return;
+    };
+    let m = &dbc.messages()[i];
+    if m.decode(frame, values).is_err() {
+        summary.bad_frames += 1;
+        return;
+    }
+    for (v, &input) in values.iter().zip(targets) {
+        plant.command(now, input, *v);
+    }
+}
