@@ -1,1 +1,43 @@
-//! placeholder
+//! # hilbench-dut
+//!
+//! Controllers under test. Every one implements [`hilbench_core::Controller`] and talks to the
+//! rig only through CAN frames, encoded and decoded with the scenario's DBC.
+//!
+//! - [`reference::servo_pi`]: the discrete PI with output clamping of Accarino 2014 (003).
+
+pub mod reference;
+
+/// Why a controller could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum DutError {
+    /// The DBC lacks a message or signal the controller needs.
+    #[error("the DBC has no {what} `{name}` (the {controller} controller needs it)")]
+    MissingInDbc {
+        /// `message` or `signal`.
+        what: &'static str,
+        /// Its name.
+        name: String,
+        /// The controller.
+        controller: &'static str,
+    },
+    /// A parameter table does not match the controller's schema.
+    #[error("{table}: {message}")]
+    Schema {
+        /// `dut.gains[0]`, `dut.params`.
+        table: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A parameter is out of range.
+    #[error("{table}.{field} = {value}: allowed {allowed}")]
+    OutOfRange {
+        /// The table.
+        table: String,
+        /// The field.
+        field: &'static str,
+        /// The value.
+        value: f64,
+        /// The range.
+        allowed: &'static str,
+    },
+}
