@@ -1,1 +1,22 @@
-//! placeholder
+//! # hilbench-reports
+//!
+//! Renders a [`RunResult`] for people and for tools. Tables follow the source theses' layout:
+//! one column per gain set, one row per metric, each cell `mean ± SD` over the trials (003
+//! Table 8 for steps, Tables 10-11 for tracking), in blocks of at most four gain sets as the
+//! thesis prints them.
+//!
+//! - [`table`]: the table model shared by every format;
+//! - [`text`]: the terminal rendering and the verdict;
+//! - [`markdown`], [`csv`]: the same tables for documents and spreadsheets.
+//!
+//! ```
+//! use hilbench_reports::table::display_name;
+//! assert_eq!(display_name("overshoot_pct"), ("Overshoot", "%"));
+//! ```
+
+pub mod csv;
+pub mod markdown;
+pub mod table;
+pub mod text;
+
+pub use hilbench_core::result::RunResult;

@@ -1,0 +1,205 @@
+//! The table model: cases as columns, metrics as rows.
+
+use hilbench_core::result::{CaseResult, RunResult, Stability};
+
+/// A metric's row label and unit.
+pub fn display_name(metric: &str) -> (&str, &str) {
+    match metric {
+        "rise_time_s" => ("Rise time", "s"),
+        "overshoot_deg" => ("Overshoot", "°"),
+        "overshoot_pct" => ("Overshoot", "%"),
+        "settling_time_s" => ("Settling time", "s"),
+        "steady_state_error_deg" => ("Steady-state error", "°"),
+        "steady_state_error_pct" => ("Steady-state error", "%"),
+        "mean_abs_error_deg" => ("Mean error value", "°"),
+        "max_abs_error_deg" => ("Maximum error value", "°"),
+        "sd_abs_error_deg" => ("SD of the error values", "°"),
+        "rms_error_deg" => ("RMS error", "°"),
+        "mean_error_deg" => ("Mean signed error", "°"),
+        "gain_db" => ("Gain", "dB"),
+        "phase_deg" => ("Phase", "°"),
+        "bandwidth_3db_hz" => ("-3 dB bandwidth", "Hz"),
+        other => (other, ""),
+    }
+}
+
+/// Decimal places for a metric's unit (003 prints three).
+fn places(metric: &str) -> usize {
+    match metric {
+        m if m.ends_with("_db") || m.starts_with("phase") => 2,
+        _ => 3,
+    }
+}
+
+/// `mean±sd` with the metric's precision, `—` when absent, and the count of trials that lack it.
+pub fn cell(metric: &str, case: &CaseResult) -> String {
+    let p = places(metric);
+    match case.summary.iter().find(|s| s.name == metric) {
+        Some(s) => match (s.mean, s.sd) {
+            (Some(m), Some(sd)) if s.missing == 0 => format!("{m:.p$}±{sd:.p$}"),
+            (Some(m), Some(sd)) => format!("{m:.p$}±{sd:.p$} ({} n/a)", s.missing),
+            _ => format!("— ({} n/a)", s.missing),
+        },
+        None => "—".into(),
+    }
+}
+
+/// The metric names of a run's tables, in the order trials report them (sweep points excluded:
+/// they get their own table).
+pub fn metric_rows(run: &RunResult) -> Vec<String> {
+    let first = run.cases.first().and_then(|c| c.trials.first());
+    first
+        .map(|t| {
+            t.metrics
+                .iter()
+                .map(|m| m.name.clone())
+                .filter(|n| !matches!(n.as_str(), "frequency_hz" | "gain"))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// True for a frequency sweep.
+pub fn is_sweep(run: &RunResult) -> bool {
+    run.cases.iter().any(|c| !c.case_metrics.is_empty())
+}
+
+/// A case's stability over its trials, e.g. `10/10 stable` or `10/10 oscillating (14.2°, 3.1 Hz)`.
+pub fn stability_cell(case: &CaseResult) -> String {
+    let n = case.trials.len();
+    let judged: Vec<&Stability> = case
+        .trials
+        .iter()
+        .map(|t| &t.stability)
+        .filter(|s| !matches!(s, Stability::NotAssessed))
+        .collect();
+    if judged.is_empty() {
+        return "not judged".into();
+    }
+    let stable = judged.iter().filter(|s| s.is_stable()).count();
+    if stable == judged.len() {
+        return format!("{stable}/{n} stable");
+    }
+    let osc: Vec<(f64, f64)> = judged
+        .iter()
+        .filter_map(|s| match s {
+            Stability::SustainedOscillation {
+                amplitude_deg,
+                frequency_hz,
+            } => Some((*amplitude_deg, *frequency_hz)),
+            _ => None,
+        })
+        .collect();
+    let div = judged
+        .iter()
+        .filter(|s| matches!(s, Stability::Diverging { .. }))
+        .count();
+    let mut parts = Vec::new();
+    if !osc.is_empty() {
+        let a = osc.iter().map(|o| o.0).sum::<f64>() / osc.len() as f64;
+        let f = osc.iter().map(|o| o.1).sum::<f64>() / osc.len() as f64;
+        parts.push(format!(
+            "{}/{n} oscillating ({a:.1}°, {f:.1} Hz)",
+            osc.len()
+        ));
+    }
+    if div > 0 {
+        parts.push(format!("{div}/{n} diverging"));
+    }
+    if stable > 0 {
+        parts.push(format!("{stable}/{n} stable"));
+    }
+    parts.join(", ")
+}
+
+/// `passed/total` trials of a case.
+pub fn passed_cell(case: &CaseResult) -> String {
+    let p = case.trials.iter().filter(|t| t.passed).count();
+    format!("{p}/{}", case.trials.len())
+}
+
+/// A parameter value as the thesis writes gains (no trailing zeros).
+pub fn param_value(v: Option<f64>) -> String {
+    match v {
+        Some(x) => {
+            let s = format!("{x:.4}");
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        }
+        None => "—".into(),
+    }
+}
+
+/// The parameter names of a run's cases, in order.
+pub fn param_names(run: &RunResult) -> Vec<String> {
+    run.cases
+        .first()
+        .map(|c| c.params.iter().map(|p| p.name.clone()).collect())
+        .unwrap_or_default()
+}
+
+/// Rows of a table block: (label, unit, cells).
+pub type Rows = Vec<(String, String, Vec<String>)>;
+
+/// The rows of the table for `cases`: parameters, metrics, stability, trials passed.
+pub fn rows(run: &RunResult, cases: &[CaseResult]) -> Rows {
+    let mut out: Rows = Vec::new();
+    for p in param_names(run) {
+        let cells = cases
+            .iter()
+            .map(|c| param_value(c.params.iter().find(|x| x.name == p).and_then(|x| x.value)))
+            .collect();
+        out.push((gain_label(&p), String::new(), cells));
+    }
+    let mut last_label = String::new();
+    for m in metric_rows(run) {
+        let (label, unit) = display_name(&m);
+        // Consecutive rows of one quantity in two units share the label, as in 003 Table 8.
+        let shown = if label == last_label {
+            String::new()
+        } else {
+            label.to_string()
+        };
+        last_label = label.to_string();
+        out.push((
+            shown,
+            format!("({unit})"),
+            cases.iter().map(|c| cell(&m, c)).collect(),
+        ));
+    }
+    if is_sweep(run) {
+        out.push((
+            "-3 dB bandwidth".into(),
+            "(Hz)".into(),
+            cases
+                .iter()
+                .map(|c| {
+                    let bw = c
+                        .case_metrics
+                        .iter()
+                        .find(|m| m.name == "bandwidth_3db_hz")
+                        .and_then(|m| m.value);
+                    bw.map_or("above the sweep".into(), |b| format!("{b:.2}"))
+                })
+                .collect(),
+        ));
+    }
+    out.push((
+        "Stability".into(),
+        String::new(),
+        cases.iter().map(stability_cell).collect(),
+    ));
+    out.push((
+        "Trials passed".into(),
+        String::new(),
+        cases.iter().map(passed_cell).collect(),
+    ));
+    out
+}
+
+fn gain_label(p: &str) -> String {
+    match p {
+        "kp" => "P gain".into(),
+        "ki" => "I gain".into(),
+        other => other.into(),
+    }
+}
