@@ -1,1 +1,30 @@
-fn main() {}
+//! `hilbench`: run, validate and grade hardware-in-the-loop scenarios.
+//!
+//! Exit codes: 0 every case passed, 1 error (bad input, I/O), 2 usage, 3 a graded failure.
+
+mod cli;
+mod commands;
+
+use clap::Parser;
+use std::process::ExitCode;
+
+/// How a command ended.
+#[derive(Debug)]
+pub enum Outcome {
+    /// Everything passed.
+    Pass,
+    /// A graded failure: the controller did not meet the scenario's thresholds.
+    Fail,
+}
+
+fn main() -> ExitCode {
+    let args = cli::Cli::parse();
+    match commands::dispatch(args) {
+        Ok(Outcome::Pass) => ExitCode::SUCCESS,
+        Ok(Outcome::Fail) => ExitCode::from(3),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,62 @@
+//! Command-line arguments.
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+/// Hardware-in-the-loop test harness for biomechanics rig controllers.
+#[derive(Debug, Parser)]
+#[command(name = "hilbench", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a scenario in virtual time and grade it (default: the servo step test of 003 Table 8).
+    Run(RunArgs),
+    /// Check scenario files without running them.
+    Validate(ValidateArgs),
+}
+
+/// `hilbench run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Scenario file (TOML). Without it, the embedded scenarios/servo/step.toml.
+    pub scenario: Option<PathBuf>,
+    /// Base seed (overrides the scenario's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Trials per gain set (overrides the scenario's; 1..=100000).
+    #[arg(long)]
+    pub trials: Option<u32>,
+    /// Write the full result as JSON to this file (`-` for stdout, replacing the table).
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// Write the summary table (mean, SD per case and metric) as CSV to this file.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Write the per-trial metrics as CSV to this file.
+    #[arg(long, value_name = "FILE")]
+    pub trials_csv: Option<PathBuf>,
+    /// Write the report as Markdown to this file.
+    #[arg(long, value_name = "FILE")]
+    pub markdown: Option<PathBuf>,
+    /// Write each trial's time series (reference, ground truth, sensor reading, command) as CSV
+    /// files into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub trace: Option<PathBuf>,
+    /// No progress on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `hilbench validate`.
+#[derive(Debug, Args)]
+pub struct ValidateArgs {
+    /// Scenario files or directories (searched for *.toml).
+    #[arg(required = true)]
+    pub paths: Vec<PathBuf>,
+}

@@ -1,0 +1,183 @@
+//! From a validated scenario to a runnable set-up: the DBC, the cases and the factory.
+
+use hilbench_core::dbc::{Dbc, DbcError};
+use hilbench_core::result::Metric;
+use hilbench_core::scenario::{DbcSource, Scenario, ScenarioError};
+use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
+use hilbench_dut::DutError;
+use hilbench_engine::{run_scenario, CaseSpec, Rig, RunError, RunOutput};
+use hilbench_plants::servo::{Servo, ServoParams};
+use hilbench_plants::ParamError;
+use std::path::Path;
+
+/// The scenario `hilbench run` runs with no argument: 003's step test (Table 8).
+pub const DEFAULT_SCENARIO: &str = include_str!("../../../scenarios/servo/step.toml");
+/// Where the default scenario lives in the repository, for messages.
+pub const DEFAULT_SCENARIO_PATH: &str = "scenarios/servo/step.toml";
+/// The servo's shipped DBC.
+pub const SERVO_DBC: &str = include_str!("../../../scenarios/servo/servo.dbc");
+
+/// Plants this build knows.
+pub const PLANTS: &[&str] = &["servo"];
+
+/// Why a scenario cannot be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum ComposeError {
+    /// The scenario file itself.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// An unknown plant.
+    #[error("{file}: field `plant` = \"{plant}\": allowed {allowed}")]
+    UnknownPlant {
+        /// File.
+        file: String,
+        /// Given.
+        plant: String,
+        /// Known plants.
+        allowed: String,
+    },
+    /// Plant parameters.
+    #[error("{file}: {source}")]
+    Plant {
+        /// File.
+        file: String,
+        /// Cause.
+        #[source]
+        source: ParamError,
+    },
+    /// Controller parameters.
+    #[error("{file}: {source}")]
+    Dut {
+        /// File.
+        file: String,
+        /// Cause.
+        #[source]
+        source: DutError,
+    },
+    /// The DBC.
+    #[error("{file}: {source}")]
+    Dbc {
+        /// The DBC file.
+        file: String,
+        /// Cause.
+        #[source]
+        source: DbcError,
+    },
+}
+
+/// A scenario ready to run.
+#[derive(Debug)]
+pub struct Composed {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Its bus description.
+    pub dbc: Dbc,
+    /// Its cases (gain sets).
+    pub cases: Vec<CaseSpec>,
+    plant: ServoParams,
+    gains: Vec<Gains>,
+    dut: Params,
+}
+
+/// The embedded default scenario.
+pub fn default_scenario() -> Result<Scenario, ScenarioError> {
+    Scenario::from_toml(
+        DEFAULT_SCENARIO,
+        DEFAULT_SCENARIO_PATH,
+        Path::new("scenarios/servo"),
+    )
+}
+
+/// Checks everything a run needs: plant, parameters, gains, DBC.
+pub fn compose(scenario: Scenario) -> Result<Composed, ComposeError> {
+    let file = scenario.file.clone();
+    if scenario.plant != "servo" {
+        return Err(ComposeError::UnknownPlant {
+            file,
+            plant: scenario.plant.clone(),
+            allowed: PLANTS
+                .iter()
+                .map(|p| format!("\"{p}\""))
+                .collect::<Vec<_>>()
+                .join(", "),
+        });
+    }
+    let plant =
+        ServoParams::from_table(&scenario.plant_params).map_err(|source| ComposeError::Plant {
+            file: file.clone(),
+            source,
+        })?;
+    let dut = Params::from_table(&scenario.dut_params).map_err(|source| ComposeError::Dut {
+        file: file.clone(),
+        source,
+    })?;
+    let gains: Vec<Gains> = if scenario.gains.is_empty() {
+        vec![Gains { kp: 2.0, ki: 0.8 }]
+    } else {
+        scenario
+            .gains
+            .iter()
+            .enumerate()
+            .map(|(i, t)| Gains::from_table(t, &format!("dut.gains[{i}]")))
+            .collect::<Result<_, _>>()
+            .map_err(|source| ComposeError::Dut {
+                file: file.clone(),
+                source,
+            })?
+    };
+    let (dbc_file, dbc_text) = match &scenario.dbc {
+        DbcSource::Default => (
+            "scenarios/servo/servo.dbc (shipped)".to_string(),
+            SERVO_DBC.to_string(),
+        ),
+        DbcSource::File { path, text } => (path.display().to_string(), text.clone()),
+    };
+    let dbc = Dbc::parse(&dbc_text).map_err(|source| ComposeError::Dbc {
+        file: dbc_file.clone(),
+        source,
+    })?;
+    // Build one controller now so a DBC that lacks its messages fails before anything runs.
+    ServoPi::new(&dbc, gains[0], dut).map_err(|source| ComposeError::Dut {
+        file: dbc_file,
+        source,
+    })?;
+    let cases = gains
+        .iter()
+        .map(|g| CaseSpec {
+            label: format!("Kp={} Ki={}", g.kp, g.ki),
+            params: vec![Metric::new("kp", Some(g.kp)), Metric::new("ki", Some(g.ki))],
+        })
+        .collect();
+    Ok(Composed {
+        scenario,
+        dbc,
+        cases,
+        plant,
+        gains,
+        dut,
+    })
+}
+
+impl Composed {
+    /// Runs every case and trial.
+    pub fn run(
+        &self,
+        keep_traces: bool,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<RunOutput, RunError> {
+        let mut build = |case: usize, seed: u64| -> Result<Rig, String> {
+            let plant = Servo::new(&self.plant, seed).map_err(|e| e.to_string())?;
+            let dut =
+                ServoPi::new(&self.dbc, self.gains[case], self.dut).map_err(|e| e.to_string())?;
+            Ok((Box::new(plant), Box::new(dut)))
+        };
+        run_scenario(
+            &self.scenario,
+            &self.dbc,
+            &self.cases,
+            &mut build,
+            keep_traces,
+            progress,
+        )
+    }
+}

@@ -1,0 +1,12 @@
+//! # hilbench-cli
+//!
+//! The composition root: maps a scenario's `plant = "servo"` and `[dut]` to constructors, and
+//! holds the `hilbench` command's subcommands. The only crate that names concrete plants and
+//! controllers, and the only user of `anyhow`.
+//!
+//! ```
+//! let composed = hilbench_cli::compose::compose(hilbench_cli::compose::default_scenario().unwrap()).unwrap();
+//! assert_eq!(composed.cases.len(), 12); // the twelve gain pairs of 003 Table 8
+//! ```
+
+pub mod compose;
