@@ -1,1 +1,7 @@
+//! End-to-end tests: whole scenarios through the engine, as `hilbench run` runs them.
 
+mod util;
+
+mod bus_and_frames;
+mod determinism;
+mod servo_thesis;

@@ -107,8 +107,11 @@ pub struct ServoParams {
     pub spike_probability: f64,
     /// Smallest spike, deg. Default 0.27 (one code): 003 Table 9 (max - mean ≈ 0.29°).
     pub spike_min_deg: f64,
-    /// Largest spike, deg. Default 5.0: design value; 003 Tables 10-11 attribute maximum errors of
-    /// 3.2-7.5° against mean errors under 2° to potentiometer spikes (sections 8.1-8.2).
+    /// Largest spike, deg. Default 2.0: design value. 003 gives no magnitudes: Table 9 shows
+    /// one-code spikes at rest, and Table 7's settling times, mostly equal to the rise times,
+    /// show spikes rarely left the ±4.5° settling band; 2° stays inside it. (Tables 10-11's
+    /// maximum errors of 3-7°, which section 8 blames on the potentiometer, include tracking
+    /// error during motion.)
     pub spike_max_deg: f64,
     /// Shaft angle at the start of a trial, deg. Default 0 (003 section 6.2: the step starts at
     /// 0°). Allowed 0..=280 (the potentiometer's travel).
@@ -144,7 +147,7 @@ impl Default for ServoParams {
             pot_noise_sd_v: 0.001,
             spike_probability: 0.002,
             spike_min_deg: 0.27,
-            spike_max_deg: 5.0,
+            spike_max_deg: 2.0,
             initial_angle_deg: 0.0,
             step_s: 0.0005,
         }

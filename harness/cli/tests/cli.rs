@@ -1,0 +1,228 @@
+//! The `hilbench` binary as a user meets it: exit codes, files written, and errors that name
+//! the file, the field and the allowed range without a panic.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn hilbench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hilbench"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("the hilbench binary runs")
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hilbench-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+const STEP: &str = r#"
+name = "t"
+plant = "servo"
+duration_s = 3.0
+trials = 1
+[reference]
+kind = "step"
+t_s = 1.0
+from = 0.0
+to = 90.0
+[[dut.gains]]
+kp = 2.0
+ki = 0.5
+"#;
+
+/// Writes `text` as a scenario and runs `hilbench run` on it; returns (exit code, stderr).
+fn run_text(name: &str, text: &str) -> (Option<i32>, String, PathBuf) {
+    let dir = scratch(name);
+    let path = dir.join("scenario.toml");
+    std::fs::write(&path, text).expect("write scenario");
+    let out = hilbench(&["run", "-q", path.to_str().expect("utf-8 path")]);
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+        path,
+    )
+}
+
+fn assert_clean_error(code: Option<i32>, stderr: &str, needles: &[&str]) {
+    assert_eq!(code, Some(1), "exit code; stderr: {stderr}");
+    assert!(!stderr.contains("panicked"), "panic: {stderr}");
+    for n in needles {
+        assert!(stderr.contains(n), "stderr lacks `{n}`: {stderr}");
+    }
+}
+
+#[test]
+fn unknown_field_names_file_field_and_line() {
+    let (code, err, path) = run_text(
+        "unknown",
+        &STEP.replace("trials = 1", "trials = 1\nspeed = 3"),
+    );
+    assert_clean_error(
+        code,
+        &err,
+        &[
+            path.to_str().expect("utf-8"),
+            "unknown field `speed`",
+            "line",
+        ],
+    );
+}
+
+#[test]
+fn unknown_gain_field_names_the_gain_set_and_the_accepted_fields() {
+    let (code, err, _) = run_text("unknown-gain", &format!("{STEP}kd = 3\n"));
+    assert_clean_error(
+        code,
+        &err,
+        &["dut.gains[0]", "unknown field `kd`", "`kp` or `ki`"],
+    );
+    assert_eq!(err.matches("unknown field").count(), 1, "said once: {err}");
+}
+
+#[test]
+fn nan_gain_names_the_gain_and_range() {
+    let (code, err, _) = run_text("nan", &STEP.replace("kp = 2.0", "kp = nan"));
+    assert_clean_error(code, &err, &["dut.gains[0].kp", "NaN", "0..=1000"]);
+}
+
+#[test]
+fn zero_bit_adc_names_the_parameter_and_range() {
+    let (code, err, _) = run_text("adc", &format!("{STEP}\n[plant_params]\nadc_bits = 0\n"));
+    assert_clean_error(code, &err, &["plant_params.adc_bits", "1..=24"]);
+}
+
+#[test]
+fn negative_trial_count_names_the_field_and_range() {
+    let (code, err, _) = run_text("trials", &STEP.replace("trials = 1", "trials = -3"));
+    assert_clean_error(code, &err, &["`trials`", "-3", "1..=100000"]);
+}
+
+#[test]
+fn missing_file_is_named() {
+    let out = hilbench(&["run", "-q", "no/such/scenario.toml"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_clean_error(
+        out.status.code(),
+        &err,
+        &["no/such/scenario.toml", "cannot read"],
+    );
+}
+
+#[test]
+fn a_dbc_without_the_controllers_messages_is_refused_before_running() {
+    let dir = scratch("dbc");
+    std::fs::write(dir.join("bad.dbc"), "VERSION \"\"\nBU_: PLANT DUT\nBO_ 32 Other: 2 DUT\n SG_ servo_write : 0|16@1- (0.01,0) [-90|90] \"\" PLANT\n").expect("write dbc");
+    let (code, err, _) = run_text(
+        "dbc-run",
+        &format!(
+            "{STEP}\n[bus]\ndbc = \"{}\"\n",
+            dir.join("bad.dbc").display()
+        ),
+    );
+    assert_clean_error(code, &err, &["bad.dbc", "ServoFeedback"]);
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let out = hilbench(&["run", "--trials"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn a_passing_run_exits_0_and_writes_what_was_asked() {
+    let dir = scratch("outputs");
+    let scenario = dir.join("s.toml");
+    std::fs::write(
+        &scenario,
+        STEP.replace(
+            "[[dut.gains]]\nkp = 2.0\nki = 0.5\n",
+            "[[dut.gains]]\nkp = 2.0\nki = 0.2\n",
+        ),
+    )
+    .expect("write");
+    let json = dir.join("r.json");
+    let csv = dir.join("r.csv");
+    let md = dir.join("r.md");
+    let trace = dir.join("trace");
+    let out = hilbench(&[
+        "run",
+        "-q",
+        scenario.to_str().expect("utf-8"),
+        "--json",
+        json.to_str().expect("utf-8"),
+        "--csv",
+        csv.to_str().expect("utf-8"),
+        "--markdown",
+        md.to_str().expect("utf-8"),
+        "--trace",
+        trace.to_str().expect("utf-8"),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("PASS"), "{stdout}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("json written"))
+            .expect("valid json");
+    assert_eq!(r["passed"], true);
+    assert_eq!(r["cases"][0]["label"], "Kp=2 Ki=0.2");
+    assert!(std::fs::read_to_string(&csv)
+        .expect("csv")
+        .starts_with("scenario,case,params,metric,mean,sd,n,missing\n"));
+    assert!(std::fs::read_to_string(&md)
+        .expect("md")
+        .contains("| Rise time | (s) |"));
+    let files: Vec<_> = std::fs::read_dir(&trace).expect("trace dir").collect();
+    assert_eq!(files.len(), 1);
+    let text =
+        std::fs::read_to_string(files[0].as_ref().expect("entry").path()).expect("trace csv");
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("t_s,reference,shaft_angle_deg,shaft_speed_dps,pot_angle_deg,measured_angle_deg,servo_write,drive"));
+    // 3 s at 5 ms: samples at 0, 5, …, 3000 ms.
+    assert_eq!(lines.count(), 601);
+}
+
+#[test]
+fn the_unstable_scenario_exits_3_naming_the_oscillation() {
+    let out = hilbench(&[
+        "run",
+        "-q",
+        "scenarios/servo/unstable_kp6.toml",
+        "--trials",
+        "1",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(3), "{stdout}");
+    assert!(
+        stdout.contains("FAIL") && stdout.contains("oscillat"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn validate_checks_every_shipped_scenario() {
+    let out = hilbench(&["validate", "scenarios"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.lines().filter(|l| l.starts_with("ok")).count() >= 5,
+        "{stdout}"
+    );
+}

@@ -1,0 +1,182 @@
+//! The controller sees the plant only through frames: bus accounting, a scenario's own DBC, and
+//! frames the harness must count rather than trust.
+
+use crate::util::{load_text, repo, run};
+use hilbench_core::dbc::Dbc;
+use hilbench_core::reference::Reference;
+use hilbench_core::{CanFrame, Controller, ControllerError, DutInfo, Plant, SimTime, TimedFrame};
+use hilbench_engine::binding::bind;
+use hilbench_engine::trial::{run_trial, TrialConfig};
+use hilbench_plants::servo::{probe, Servo, ServoParams};
+
+const STEP: &str = "name = \"s\"\nplant = \"servo\"\nduration_s = 3.0\n[reference]\nkind = \"step\"\nt_s = 1.0\nfrom = 0.0\nto = 90.0\n";
+
+/// 200 Hz feedback and setpoint from the rig, 200 Hz commands from the controller: 3 × 200 × 3 s
+/// frames, and a bus load equal to their wire time over the run.
+#[test]
+fn frame_count_and_load_match_the_schedule() {
+    let out = run(&load_text(STEP), false);
+    let t = &out.result.cases[0].trials[0];
+    // Publications at 0, 5, …, 2995 ms complete within the run (those queued at exactly 3 s are
+    // still on the wire when it ends): 600 each; wake-ups at 1, 6, …, 2996 ms: 600.
+    assert_eq!(t.bus.frames, 600 * 3);
+    assert_eq!(t.dut_wakeups, 600);
+    assert_eq!(
+        (
+            t.bus.unknown_frames,
+            t.bus.bad_frames,
+            t.bus.queue_overflows
+        ),
+        (0, 0, 0)
+    );
+    // Every frame has a 2-byte payload: 44 + 16 = 60 bits before stuffing, up to 73 after,
+    // plus 3 bits of interframe space, at 2 µs a bit.
+    let (lo, hi) = (1800.0 * 63.0 * 2e-6 / 3.0, 1800.0 * 76.0 * 2e-6 / 3.0);
+    assert!(
+        (lo..=hi).contains(&t.bus.load),
+        "load {} not in {lo}..{hi}",
+        t.bus.load
+    );
+}
+
+/// The DBC is a scenario input: the same messages laid out Motorola-first on extended ids give
+/// the same control, because every value still crosses the bus exactly.
+#[test]
+fn a_scenarios_own_dbc_drives_the_same_loop() {
+    let alt = repo().join("tests/data/servo_motorola_extended.dbc");
+    let default = run(&load_text(STEP), true);
+    let own = run(
+        &load_text(&format!("{STEP}[bus]\ndbc = \"{}\"\n", alt.display())),
+        true,
+    );
+    let t = &own.result.cases[0].trials[0];
+    assert_eq!((t.bus.unknown_frames, t.bus.bad_frames), (0, 0));
+    let shaft = |o: &hilbench_engine::RunOutput| o.traces[0].2.probes[probe::SHAFT_ANGLE].clone();
+    let (a, b) = (shaft(&default), shaft(&own));
+    // Longer frames shift arrival by microseconds; the motion agrees to a small fraction of a
+    // degree, never exactly (ids and stuffing differ).
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 0.5, "worst difference {worst}°");
+}
+
+/// A controller that sends junk: unknown ids and wrong lengths are counted, never applied, and
+/// the plant holds its null (the servo does not move).
+struct Junk;
+
+impl Controller for Junk {
+    fn info(&self) -> DutInfo {
+        DutInfo {
+            name: "junk".into(),
+            transport: "in-process".into(),
+            version: None,
+        }
+    }
+    fn step(
+        &mut self,
+        _now: SimTime,
+        _rx: &[TimedFrame],
+        tx: &mut Vec<CanFrame>,
+    ) -> Result<(), ControllerError> {
+        tx.push(
+            CanFrame::standard(0x7FF, &[1, 2, 3])
+                .ok_or_else(|| ControllerError::Protocol("id".into()))?,
+        );
+        // ServoCommand's id with 1 byte instead of 2.
+        tx.push(
+            CanFrame::standard(0x20, &[0x7F])
+                .ok_or_else(|| ControllerError::Protocol("id".into()))?,
+        );
+        Ok(())
+    }
+}
+
+#[test]
+fn junk_frames_are_counted_and_never_move_the_plant() {
+    let dbc = Dbc::parse(include_str!("../scenarios/servo/servo.dbc")).expect("dbc");
+    let mut plant = Servo::new(&ServoParams::default(), 1).expect("plant");
+    let bindings = bind(&dbc, plant.inputs(), plant.outputs()).expect("binds");
+    let cfg = TrialConfig {
+        duration: SimTime::from_secs(1),
+        bitrate: 500_000,
+        loop_period: SimTime::from_millis(5),
+        loop_phase: SimTime::from_millis(1),
+        jitter: None,
+        trace_period: SimTime::from_millis(5),
+        seed: 1,
+    };
+    let out = run_trial(
+        &mut plant,
+        &mut Junk,
+        &dbc,
+        &bindings,
+        &Reference::Constant { value: 45.0 },
+        &cfg,
+    )
+    .expect("runs");
+    assert_eq!(out.bus.unknown_frames, 200);
+    assert_eq!(out.bus.bad_frames, 200);
+    assert!(out.trace.probes[probe::SHAFT_ANGLE]
+        .iter()
+        .all(|&a| a == 0.0));
+}
+
+/// A controller that fails ends the trial with its reason; nothing panics.
+struct Crashes;
+
+impl Controller for Crashes {
+    fn info(&self) -> DutInfo {
+        DutInfo {
+            name: "crashes".into(),
+            transport: "in-process".into(),
+            version: None,
+        }
+    }
+    fn step(
+        &mut self,
+        now: SimTime,
+        _rx: &[TimedFrame],
+        _tx: &mut Vec<CanFrame>,
+    ) -> Result<(), ControllerError> {
+        if now > SimTime::from_millis(100) {
+            Err(ControllerError::Crashed("segfault in step()".into()))
+        } else {
+            Ok(())
+        }
+    }
+}
+
+#[test]
+fn a_failing_controller_ends_the_trial_with_its_reason() {
+    let dbc = Dbc::parse(include_str!("../scenarios/servo/servo.dbc")).expect("dbc");
+    let mut plant = Servo::new(&ServoParams::default(), 1).expect("plant");
+    let bindings = bind(&dbc, plant.inputs(), plant.outputs()).expect("binds");
+    let cfg = TrialConfig {
+        duration: SimTime::from_secs(1),
+        bitrate: 500_000,
+        loop_period: SimTime::from_millis(5),
+        loop_phase: SimTime::from_millis(1),
+        jitter: None,
+        trace_period: SimTime::from_millis(5),
+        seed: 1,
+    };
+    let out = run_trial(
+        &mut plant,
+        &mut Crashes,
+        &dbc,
+        &bindings,
+        &Reference::Constant { value: 0.0 },
+        &cfg,
+    )
+    .expect("runs");
+    match out.end {
+        hilbench_core::result::EndReason::ControllerFailed { message } => {
+            assert!(message.contains("segfault"))
+        }
+        other => panic!("ended {other:?}"),
+    }
+    assert!(out.trace.t_s.last().copied().unwrap_or(1.0) < 0.2);
+}

@@ -1,0 +1,113 @@
+//! The servo of 003 against the thesis's findings, in kind: what must hold whatever the exact
+//! numbers (see the plant's docs for where and why the model and the thesis differ).
+
+use crate::util::{case, load, mean, per_trial, run};
+use hilbench_core::result::Stability;
+
+/// Table 8's step test: the datasheet-limited slew, a small steady-state error, stability for
+/// every gain pair, the I = 0.2 block within the thesis's 5 % and 1 s goals, and overshoot that
+/// grows with the integral gain (003 Table 6: k_i increases overshoot).
+#[test]
+fn step_has_the_character_of_table_8() {
+    let out = run(&load("servo/step.toml", Some(4)), false);
+    let r = &out.result;
+    assert_eq!(r.cases.len(), 12);
+    for c in &r.cases {
+        for t in &c.trials {
+            assert_eq!(
+                t.stability,
+                Stability::Stable,
+                "{} trial {}",
+                c.label,
+                t.trial
+            );
+        }
+        // 72° (10→90 %) at no more than the 5 V no-load speed of 364 °/s takes ≥ 0.198 s.
+        for rise in per_trial(c, "rise_time_s") {
+            let rise = rise.expect("reaches 90 %");
+            assert!((0.195..0.26).contains(&rise), "{}: rise {rise}", c.label);
+        }
+        assert!(mean(c, "steady_state_error_deg") < 1.0, "{}", c.label);
+        assert!(mean(c, "overshoot_pct") < 15.0, "{}", c.label);
+    }
+    for kp in ["2", "1.5", "1.2", "1"] {
+        let os = |ki: &str| mean(case(r, &format!("Kp={kp} Ki={ki}")), "overshoot_pct");
+        assert!(
+            os("0.2") < os("0.5") && os("0.5") < os("0.8"),
+            "Kp={kp}: {} {} {}",
+            os("0.2"),
+            os("0.5"),
+            os("0.8")
+        );
+        let c = case(r, &format!("Kp={kp} Ki=0.2"));
+        assert!(
+            c.passed,
+            "Kp={kp} Ki=0.2 meets 003's goals: {:?}",
+            c.trials[0].checks
+        );
+        assert!(mean(c, "settling_time_s") < 1.0);
+    }
+}
+
+/// 003 Figure 39: P = 6, I = 0 is unstable; the harness says so and fails the run.
+#[test]
+fn kp6_is_graded_unstable() {
+    let out = run(&load("servo/unstable_kp6.toml", Some(2)), false);
+    let c = &out.result.cases[0];
+    assert!(!out.result.passed);
+    for t in &c.trials {
+        match t.stability {
+            Stability::SustainedOscillation {
+                amplitude_deg,
+                frequency_hz,
+            } => {
+                assert!(
+                    amplitude_deg > 2.0 && (1.0..50.0).contains(&frequency_hz),
+                    "{:?}",
+                    t.stability
+                )
+            }
+            Stability::Diverging { .. } => {}
+            ref other => panic!("trial {} graded {other:?}", t.trial),
+        }
+        assert!(t
+            .checks
+            .iter()
+            .any(|ch| ch.metric == "stability" && !ch.passed));
+    }
+}
+
+/// Tables 10 and 11: tracking errors of a few degrees at most, falling as the gains rise.
+#[test]
+fn tracking_improves_with_the_gains_as_in_tables_10_and_11() {
+    for file in ["servo/triangle.toml", "servo/muscle.toml"] {
+        let out = run(&load(file, Some(2)), false);
+        let r = &out.result;
+        assert!(r.passed, "{file}");
+        let e: Vec<f64> = ["Kp=1.2 Ki=0.2", "Kp=1.5 Ki=0.5", "Kp=2 Ki=0.8"]
+            .iter()
+            .map(|l| mean(case(r, l), "mean_abs_error_deg"))
+            .collect();
+        assert!(e[0] > e[1] && e[1] > e[2], "{file}: {e:?}");
+        assert!(e[2] < 1.5, "{file}: {e:?}");
+    }
+}
+
+/// The sweep finds a -3 dB bandwidth: 0 dB and little phase at low frequency, falling off
+/// within the sweep.
+#[test]
+fn sweep_measures_a_closed_loop_bandwidth() {
+    let out = run(&load("servo/sweep.toml", None), false);
+    let c = &out.result.cases[0];
+    let bw = c.case_metrics[0].value.expect("bandwidth found");
+    assert!((2.0..20.0).contains(&bw), "bandwidth {bw}");
+    let low = &c.trials[0];
+    let gain_db = hilbench_core::result::metric(&low.metrics, "gain_db").expect("fit");
+    let phase = hilbench_core::result::metric(&low.metrics, "phase_deg").expect("fit");
+    assert!(
+        gain_db.abs() < 0.5 && phase.abs() < 15.0,
+        "{gain_db} dB {phase}°"
+    );
+    let last = c.trials.last().expect("points");
+    assert!(hilbench_core::result::metric(&last.metrics, "gain_db").expect("fit") < -3.0);
+}
