@@ -165,6 +165,9 @@ pub fn rows(run: &RunResult, cases: &[CaseResult]) -> Rows {
             format!("({unit})"),
             cases.iter().map(|c| cell(&m, c)).collect(),
         ));
+        if let Some(row) = comparison_row(run, cases, &m) {
+            out.push(row);
+        }
     }
     if is_sweep(run) {
         out.push((
@@ -202,4 +205,29 @@ fn gain_label(p: &str) -> String {
         "ki" => "I gain".into(),
         other => other.into(),
     }
+}
+
+/// The published figures for `metric` under the run's own, when the scenario names a
+/// comparison and it has a figure for at least one of `cases`.
+fn comparison_row(
+    run: &RunResult,
+    cases: &[CaseResult],
+    metric: &str,
+) -> Option<(String, String, Vec<String>)> {
+    let cmp = run.comparison.as_ref()?;
+    let p = places(metric);
+    let cells: Vec<String> = cases
+        .iter()
+        .map(|c| match cmp.find(&c.params, metric) {
+            Some(r) => match r.sd {
+                Some(sd) => format!("{:.p$}±{sd:.p$}", r.mean),
+                None => format!("{:.p$}", r.mean),
+            },
+            None => "—".into(),
+        })
+        .collect();
+    cells
+        .iter()
+        .any(|c| c != "—")
+        .then(|| (format!("  {}", cmp.label), String::new(), cells))
 }

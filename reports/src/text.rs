@@ -32,9 +32,24 @@ pub fn heading(run: &RunResult) -> String {
         }
         hilbench_core::scenario::GradedSignal::Truth => "ground truth",
     };
+    let band = if crate::table::metric_rows(run)
+        .iter()
+        .any(|m| m == "settling_time_s")
+    {
+        format!(", settling band {}% of the step", run.band_pct)
+    } else {
+        String::new()
+    };
     format!(
-        "{} ({}): plant {}, DUT {} [{}]\n{} trial(s) per case, seed {}, graded on {}, settling band {}% of the step",
-        run.scenario, run.file, run.plant, run.dut.name, run.dut.transport, run.trials, run.seed, signal, run.band_pct
+        "{} ({}): plant {}, DUT {} [{}]\n{} trial(s) per case, seed {}, graded on {}{band}",
+        run.scenario,
+        run.file,
+        run.plant,
+        run.dut.name,
+        run.dut.transport,
+        run.trials,
+        run.seed,
+        signal
     )
 }
 
@@ -99,7 +114,8 @@ pub fn sweep_table(run: &RunResult) -> String {
     grid(&rows)
 }
 
-/// `PASS …` or `FAIL …` with every failed check named with its value and threshold.
+/// `PASS …` or `FAIL …`, naming each failed check once per case with how many trials failed
+/// it and the worst value.
 pub fn verdict(run: &RunResult) -> String {
     let mut s = String::new();
     let failed: Vec<_> = run.cases.iter().filter(|c| !c.passed).collect();
@@ -118,41 +134,56 @@ pub fn verdict(run: &RunResult) -> String {
         run.cases.len()
     );
     for c in failed {
-        let bad: Vec<_> = c.trials.iter().filter(|t| !t.passed).collect();
-        let _ = writeln!(
-            s,
-            "  {}: {}/{} trial(s) failed",
-            c.label,
-            bad.len(),
-            c.trials.len()
-        );
-        // Summarise each failing check once per case, with the worst value.
-        let mut seen: Vec<String> = Vec::new();
-        for t in &bad {
+        let bad = c.trials.iter().filter(|t| !t.passed).count();
+        let _ = writeln!(s, "  {}: {bad}/{} trial(s) failed", c.label, c.trials.len());
+        let mut lines: Vec<String> = Vec::new();
+        let mut ended: Vec<&str> = Vec::new();
+        for t in &c.trials {
             if let hilbench_core::result::EndReason::ControllerFailed { message } = &t.end {
-                let line = format!("controller failed: {message}");
-                if !seen.contains(&line) {
-                    seen.push(line);
+                if !ended.contains(&message.as_str()) {
+                    ended.push(message);
+                    lines.push(format!("controller failed: {message}"));
                 }
             }
-            for ch in t.checks.iter().filter(|ch| !ch.passed) {
-                let line = describe(ch, &t.stability);
-                if !seen.iter().any(|x| x.starts_with(&ch.metric)) {
-                    seen.push(line);
-                }
+        }
+        // Checks in the order the trials report them; each summarised over the trials.
+        let names: Vec<&str> = c
+            .trials
+            .first()
+            .map(|t| t.checks.iter().map(|ch| ch.metric.as_str()).collect())
+            .unwrap_or_default();
+        for name in names {
+            let failing: Vec<(&Check, &Stability)> = c
+                .trials
+                .iter()
+                .filter_map(|t| {
+                    t.checks
+                        .iter()
+                        .find(|ch| ch.metric == name && !ch.passed)
+                        .map(|ch| (ch, &t.stability))
+                })
+                .collect();
+            if let Some(&(first, stability)) = failing.first() {
+                let n = format!("{}/{}", failing.len(), c.trials.len());
+                lines.push(describe(first, stability, &failing, &n));
             }
         }
         for ch in c.case_checks.iter().filter(|ch| !ch.passed) {
-            seen.push(describe(ch, &Stability::Stable));
+            lines.push(describe(
+                ch,
+                &Stability::Stable,
+                &[(ch, &Stability::Stable)],
+                "case",
+            ));
         }
-        for line in seen {
+        for line in lines {
             let _ = writeln!(s, "    {line}");
         }
     }
     s
 }
 
-fn describe(ch: &Check, stability: &Stability) -> String {
+fn describe(ch: &Check, stability: &Stability, all: &[(&Check, &Stability)], n: &str) -> String {
     if ch.metric == "stability" {
         let what = match stability {
             Stability::SustainedOscillation {
@@ -166,13 +197,24 @@ fn describe(ch: &Check, stability: &Stability) -> String {
             }
             _ => "unstable".into(),
         };
-        return format!("stability: {what} (the scenario requires a stable loop)");
+        return format!("stability ({n} trials): {what}; the scenario requires a stable loop");
     }
-    match ch.value {
-        Some(v) => format!("{} = {v:.4} violates {} {}", ch.metric, ch.op, ch.limit),
-        None => format!(
-            "{}: not reached in the trial (required {} {})",
-            ch.metric, ch.op, ch.limit
-        ),
+    let values: Vec<f64> = all.iter().filter_map(|(c, _)| c.value).collect();
+    let missing = all.len() - values.len();
+    let worst = if ch.op == ">=" {
+        values.iter().copied().fold(f64::INFINITY, f64::min)
+    } else {
+        values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+    };
+    let mut line = format!(
+        "{} {} {} violated in {n} trials",
+        ch.metric, ch.op, ch.limit
+    );
+    if !values.is_empty() {
+        line.push_str(&format!(" (worst {worst:.4})"));
     }
+    if missing > 0 {
+        line.push_str(&format!("; not reached in {missing}"));
+    }
+    line
 }

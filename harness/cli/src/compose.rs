@@ -79,13 +79,26 @@ pub struct Composed {
     dut: Params,
 }
 
-/// The embedded default scenario.
+/// Files the default scenario names, embedded so `hilbench run` works from any directory.
+const DEFAULT_FILES: &[(&str, &str)] = &[(
+    "data/003_table8.csv",
+    include_str!("../../../scenarios/servo/data/003_table8.csv"),
+)];
+
+/// The embedded default scenario; it reads nothing from the filesystem.
 pub fn default_scenario() -> Result<Scenario, ScenarioError> {
-    Scenario::from_toml(
-        DEFAULT_SCENARIO,
-        DEFAULT_SCENARIO_PATH,
-        Path::new("scenarios/servo"),
-    )
+    let files = |rel: &str| {
+        let path = Path::new("scenarios/servo").join(rel);
+        let text = DEFAULT_FILES
+            .iter()
+            .find(|(name, _)| *name == rel)
+            .map(|(_, text)| (*text).to_string())
+            .ok_or_else(|| {
+                std::io::Error::new(std::io::ErrorKind::NotFound, "not embedded in the binary")
+            });
+        (path, text)
+    };
+    Scenario::from_toml_with(DEFAULT_SCENARIO, DEFAULT_SCENARIO_PATH, &files)
 }
 
 /// Checks everything a run needs: plant, parameters, gains, DBC.

@@ -226,3 +226,25 @@ fn validate_checks_every_shipped_scenario() {
         "{stdout}"
     );
 }
+
+#[test]
+fn the_default_run_needs_nothing_from_the_working_directory() {
+    let dir = scratch("elsewhere");
+    let out = Command::new(env!("CARGO_BIN_EXE_hilbench"))
+        .args(["run", "-q", "--trials", "1"])
+        .current_dir(&dir)
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    // Exit 3: the thesis's overshoot goal fails for I >= 0.5 on the datasheet-speed model.
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("003 Table 8") && stdout.contains("Kp=1.2 Ki=0.8"),
+        "{stdout}"
+    );
+}

@@ -191,6 +191,125 @@ pub struct RunResult {
     pub thresholds: Thresholds,
     /// Cases.
     pub cases: Vec<CaseResult>,
+    /// Published figures the scenario compares against.
+    pub comparison: Option<Comparison>,
     /// Every case passed.
     pub passed: bool,
+}
+
+/// Published figures to print beside a run's (e.g. the thesis table the scenario reproduces).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Comparison {
+    /// Row label in reports, e.g. `003 Table 8`.
+    pub label: String,
+    /// The figures.
+    pub rows: Vec<ComparisonRow>,
+}
+
+/// One published figure: a metric of the case with these parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ComparisonRow {
+    /// Parameters identifying the case (e.g. `kp`, `ki`).
+    pub params: Vec<Metric>,
+    /// Metric name, as the run names it.
+    pub metric: String,
+    /// Published mean (or single value).
+    pub mean: f64,
+    /// Published SD, when given.
+    pub sd: Option<f64>,
+}
+
+impl Comparison {
+    /// Parses CSV `p1,p2,…,metric,mean,sd` (`#` comments; the columns before `metric` are
+    /// parameters; `sd` may be empty). Errors name the line.
+    pub fn parse_csv(label: &str, text: &str) -> Result<Comparison, String> {
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+        let (_, header) = lines.next().ok_or("no header line")?;
+        let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+        let m = cols
+            .iter()
+            .position(|c| *c == "metric")
+            .ok_or("the header has no `metric` column")?;
+        if cols.get(m + 1) != Some(&"mean") || cols.len() > m + 3 {
+            return Err("the header must end `metric,mean` or `metric,mean,sd`".into());
+        }
+        let mut rows = Vec::new();
+        for (n, line) in lines {
+            let f: Vec<&str> = line.split(',').map(str::trim).collect();
+            let num = |i: usize| -> Result<f64, String> {
+                f.get(i)
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| format!("line {}: column {} is not a number", n + 1, i + 1))
+            };
+            let params = (0..m)
+                .map(|i| num(i).map(|v| Metric::new(cols[i], Some(v))))
+                .collect::<Result<_, _>>()?;
+            let sd = match f.get(m + 2) {
+                None | Some(&"") => None,
+                Some(_) => Some(num(m + 2)?),
+            };
+            rows.push(ComparisonRow {
+                params,
+                metric: f.get(m).copied().unwrap_or_default().to_string(),
+                mean: num(m + 1)?,
+                sd,
+            });
+        }
+        Ok(Comparison {
+            label: label.into(),
+            rows,
+        })
+    }
+
+    /// The published figure for `metric` of the case with parameters `params`, if any.
+    pub fn find(&self, params: &[Metric], metric: &str) -> Option<&ComparisonRow> {
+        self.rows.iter().find(|r| {
+            r.metric == metric
+                && r.params.len() == params.len()
+                && r.params.iter().all(|p| {
+                    params.iter().any(|q| {
+                    q.name == p.name
+                        && matches!((q.value, p.value), (Some(a), Some(b)) if (a - b).abs() < 1e-9)
+                })
+                })
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CSV: &str = "# a comment\nkp,ki,metric,mean,sd\n2,0.5,overshoot_pct,3.722,0.771\n1.2,0.2,mean_abs_error_deg,0.8424,\n";
+
+    #[test]
+    fn comparison_csv_parses_params_metric_mean_and_optional_sd() {
+        let c = Comparison::parse_csv("003 Table 8", CSV).expect("parses");
+        assert_eq!(c.rows.len(), 2);
+        let p = [Metric::new("kp", Some(2.0)), Metric::new("ki", Some(0.5))];
+        let r = c.find(&p, "overshoot_pct").expect("found");
+        assert_eq!((r.mean, r.sd), (3.722, Some(0.771)));
+        let q = [Metric::new("ki", Some(0.2)), Metric::new("kp", Some(1.2))];
+        assert_eq!(c.find(&q, "mean_abs_error_deg").map(|r| r.sd), Some(None));
+        // Another gain set, or another metric, has no figure.
+        assert!(c
+            .find(
+                &[Metric::new("kp", Some(2.0)), Metric::new("ki", Some(0.8))],
+                "overshoot_pct"
+            )
+            .is_none());
+        assert!(c.find(&p, "rise_time_s").is_none());
+    }
+
+    #[test]
+    fn comparison_csv_errors_name_the_line() {
+        let e = Comparison::parse_csv("x", "kp,metric,mean\n2,a,zz\n").expect_err("bad mean");
+        assert!(e.contains("line 2"), "{e}");
+        let e = Comparison::parse_csv("x", "kp,mean\n").expect_err("no metric column");
+        assert!(e.contains("metric"), "{e}");
+    }
 }

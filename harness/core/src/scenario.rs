@@ -102,6 +102,18 @@ pub struct RawScenario {
     pub grading: RawGrading,
     /// Period of the recorded time series, s (default: the loop period).
     pub trace_period_s: Option<f64>,
+    /// Published figures to print beside the run's.
+    pub compare: Option<RawCompare>,
+}
+
+/// `[compare]` as written.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawCompare {
+    /// CSV `params…,metric,mean,sd`, relative to the scenario file.
+    pub file: String,
+    /// Row label in reports, e.g. `003 Table 8`.
+    pub label: String,
 }
 
 fn one() -> i64 {
@@ -390,6 +402,8 @@ pub struct Scenario {
     pub grading: Grading,
     /// Trace period.
     pub trace_period: SimTime,
+    /// Published figures to print beside the run's.
+    pub compare: Option<crate::result::Comparison>,
     /// The file's text, kept for recordings and reproducers.
     pub source_text: String,
 }
@@ -408,13 +422,29 @@ impl Scenario {
 
     /// Validates scenario text; `file` names it in errors and `dir` resolves relative paths.
     pub fn from_toml(text: &str, file: &str, dir: &Path) -> Result<Scenario, ScenarioError> {
+        let read = |rel: &str| {
+            let path = dir.join(rel);
+            let text = std::fs::read_to_string(&path);
+            (path, text)
+        };
+        Scenario::from_toml_with(text, file, &read)
+    }
+
+    /// Validates scenario text, reading the files it names (DBC, trace, comparison) through
+    /// `files`, which maps a path as written to the path it stands for and its contents. An
+    /// embedded scenario serves its files from the binary this way.
+    pub fn from_toml_with(
+        text: &str,
+        file: &str,
+        files: &Files<'_>,
+    ) -> Result<Scenario, ScenarioError> {
         let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             file: file.into(),
             message: e.to_string().trim_end().to_string(),
         })?;
-        let v = Validator { file };
+        let v = Validator { file, files };
         let trials = v.int_in("trials", raw.trials, 1..=100_000)? as u32;
-        let reference = v.reference(raw.reference, dir)?;
+        let reference = v.reference(raw.reference)?;
         let duration_s = match (&reference, raw.duration_s) {
             (ReferencePlan::Sweep { .. }, d) => d.unwrap_or(1.0),
             (_, Some(d)) => d,
@@ -430,12 +460,7 @@ impl Scenario {
         let dbc = match raw.bus.dbc {
             None => DbcSource::Default,
             Some(p) => {
-                let path = dir.join(&p);
-                let text =
-                    std::fs::read_to_string(&path).map_err(|source| ScenarioError::Read {
-                        file: format!("{} (bus.dbc in {file})", path.display()),
-                        source,
-                    })?;
+                let (path, text) = v.read(&p, "bus.dbc")?;
                 DbcSource::File { path, text }
             }
         };
@@ -503,6 +528,21 @@ impl Scenario {
                 "\"reference\" (the plant's in-process reference controller)",
             ));
         }
+        let compare = match raw.compare {
+            None => None,
+            Some(c) => {
+                let (path, text) = v.read(&c.file, "compare.file")?;
+                let shown = format!("{} (compare.file in {file})", path.display());
+                let cmp =
+                    crate::result::Comparison::parse_csv(&c.label, &text).map_err(|message| {
+                        ScenarioError::Parse {
+                            file: shown,
+                            message,
+                        }
+                    })?;
+                Some(cmp)
+            }
+        };
         Ok(Scenario {
             name: raw.name,
             description: raw.description,
@@ -523,6 +563,7 @@ impl Scenario {
             plant_params: raw.plant_params,
             grading,
             trace_period,
+            compare,
             source_text: text.into(),
         })
     }
@@ -533,8 +574,12 @@ impl Scenario {
     }
 }
 
+/// Maps a path as a scenario writes it to the path it stands for and that file's contents.
+pub type Files<'a> = dyn Fn(&str) -> (PathBuf, std::io::Result<String>) + 'a;
+
 struct Validator<'a> {
     file: &'a str,
+    files: &'a Files<'a>,
 }
 
 impl Validator<'_> {
@@ -584,7 +629,17 @@ impl Validator<'_> {
             .ok_or_else(|| self.invalid(field, x, &format!("{}..={} s", r.start(), r.end())))
     }
 
-    fn reference(&self, raw: RawReference, dir: &Path) -> Result<ReferencePlan, ScenarioError> {
+    /// Reads the file `rel` that field `field` names.
+    fn read(&self, rel: &str, field: &str) -> Result<(PathBuf, String), ScenarioError> {
+        let (path, text) = (self.files)(rel);
+        let text = text.map_err(|source| ScenarioError::Read {
+            file: format!("{} ({field} in {})", path.display(), self.file),
+            source,
+        })?;
+        Ok((path, text))
+    }
+
+    fn reference(&self, raw: RawReference) -> Result<ReferencePlan, ScenarioError> {
         let single = |r: Reference| -> Result<ReferencePlan, ScenarioError> {
             r.check().map_err(|(f, allowed)| {
                 self.invalid(&format!("reference.{f}"), "given", &allowed)
@@ -621,12 +676,7 @@ impl Validator<'_> {
                 t0_s,
             }),
             RawReference::Trace { file } => {
-                let path = dir.join(&file);
-                let text =
-                    std::fs::read_to_string(&path).map_err(|source| ScenarioError::Read {
-                        file: format!("{} (reference.file in {})", path.display(), self.file),
-                        source,
-                    })?;
+                let (path, text) = self.read(&file, "reference.file")?;
                 let r = parse_trace_csv(&text).map_err(|message| ScenarioError::Parse {
                     file: format!("{} (reference.file in {})", path.display(), self.file),
                     message,

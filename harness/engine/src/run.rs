@@ -278,6 +278,7 @@ pub fn run_scenario(
         band_pct: sc.grading.band_frac * 100.0,
         thresholds: sc.grading.pass.clone(),
         cases: out_cases,
+        comparison: sc.compare.clone(),
         passed,
     };
     Ok(RunOutput {

@@ -1,0 +1,139 @@
+//! The rendered tables, guarded by insta snapshots (`cargo insta review` after an intended
+//! change), on a hand-built result so the snapshot does not move with the physics.
+
+use hilbench_core::result::*;
+use hilbench_core::scenario::{GradedSignal, Thresholds};
+use hilbench_core::DutInfo;
+
+fn trial(k: u32, overshoot: f64, rise: Option<f64>, stable: bool) -> TrialResult {
+    let metrics = vec![
+        Metric::new("rise_time_s", rise),
+        Metric::new("overshoot_deg", Some(overshoot * 0.9)),
+        Metric::new("overshoot_pct", Some(overshoot)),
+    ];
+    let checks = vec![
+        Check {
+            metric: "overshoot_pct".into(),
+            value: Some(overshoot),
+            op: "<=".into(),
+            limit: 5.0,
+            passed: overshoot <= 5.0,
+        },
+        Check {
+            metric: "stability".into(),
+            value: None,
+            op: "is".into(),
+            limit: 0.0,
+            passed: stable,
+        },
+    ];
+    let stability = if stable {
+        Stability::Stable
+    } else {
+        Stability::SustainedOscillation {
+            amplitude_deg: 5.8,
+            frequency_hz: 12.4,
+        }
+    };
+    let passed = overshoot <= 5.0 && stable;
+    TrialResult {
+        trial: k,
+        seed: k.into(),
+        metrics,
+        stability,
+        checks,
+        passed,
+        end: EndReason::Finished,
+        bus: BusSummary::default(),
+        dut_wakeups: 3000,
+    }
+}
+
+fn case(kp: f64, trials: Vec<TrialResult>, summary: [(f64, f64); 3]) -> CaseResult {
+    let names = ["rise_time_s", "overshoot_deg", "overshoot_pct"];
+    let passed = trials.iter().all(|t| t.passed);
+    CaseResult {
+        label: format!("Kp={kp} Ki=0.5"),
+        params: vec![Metric::new("kp", Some(kp)), Metric::new("ki", Some(0.5))],
+        summary: names
+            .iter()
+            .zip(summary)
+            .map(|(n, (m, sd))| MetricSummary {
+                name: (*n).into(),
+                mean: Some(m),
+                sd: Some(sd),
+                n: trials.len() as u32,
+                missing: 0,
+            })
+            .collect(),
+        trials,
+        case_metrics: vec![],
+        case_checks: vec![],
+        passed,
+    }
+}
+
+fn run() -> RunResult {
+    RunResult {
+        hilbench_version: "0.1.0".into(),
+        scenario: "servo-step".into(),
+        file: "scenarios/servo/step.toml".into(),
+        plant: "servo".into(),
+        dut: DutInfo {
+            name: "servo-pi (003 reference)".into(),
+            transport: "in-process".into(),
+            version: None,
+        },
+        seed: 2014,
+        trials: 2,
+        graded_signal: GradedSignal::Measured,
+        band_pct: 5.0,
+        thresholds: Thresholds {
+            max_overshoot_pct: Some(5.0),
+            ..Thresholds::default()
+        },
+        cases: vec![
+            case(
+                2.0,
+                vec![
+                    trial(0, 3.1, Some(0.2), true),
+                    trial(1, 3.5, Some(0.21), true),
+                ],
+                [(0.205, 0.005), (2.97, 0.18), (3.3, 0.2)],
+            ),
+            case(
+                6.0,
+                vec![
+                    trial(0, 6.4, Some(0.2), false),
+                    trial(1, 7.0, Some(0.2), false),
+                ],
+                [(0.2, 0.0), (6.03, 0.27), (6.7, 0.3)],
+            ),
+        ],
+        comparison: Some(Comparison {
+            label: "003 Table 8".into(),
+            rows: vec![ComparisonRow {
+                params: vec![Metric::new("kp", Some(2.0)), Metric::new("ki", Some(0.5))],
+                metric: "overshoot_pct".into(),
+                mean: 3.722,
+                sd: Some(0.771),
+            }],
+        }),
+        passed: false,
+    }
+}
+
+#[test]
+fn terminal_table_and_verdict() {
+    insta::assert_snapshot!(hilbench_reports::text::render(&run()));
+}
+
+#[test]
+fn markdown_table() {
+    insta::assert_snapshot!(hilbench_reports::markdown::render(&run()));
+}
+
+#[test]
+fn csv_summary() {
+    insta::assert_snapshot!(hilbench_reports::csv::summary(&run()));
+}
