@@ -63,6 +63,23 @@ fn a_scenarios_own_dbc_drives_the_same_loop() {
     assert!(worst < 0.5, "worst difference {worst}°");
 }
 
+/// The shipped servo, its DBC bound, and a 1 s trial at the default timing.
+fn one_second_servo() -> (Dbc, Servo, hilbench_engine::binding::Bindings, TrialConfig) {
+    let dbc = Dbc::parse(include_str!("../scenarios/servo/servo.dbc")).expect("dbc");
+    let plant = Servo::new(&ServoParams::default(), 1).expect("plant");
+    let bindings = bind(&dbc, plant.inputs(), plant.outputs()).expect("binds");
+    let cfg = TrialConfig {
+        duration: SimTime::from_secs(1),
+        bitrate: 500_000,
+        loop_period: SimTime::from_millis(5),
+        loop_phase: SimTime::from_millis(1),
+        jitter: None,
+        trace_period: SimTime::from_millis(5),
+        seed: 1,
+    };
+    (dbc, plant, bindings, cfg)
+}
+
 /// A controller that sends junk: unknown ids and wrong lengths are counted, never applied, and
 /// the plant holds its null (the servo does not move).
 struct Junk;
@@ -96,18 +113,7 @@ impl Controller for Junk {
 
 #[test]
 fn junk_frames_are_counted_and_never_move_the_plant() {
-    let dbc = Dbc::parse(include_str!("../scenarios/servo/servo.dbc")).expect("dbc");
-    let mut plant = Servo::new(&ServoParams::default(), 1).expect("plant");
-    let bindings = bind(&dbc, plant.inputs(), plant.outputs()).expect("binds");
-    let cfg = TrialConfig {
-        duration: SimTime::from_secs(1),
-        bitrate: 500_000,
-        loop_period: SimTime::from_millis(5),
-        loop_phase: SimTime::from_millis(1),
-        jitter: None,
-        trace_period: SimTime::from_millis(5),
-        seed: 1,
-    };
+    let (dbc, mut plant, bindings, cfg) = one_second_servo();
     let out = run_trial(
         &mut plant,
         &mut Junk,
@@ -151,18 +157,7 @@ impl Controller for Crashes {
 
 #[test]
 fn a_failing_controller_ends_the_trial_with_its_reason() {
-    let dbc = Dbc::parse(include_str!("../scenarios/servo/servo.dbc")).expect("dbc");
-    let mut plant = Servo::new(&ServoParams::default(), 1).expect("plant");
-    let bindings = bind(&dbc, plant.inputs(), plant.outputs()).expect("binds");
-    let cfg = TrialConfig {
-        duration: SimTime::from_secs(1),
-        bitrate: 500_000,
-        loop_period: SimTime::from_millis(5),
-        loop_phase: SimTime::from_millis(1),
-        jitter: None,
-        trace_period: SimTime::from_millis(5),
-        seed: 1,
-    };
+    let (dbc, mut plant, bindings, cfg) = one_second_servo();
     let out = run_trial(
         &mut plant,
         &mut Crashes,

@@ -248,3 +248,21 @@ fn the_default_run_needs_nothing_from_the_working_directory() {
         "{stdout}"
     );
 }
+
+/// Determinism across processes, not only within one: two invocations print the same JSON.
+#[test]
+fn two_processes_print_identical_results() {
+    let args = [
+        "run",
+        "-q",
+        "scenarios/servo/triangle.toml",
+        "--trials",
+        "2",
+        "--json",
+        "-",
+    ];
+    let (a, b) = (hilbench(&args), hilbench(&args));
+    assert_eq!(a.status.code(), Some(0));
+    assert!(!a.stdout.is_empty());
+    assert_eq!(a.stdout, b.stdout);
+}
