@@ -53,7 +53,14 @@ pub fn metric_rows(run: &RunResult) -> Vec<String> {
             t.metrics
                 .iter()
                 .map(|m| m.name.clone())
-                .filter(|n| !matches!(n.as_str(), "frequency_hz" | "gain"))
+                // A sweep's points differ in frequency: their mean over the trials means
+                // nothing, and the per-frequency table shows them.
+                .filter(|n| {
+                    !matches!(
+                        n.as_str(),
+                        "frequency_hz" | "gain" | "gain_db" | "phase_deg"
+                    )
+                })
                 .collect()
         })
         .unwrap_or_default()
