@@ -18,8 +18,10 @@ fn frame_count_and_load_match_the_schedule() {
     let out = run(&load_text(STEP), false);
     let t = &out.result.cases[0].trials[0];
     // Publications at 0, 5, …, 2995 ms complete within the run (those queued at exactly 3 s are
-    // still on the wire when it ends): 600 each; wake-ups at 1, 6, …, 2996 ms: 600.
-    assert_eq!(t.bus.frames, 600 * 3);
+    // still on the wire when it ends): 600 each; wake-ups at 1, 6, …, 2996 ms: 600 commands.
+    // Heartbeats at 10 Hz each way: the harness's at 0, 100, …, 2900 ms, the controller's at
+    // its first wake-up on or after each 100 ms: 30 each.
+    assert_eq!(t.bus.frames, 600 * 3 + 30 * 2);
     assert_eq!(t.dut_wakeups, 600);
     assert_eq!(
         (
@@ -31,7 +33,11 @@ fn frame_count_and_load_match_the_schedule() {
     );
     // Every frame has a 2-byte payload: 44 + 16 = 60 bits before stuffing, up to 73 after,
     // plus 3 bits of interframe space, at 2 µs a bit.
-    let (lo, hi) = (1800.0 * 63.0 * 2e-6 / 3.0, 1800.0 * 76.0 * 2e-6 / 3.0);
+    // 1-byte heartbeats: 52 bits before stuffing, up to 63 after.
+    let (lo, hi) = (
+        (1800.0 * 63.0 + 60.0 * 55.0) * 2e-6 / 3.0,
+        (1800.0 * 76.0 + 60.0 * 66.0) * 2e-6 / 3.0,
+    );
     assert!(
         (lo..=hi).contains(&t.bus.load),
         "load {} not in {lo}..{hi}",
@@ -76,8 +82,179 @@ fn one_second_servo() -> (Dbc, Servo, hilbench_engine::binding::Bindings, TrialC
         jitter: None,
         trace_period: SimTime::from_millis(5),
         seed: 1,
+        watchdog: None,
     };
     (dbc, plant, bindings, cfg)
+}
+
+/// Sends a valid command (null, then 30) every wake-up until `until`, a heartbeat only if
+/// `heartbeat`, and remembers the harness heartbeat counters it receives.
+struct Scripted {
+    until: SimTime,
+    heartbeat: bool,
+    command_value: f64,
+    counters: Vec<f64>,
+    dbc: Dbc,
+}
+
+impl Scripted {
+    fn new(dbc: &Dbc, until: SimTime, heartbeat: bool, command_value: f64) -> Self {
+        Scripted {
+            until,
+            heartbeat,
+            command_value,
+            counters: Vec::new(),
+            dbc: dbc.clone(),
+        }
+    }
+}
+
+impl Controller for Scripted {
+    fn info(&self) -> DutInfo {
+        DutInfo {
+            name: "scripted".into(),
+            transport: "in-process".into(),
+            version: None,
+        }
+    }
+    fn step(
+        &mut self,
+        now: SimTime,
+        rx: &[TimedFrame],
+        tx: &mut Vec<CanFrame>,
+    ) -> Result<(), ControllerError> {
+        let hb_in = self
+            .dbc
+            .message("HarnessHeartbeat")
+            .ok_or_else(|| ControllerError::Protocol("dbc".into()))?;
+        for f in rx {
+            let mut v = [0.0];
+            if hb_in.decode(&f.frame, &mut v).is_ok() {
+                self.counters.push(v[0]);
+            }
+        }
+        if now > self.until {
+            return Ok(());
+        }
+        let cmd = self
+            .dbc
+            .message("ServoCommand")
+            .ok_or_else(|| ControllerError::Protocol("dbc".into()))?;
+        match cmd.encode(&[self.command_value]) {
+            Ok(f) => tx.push(f),
+            // Out of the DBC range: send the raw maximum, as a firmware with a scaling bug would.
+            Err(_) => tx.push(
+                CanFrame::standard(0x20, &[0xFF, 0x7F])
+                    .ok_or_else(|| ControllerError::Protocol("id".into()))?,
+            ),
+        }
+        if self.heartbeat && now.as_nanos() % 100_000_000 < 5_000_000 {
+            let hb = self
+                .dbc
+                .message("DutHeartbeat")
+                .ok_or_else(|| ControllerError::Protocol("dbc".into()))?;
+            tx.push(
+                hb.encode(&[0.0])
+                    .map_err(|e| ControllerError::Protocol(e.to_string()))?,
+            );
+        }
+        Ok(())
+    }
+}
+
+/// A controller that falls silent: the watchdog stops the actuators one timeout after its last
+/// valid command and ends the trial with that reason.
+#[test]
+fn the_watchdog_stops_the_rig_when_the_controller_falls_silent() {
+    let (dbc, mut plant, bindings, mut cfg) = one_second_servo();
+    cfg.watchdog = Some(SimTime::from_millis(100));
+    let mut dut = Scripted::new(&dbc, SimTime::from_millis(400), true, 30.0);
+    let out = run_trial(
+        &mut plant,
+        &mut dut,
+        &dbc,
+        &bindings,
+        &Reference::Constant { value: 0.0 },
+        &cfg,
+    )
+    .expect("runs");
+    match out.end {
+        hilbench_core::result::EndReason::WatchdogExpired {
+            last_command_s,
+            timeout_s,
+        } => {
+            // Last wake-up with a command at 396 ms; its frame completes about 0.14 ms later.
+            assert!((0.396..0.397).contains(&last_command_s), "{last_command_s}");
+            assert_eq!(timeout_s, 0.1);
+        }
+        other => panic!("ended {other:?}"),
+    }
+    let last_t = out.trace.t_s.last().copied().unwrap_or(0.0);
+    assert!((0.495..0.5).contains(&last_t), "trace ends at {last_t}");
+    assert!(out.events.iter().any(|e| e.kind == "watchdog"));
+    // The drive is cut from the next physics step on, and later commands are ignored.
+    let next = SimTime::from_secs_f64(last_t).expect("time") + plant.step_period();
+    plant.command(next, 0, 60.0);
+    plant.step(next);
+    assert_eq!(plant.probe(probe::DRIVE), 0.0);
+}
+
+/// The same controller without its heartbeat: every command still arrives, the heartbeat lapses
+/// are counted; and the harness's own heartbeat counts up by one per frame.
+#[test]
+fn heartbeats_each_way() {
+    let (dbc, mut plant, bindings, cfg) = one_second_servo();
+    assert_eq!(bindings.heartbeat_timeout, Some(SimTime::from_millis(300)));
+    let mut quiet = Scripted::new(&dbc, SimTime::MAX, false, -7.2);
+    let out = run_trial(
+        &mut plant,
+        &mut quiet,
+        &dbc,
+        &bindings,
+        &Reference::Constant { value: 0.0 },
+        &cfg,
+    )
+    .expect("runs");
+    assert_eq!(out.end, hilbench_core::result::EndReason::Finished);
+    // Missing at 300 ms; re-armed only by a heartbeat, so one lapse.
+    assert_eq!(out.heartbeat_lapses, 1);
+    assert!(out.events.iter().any(|e| e.kind == "dut_heartbeat_lost"));
+    assert_eq!(quiet.counters, (0..10).map(f64::from).collect::<Vec<_>>());
+    let (_, mut plant, _, _) = one_second_servo();
+    let mut talking = Scripted::new(&dbc, SimTime::MAX, true, -7.2);
+    let out = run_trial(
+        &mut plant,
+        &mut talking,
+        &dbc,
+        &bindings,
+        &Reference::Constant { value: 0.0 },
+        &cfg,
+    )
+    .expect("runs");
+    assert_eq!(out.heartbeat_lapses, 0);
+}
+
+/// A command beyond its DBC range is counted and not applied; it does not feed the watchdog.
+#[test]
+fn out_of_range_commands_are_refused_and_counted() {
+    let (dbc, mut plant, bindings, mut cfg) = one_second_servo();
+    cfg.watchdog = Some(SimTime::from_millis(200));
+    let mut dut = Scripted::new(&dbc, SimTime::MAX, true, 500.0);
+    let out = run_trial(
+        &mut plant,
+        &mut dut,
+        &dbc,
+        &bindings,
+        &Reference::Constant { value: 0.0 },
+        &cfg,
+    )
+    .expect("runs");
+    assert!(out.bus.out_of_range_commands >= 39, "{:?}", out.bus);
+    assert!(matches!(
+        out.end,
+        hilbench_core::result::EndReason::WatchdogExpired { .. }
+    ));
+    assert_eq!(plant.probe(probe::SHAFT_ANGLE), 0.0);
 }
 
 /// A controller that sends junk: unknown ids and wrong lengths are counted, never applied, and

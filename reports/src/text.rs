@@ -137,12 +137,23 @@ pub fn verdict(run: &RunResult) -> String {
         let bad = c.trials.iter().filter(|t| !t.passed).count();
         let _ = writeln!(s, "  {}: {bad}/{} trial(s) failed", c.label, c.trials.len());
         let mut lines: Vec<String> = Vec::new();
-        let mut ended: Vec<&str> = Vec::new();
+        let mut ended: Vec<String> = Vec::new();
         for t in &c.trials {
-            if let hilbench_core::result::EndReason::ControllerFailed { message } = &t.end {
-                if !ended.contains(&message.as_str()) {
-                    ended.push(message);
-                    lines.push(format!("controller failed: {message}"));
+            let why = match &t.end {
+                hilbench_core::result::EndReason::ControllerFailed { message } => {
+                    Some(format!("controller failed: {message}"))
+                }
+                hilbench_core::result::EndReason::WatchdogExpired { last_command_s, timeout_s } => {
+                    Some(format!(
+                        "watchdog: no valid command for {timeout_s:.3} s after {last_command_s:.3} s; the harness stopped the actuators"
+                    ))
+                }
+                hilbench_core::result::EndReason::Finished => None,
+            };
+            if let Some(line) = why {
+                if !ended.contains(&line) {
+                    ended.push(line.clone());
+                    lines.push(line);
                 }
             }
         }

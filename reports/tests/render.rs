@@ -46,6 +46,7 @@ fn trial(k: u32, overshoot: f64, rise: Option<f64>, stable: bool) -> TrialResult
         end: EndReason::Finished,
         bus: BusSummary::default(),
         dut_wakeups: 3000,
+        events: vec![],
     }
 }
 

@@ -178,11 +178,22 @@ struct Wiring {
     command_write: usize,
 }
 
+/// The controller's heartbeat, when the DBC has one: message, counter signal, period.
+#[derive(Clone, Debug)]
+struct Heartbeat {
+    message: MessageDef,
+    counter: usize,
+    period: SimTime,
+    next: SimTime,
+    count: u32,
+}
+
 /// The 003 PI as a controller under test, speaking the servo DBC.
 #[derive(Clone, Debug)]
 pub struct ServoPi {
     pi: Pi,
     wiring: Wiring,
+    heartbeat: Option<Heartbeat>,
     counts: Option<f64>,
     setpoint: Option<f64>,
     scratch: Vec<f64>,
@@ -211,6 +222,8 @@ impl ServoPi {
     pub const SETPOINT: (&'static str, &'static str) = ("ServoSetpoint", "setpoint_deg");
     /// Command message and signal.
     pub const COMMAND: (&'static str, &'static str) = ("ServoCommand", "servo_write");
+    /// Heartbeat message and its alive counter (optional in the DBC).
+    pub const HEARTBEAT: (&'static str, &'static str) = ("DutHeartbeat", "dut_alive_counter");
 
     /// A controller speaking `dbc`.
     pub fn new(dbc: &Dbc, gains: Gains, params: Params) -> Result<Self, DutError> {
@@ -230,9 +243,23 @@ impl ServoPi {
             .map(|m| m.signals.len())
             .max()
             .unwrap_or(0);
+        let heartbeat = match dbc.message(Self::HEARTBEAT.0) {
+            None => None,
+            Some(m) => Some(Heartbeat {
+                counter: signal(m, Self::HEARTBEAT.1)?,
+                period: m
+                    .cycle_time
+                    .filter(|t| *t > SimTime::ZERO)
+                    .unwrap_or(SimTime::from_millis(100)),
+                message: m.clone(),
+                next: SimTime::ZERO,
+                count: 0,
+            }),
+        };
         Ok(ServoPi {
             pi: Pi::new(gains, params),
             wiring,
+            heartbeat,
             counts: None,
             setpoint: None,
             scratch: vec![0.0; width],
@@ -256,7 +283,7 @@ impl Controller for ServoPi {
 
     fn step(
         &mut self,
-        _now: SimTime,
+        now: SimTime,
         rx: &[TimedFrame],
         tx: &mut Vec<CanFrame>,
     ) -> Result<(), ControllerError> {
@@ -284,6 +311,18 @@ impl Controller for ServoPi {
             .encode(&self.scratch[..n])
             .map_err(|e| ControllerError::Protocol(format!("cannot encode the command: {e}")))?;
         tx.push(frame);
+        if let Some(hb) = &mut self.heartbeat {
+            if now >= hb.next {
+                let mut values = vec![0.0; hb.message.signals.len()];
+                values[hb.counter] = f64::from(hb.count % 256);
+                let frame = hb.message.encode(&values).map_err(|e| {
+                    ControllerError::Protocol(format!("cannot encode the heartbeat: {e}"))
+                })?;
+                tx.push(frame);
+                hb.count = hb.count.wrapping_add(1);
+                hb.next = hb.next + hb.period;
+            }
+        }
         Ok(())
     }
 }

@@ -13,7 +13,9 @@
 //! 3. [`Plant::sample`] reads a sensor through its chain (noise, spikes, ADC…) at `now`. Sampling
 //!    may consume the sensor's random stream, so the engine samples each sensor exactly once per
 //!    publication.
-//! 4. [`Plant::probe`] reads ground truth and diagnostics for grading and traces; it never
+//! 4. [`Plant::safe_stop`] puts the actuators in their safe state for good (the harness's
+//!    command watchdog calls it when the controller falls silent).
+//! 5. [`Plant::probe`] reads ground truth and diagnostics for grading and traces; it never
 //!    consumes randomness and the controller under test never sees it.
 //!
 //! Signals are addressed by index into the plant's static signal tables, looked up once by name
@@ -71,6 +73,9 @@ pub trait Plant {
     fn sample(&mut self, now: SimTime, output: usize) -> f64;
     /// Read probe `probe` (ground truth or a diagnostic) without side effects.
     fn probe(&self, probe: usize) -> f64;
+    /// Puts the actuators in their safe state and keeps them there for the rest of the trial,
+    /// as a drive does when its command watchdog expires; later commands are ignored.
+    fn safe_stop(&mut self, now: SimTime);
     /// Safety events since the last call, oldest first. The default reports none.
     fn drain_events(&mut self, _out: &mut Vec<PlantEvent>) {}
 }

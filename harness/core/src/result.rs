@@ -75,6 +75,26 @@ pub enum EndReason {
         /// What happened.
         message: String,
     },
+    /// No valid command for longer than the watchdog timeout: the harness stopped the actuators
+    /// (as a drive would) and ended the trial.
+    WatchdogExpired {
+        /// When the last valid command arrived, s (0 if none ever did).
+        last_command_s: f64,
+        /// The timeout, s.
+        timeout_s: f64,
+    },
+}
+
+/// Something that happened during a trial: a safety event of the plant, the watchdog, a lost
+/// heartbeat, a bus fault.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EventRecord {
+    /// When, s.
+    pub t_s: f64,
+    /// Machine-readable kind, e.g. `end_stop`, `watchdog`, `dut_heartbeat_lost`.
+    pub kind: String,
+    /// For a person.
+    pub detail: String,
 }
 
 /// One threshold applied to one trial.
@@ -105,6 +125,9 @@ pub struct BusSummary {
     pub unknown_frames: u64,
     /// Frames from the controller the DBC could not decode (wrong length).
     pub bad_frames: u64,
+    /// Command frames with a value outside its DBC range (not applied).
+    #[serde(default)]
+    pub out_of_range_commands: u64,
 }
 
 /// One trial of one case.
@@ -128,6 +151,9 @@ pub struct TrialResult {
     pub bus: BusSummary,
     /// Controller wake-ups.
     pub dut_wakeups: u64,
+    /// What happened, in time order.
+    #[serde(default)]
+    pub events: Vec<EventRecord>,
 }
 
 /// Mean and sample SD of one metric over a case's trials.

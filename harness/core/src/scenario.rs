@@ -104,6 +104,18 @@ pub struct RawScenario {
     pub trace_period_s: Option<f64>,
     /// Published figures to print beside the run's.
     pub compare: Option<RawCompare>,
+    /// The harness's command watchdog.
+    #[serde(default)]
+    pub watchdog: RawWatchdog,
+}
+
+/// `[watchdog]` as written.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawWatchdog {
+    /// Longest time without a valid command from the controller before the harness stops the
+    /// actuators and ends the trial, s (default 0.1: twenty 200 Hz loop periods; 0 turns it off).
+    pub timeout_s: Option<f64>,
 }
 
 /// `[compare]` as written.
@@ -404,6 +416,8 @@ pub struct Scenario {
     pub trace_period: SimTime,
     /// Published figures to print beside the run's.
     pub compare: Option<crate::result::Comparison>,
+    /// Command watchdog timeout (`None`: off).
+    pub watchdog: Option<SimTime>,
     /// The file's text, kept for recordings and reproducers.
     pub source_text: String,
 }
@@ -543,6 +557,12 @@ impl Scenario {
                 Some(cmp)
             }
         };
+        let watchdog_s = v.num_in(
+            "watchdog.timeout_s",
+            raw.watchdog.timeout_s.unwrap_or(0.1),
+            0.0..=3600.0,
+        )?;
+        let watchdog = SimTime::from_secs_f64(watchdog_s).filter(|t| *t > SimTime::ZERO);
         Ok(Scenario {
             name: raw.name,
             description: raw.description,
@@ -564,6 +584,7 @@ impl Scenario {
             grading,
             trace_period,
             compare,
+            watchdog,
             source_text: text.into(),
         })
     }

@@ -32,6 +32,7 @@ fn step_trial(c: &mut Criterion) {
         jitter: None,
         trace_period: SimTime::from_millis(5),
         seed: 1,
+        watchdog: Some(SimTime::from_millis(100)),
     };
     let mut g = c.benchmark_group("scenario/servo_step");
     g.sample_size(50);

@@ -3,8 +3,9 @@
 //! The DBC is a scenario input, not a compile-time constant. Its nodes name the roles: `PLANT`
 //! (the rig's sensors), `HARNESS` (the test supervisor: the reference) and `DUT` (the controller
 //! under test). Every signal of a `PLANT` message must name a plant output, every signal of a
-//! `HARNESS` message a harness source (`setpoint_deg`: the reference), and every signal of a `DUT`
-//! message a plant input; anything else is refused when the scenario is bound, with the names
+//! `HARNESS` message a harness source (`setpoint_deg`: the reference; `harness_alive_counter`: the
+//! harness's heartbeat), and every signal of a `DUT` message a plant input or the controller's
+//! heartbeat (`dut_alive_counter`); anything else is refused when the scenario is bound, with the names
 //! that would have been accepted. `PLANT` and `HARNESS` messages are published at their DBC
 //! cycle time (`GenMsgCycleTime`).
 
@@ -22,8 +23,11 @@ pub const NODE_DUT: NodeId = 2;
 /// Nodes on the bus.
 pub const NODES: usize = 3;
 
-/// The harness's own signal names.
-pub const HARNESS_SIGNALS: &[&str] = &["setpoint_deg"];
+/// Signals the harness publishes: the reference, and its heartbeat's alive counter.
+pub const HARNESS_SIGNALS: &[&str] = &["setpoint_deg", "harness_alive_counter"];
+
+/// Signals from the controller the harness consumes itself: its heartbeat's alive counter.
+pub const DUT_HEARTBEAT_SIGNALS: &[&str] = &["dut_alive_counter"];
 
 /// Where a published signal's value comes from.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -32,6 +36,20 @@ pub enum Source {
     PlantOutput(usize),
     /// The reference trajectory.
     Reference,
+    /// A rolling counter, 0 up to `max` and around again, one step per publication.
+    Counter {
+        /// Largest value (the signal's DBC maximum).
+        max: u32,
+    },
+}
+
+/// Where a controller signal goes.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Target {
+    /// Plant input index.
+    PlantInput(usize),
+    /// The controller's heartbeat: the harness notes it arrived.
+    Heartbeat,
 }
 
 /// A periodic message the harness side publishes.
@@ -52,8 +70,11 @@ pub struct Publication {
 pub struct Bindings {
     /// Periodic publications, in DBC order.
     pub publications: Vec<Publication>,
-    /// Per DBC message: for `DUT` messages, the plant input of each signal; `None` otherwise.
-    pub commands: Vec<Option<Vec<usize>>>,
+    /// Per DBC message: for `DUT` messages, where each signal goes; `None` otherwise.
+    pub commands: Vec<Option<Vec<Target>>>,
+    /// If the controller has a heartbeat message with a cycle time: how long the harness waits
+    /// for it (three cycles) before it counts a lapse.
+    pub heartbeat_timeout: Option<SimTime>,
 }
 
 /// Why a DBC cannot drive a plant.
@@ -110,6 +131,7 @@ pub fn bind(
 ) -> Result<Bindings, BindError> {
     let mut publications = Vec::new();
     let mut commands = Vec::with_capacity(dbc.messages().len());
+    let mut heartbeat_timeout = None;
     for (i, m) in dbc.messages().iter().enumerate() {
         let unbound = |signal: &str, sender, what, known: String| BindError::UnboundSignal {
             message: m.name.clone(),
@@ -130,8 +152,12 @@ pub fn bind(
                             .ok_or_else(|| {
                                 unbound(&s.name, sender, "plant output", names(outputs))
                             })?
-                    } else if HARNESS_SIGNALS.contains(&s.name.as_str()) {
+                    } else if s.name == "setpoint_deg" {
                         Source::Reference
+                    } else if HARNESS_SIGNALS.contains(&s.name.as_str()) {
+                        Source::Counter {
+                            max: s.max.clamp(0.0, f64::from(u32::MAX)) as u32,
+                        }
                     } else {
                         return Err(unbound(
                             &s.name,
@@ -160,10 +186,22 @@ pub fn bind(
             "DUT" => {
                 let mut targets = Vec::with_capacity(m.signals.len());
                 for s in &m.signals {
-                    targets
-                        .push(signal_index(inputs, &s.name).ok_or_else(|| {
-                            unbound(&s.name, "DUT", "plant input", names(inputs))
-                        })?);
+                    let target = if DUT_HEARTBEAT_SIGNALS.contains(&s.name.as_str()) {
+                        Target::Heartbeat
+                    } else {
+                        let known =
+                            format!("{}, {}", names(inputs), DUT_HEARTBEAT_SIGNALS.join(", "));
+                        Target::PlantInput(
+                            signal_index(inputs, &s.name)
+                                .ok_or_else(|| unbound(&s.name, "DUT", "plant input", known))?,
+                        )
+                    };
+                    targets.push(target);
+                }
+                if targets.contains(&Target::Heartbeat) {
+                    if let Some(cycle) = m.cycle_time.filter(|t| *t > SimTime::ZERO) {
+                        heartbeat_timeout = Some(cycle.saturating_mul(3));
+                    }
                 }
                 commands.push(Some(targets));
             }
@@ -181,5 +219,6 @@ pub fn bind(
     Ok(Bindings {
         publications,
         commands,
+        heartbeat_timeout,
     })
 }

@@ -15,7 +15,8 @@ use hilbench_core::dbc::Dbc;
 use hilbench_core::plant::signal_index;
 use hilbench_core::reference::Reference;
 use hilbench_core::result::{
-    metric, CaseResult, Check, EndReason, Metric, MetricSummary, RunResult, TrialResult,
+    metric, CaseResult, Check, EndReason, EventRecord, Metric, MetricSummary, RunResult,
+    TrialResult,
 };
 use hilbench_core::rng::trial_seed;
 use hilbench_core::scenario::{GradedSignal, ReferencePlan, Scenario};
@@ -215,6 +216,7 @@ pub fn run_scenario(
                 jitter: sc.jitter,
                 trace_period: sc.trace_period,
                 seed,
+                watchdog: sc.watchdog,
             };
             let out = run_trial(
                 plant.as_mut(),
@@ -232,7 +234,17 @@ pub fn run_scenario(
             })?;
             let (metrics, stability) =
                 grade(&out.trace, &reference, kind, &sc.grading, graded, truth);
-            let checks = checks(&metrics, &stability, &sc.grading.pass);
+            let mut checks = checks(&metrics, &stability, &sc.grading.pass);
+            if out.heartbeat_monitored {
+                let lapses = out.heartbeat_lapses as f64;
+                checks.push(Check {
+                    metric: "dut_heartbeat_lapses".into(),
+                    value: Some(lapses),
+                    op: "<=".into(),
+                    limit: 0.0,
+                    passed: out.heartbeat_lapses == 0,
+                });
+            }
             let finished = out.end == EndReason::Finished;
             if let TrialKind::SweepPoint { freq_hz, .. } = kind {
                 if let Some(g) = metric(&metrics, "gain") {
@@ -249,6 +261,15 @@ pub fn run_scenario(
                 end: out.end,
                 bus: out.bus,
                 dut_wakeups: out.dut_wakeups,
+                events: out
+                    .events
+                    .iter()
+                    .map(|e| EventRecord {
+                        t_s: e.t.as_secs_f64(),
+                        kind: e.kind.into(),
+                        detail: e.detail.clone(),
+                    })
+                    .collect(),
             });
             if dut_info.is_none() {
                 dut_info = Some(dut.info());

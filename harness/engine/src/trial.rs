@@ -15,7 +15,7 @@
 //!
 //! The controller sees the plant only through frames; frames take their real time on the wire.
 
-use crate::binding::{Bindings, Source, NODES, NODE_DUT};
+use crate::binding::{Bindings, Source, Target, NODES, NODE_DUT};
 use crate::bus::{BusError, NodeId, SimBus};
 use crate::loop_period::LoopPeriod;
 use crate::sched::Calendar;
@@ -43,6 +43,9 @@ pub struct TrialConfig {
     pub trace_period: SimTime,
     /// Seed of the trial (the loop-period draws; the plant and controller own theirs).
     pub seed: u64,
+    /// Command watchdog: the longest time without a valid command before the harness stops the
+    /// actuators and ends the trial (`None`: off).
+    pub watchdog: Option<SimTime>,
 }
 
 /// What a trial produced.
@@ -56,8 +59,12 @@ pub struct TrialOutput {
     pub bus: BusSummary,
     /// Controller wake-ups.
     pub dut_wakeups: u64,
-    /// Plant safety events.
+    /// Plant safety events and the harness's own (watchdog, lost heartbeats), in time order.
     pub events: Vec<PlantEvent>,
+    /// Whether the controller's heartbeat was monitored (its DBC has one with a cycle time).
+    pub heartbeat_monitored: bool,
+    /// Times the controller's heartbeat lapsed (missing for three cycles).
+    pub heartbeat_lapses: u64,
 }
 
 /// A harness fault that stops a trial (as opposed to a controller fault, which is graded).
@@ -94,16 +101,27 @@ pub fn run_trial<P: Plant + ?Sized, C: Controller + ?Sized>(
     let n_pub = bindings.publications.len();
     let slot_dut = SLOT_PUB + n_pub;
     let slot_trace = slot_dut + 1;
-    let slot_end = slot_trace + 1;
+    let slot_watchdog = slot_trace + 1;
+    let slot_heartbeat = slot_watchdog + 1;
+    let slot_end = slot_heartbeat + 1;
     let mut cal = Calendar::new(slot_end + 1);
-    for (i, p) in bindings.publications.iter().enumerate() {
+    for i in 0..n_pub {
         cal.set(SLOT_PUB + i, SimTime::ZERO);
-        let _ = p;
     }
+    let mut counters = vec![0u32; n_pub];
     let mut loop_period = LoopPeriod::new(cfg.loop_period, cfg.loop_phase, cfg.jitter, cfg.seed);
     cal.set(slot_dut, loop_period.next_wake());
     cal.set(slot_trace, SimTime::ZERO);
     cal.set(slot_end, cfg.duration);
+    // The controller has one timeout's grace from the start to send its first command.
+    if let Some(timeout) = cfg.watchdog {
+        cal.set(slot_watchdog, timeout);
+    }
+    if let Some(timeout) = bindings.heartbeat_timeout {
+        cal.set(slot_heartbeat, timeout);
+    }
+    let mut last_command = None;
+    let mut lapses = 0u64;
 
     let mut bus = SimBus::new(cfg.bitrate, NODES)?;
     let dt = plant.step_period();
@@ -141,7 +159,7 @@ pub fn run_trial<P: Plant + ?Sized, C: Controller + ?Sized>(
                     None => cal.clear(SLOT_BUS),
                 }
                 if done.from == NODE_DUT {
-                    deliver_command(
+                    let got = deliver_command(
                         plant,
                         dbc,
                         bindings,
@@ -150,6 +168,15 @@ pub fn run_trial<P: Plant + ?Sized, C: Controller + ?Sized>(
                         &mut values,
                         &mut summary,
                     );
+                    if got.command {
+                        last_command = Some(now);
+                        if let Some(timeout) = cfg.watchdog {
+                            cal.set(slot_watchdog, now + timeout);
+                        }
+                    }
+                    if let (true, Some(timeout)) = (got.heartbeat, bindings.heartbeat_timeout) {
+                        cal.set(slot_heartbeat, now + timeout);
+                    }
                 } else {
                     inbox.push(TimedFrame {
                         t: now,
@@ -161,12 +188,17 @@ pub fn run_trial<P: Plant + ?Sized, C: Controller + ?Sized>(
                 let p = &bindings.publications[s - SLOT_PUB];
                 let m = &dbc.messages()[p.message];
                 let now_s = now.as_secs_f64();
+                let k = s - SLOT_PUB;
                 for (v, src) in values.iter_mut().zip(&p.sources) {
                     *v = match *src {
                         Source::PlantOutput(o) => plant.sample(now, o),
                         Source::Reference => reference.value(now_s),
+                        Source::Counter { max } => {
+                            f64::from(counters[k] % max.saturating_add(1).max(1))
+                        }
                     };
                 }
+                counters[k] = counters[k].wrapping_add(1);
                 let frame =
                     m.encode(&values[..p.sources.len()])
                         .map_err(|source| TrialError::Encode {
@@ -207,6 +239,41 @@ pub fn run_trial<P: Plant + ?Sized, C: Controller + ?Sized>(
                 );
                 cal.set(slot_trace, now + cfg.trace_period);
             }
+            s if s == slot_watchdog => {
+                let timeout = cfg.watchdog.unwrap_or(SimTime::ZERO);
+                plant.safe_stop(now);
+                let last_s = last_command.map_or(0.0, SimTime::as_secs_f64);
+                events.push(PlantEvent {
+                    t: now,
+                    kind: "watchdog",
+                    detail: match last_command {
+                        Some(t) => format!(
+                            "no valid command since {:.3} s (timeout {:.3} s): actuators stopped",
+                            t.as_secs_f64(),
+                            timeout.as_secs_f64()
+                        ),
+                        None => format!(
+                            "no valid command within the first {:.3} s: actuators stopped",
+                            timeout.as_secs_f64()
+                        ),
+                    },
+                });
+                end = EndReason::WatchdogExpired {
+                    last_command_s: last_s,
+                    timeout_s: timeout.as_secs_f64(),
+                };
+                break;
+            }
+            s if s == slot_heartbeat => {
+                lapses += 1;
+                events.push(PlantEvent {
+                    t: now,
+                    kind: "dut_heartbeat_lost",
+                    detail: "the controller's heartbeat is missing for three of its cycles".into(),
+                });
+                // Re-armed when the next heartbeat arrives.
+                cal.clear(slot_heartbeat);
+            }
             _ => break, // the end
         }
         plant.drain_events(&mut events);
@@ -214,12 +281,15 @@ pub fn run_trial<P: Plant + ?Sized, C: Controller + ?Sized>(
     let stats = bus.stats();
     summary.frames = stats.frames;
     summary.load = stats.load(cfg.duration);
+    events.sort_by_key(|e| e.t);
     Ok(TrialOutput {
         trace,
         end,
         bus: summary,
         dut_wakeups: wakeups,
         events,
+        heartbeat_monitored: bindings.heartbeat_timeout.is_some(),
+        heartbeat_lapses: lapses,
     })
 }
 
@@ -245,6 +315,18 @@ fn submit(
     Ok(())
 }
 
+/// What a frame from the controller carried.
+#[derive(Copy, Clone, Debug, Default)]
+struct Got {
+    /// A valid command reached the plant.
+    command: bool,
+    /// The controller's heartbeat.
+    heartbeat: bool,
+}
+
+/// Decodes a frame from the controller and hands its commands to the plant. Unknown ids, wrong
+/// lengths and values outside their DBC range are counted and not applied (as a drive rejects
+/// a bad command frame).
 fn deliver_command<P: Plant + ?Sized>(
     plant: &mut P,
     dbc: &Dbc,
@@ -253,21 +335,38 @@ fn deliver_command<P: Plant + ?Sized>(
     now: SimTime,
     values: &mut [f64],
     summary: &mut BusSummary,
-) {
+) -> Got {
+    let mut got = Got::default();
     let Some(i) = dbc.message_index_by_id(frame.id()) else {
         summary.unknown_frames += 1;
-        return;
+        return got;
     };
     let Some(Some(targets)) = bindings.commands.get(i) else {
         summary.unknown_frames += 1; // a rig-side id sent by the controller
-        return;
+        return got;
     };
     let m = &dbc.messages()[i];
     if m.decode(frame, values).is_err() {
         summary.bad_frames += 1;
-        return;
+        return got;
     }
-    for (v, &input) in values.iter().zip(targets) {
-        plant.command(now, input, *v);
+    let in_range = m
+        .signals
+        .iter()
+        .zip(values.iter())
+        .all(|(s, v)| !(s.min < s.max) || (s.min..=s.max).contains(v));
+    if !in_range {
+        summary.out_of_range_commands += 1;
+        return got;
     }
+    for (v, target) in values.iter().zip(targets) {
+        match *target {
+            Target::PlantInput(input) => {
+                plant.command(now, input, *v);
+                got.command = true;
+            }
+            Target::Heartbeat => got.heartbeat = true,
+        }
+    }
+    got
 }

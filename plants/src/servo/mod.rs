@@ -114,6 +114,7 @@ pub struct Servo {
     stop_max_deg: f64,
     // State.
     at_stop: bool,
+    halted: bool,
     events: Vec<PlantEvent>,
     angle_deg: f64,
     speed_dps: f64,
@@ -165,6 +166,7 @@ impl Servo {
             stop_min_deg: -p.pot_stop_margin_deg,
             stop_max_deg: p.pot_range_deg + p.pot_stop_margin_deg,
             at_stop: false,
+            halted: false,
             events: Vec::new(),
             angle_deg: p.initial_angle_deg,
             speed_dps: 0.0,
@@ -275,7 +277,7 @@ impl Plant for Servo {
     }
 
     fn command(&mut self, _now: SimTime, input: usize, value: f64) {
-        if input == IN_SERVO_WRITE {
+        if input == IN_SERVO_WRITE && !self.halted {
             // A non-finite command reaches the servo as "no valid pulse": it holds the null.
             self.command = if value.is_finite() {
                 value
@@ -292,7 +294,11 @@ impl Plant for Servo {
             Some(frame) => frame.step(now, delayed),
             None => delayed,
         };
-        self.duty = self.duty_for(now, write);
+        self.duty = if self.halted {
+            0.0
+        } else {
+            self.duty_for(now, write)
+        };
         self.integrate();
         if (self.stop_min_deg..=self.stop_max_deg).contains(&self.angle_deg) {
             self.at_stop = false;
@@ -324,6 +330,13 @@ impl Plant for Servo {
             probe::DRIVE => self.duty,
             _ => f64::NAN,
         }
+    }
+
+    /// No more pulses: an analog servo without a pulse does not drive its motor, so the shaft
+    /// coasts to a stop against friction and back-EMF.
+    fn safe_stop(&mut self, _now: SimTime) {
+        self.halted = true;
+        self.command = self.null.center;
     }
 
     fn drain_events(&mut self, out: &mut Vec<PlantEvent>) {

@@ -193,6 +193,22 @@ fn quiet_at(angle: f64) -> ServoParams {
 }
 
 #[test]
+fn safe_stop_cuts_the_drive_for_good() {
+    let p = quiet();
+    let mut s = Servo::new(&p, 1).expect("valid");
+    let t = run(&mut s, SimTime::ZERO, 0.2, 60.0);
+    assert!(s.probe(probe::DRIVE) > 0.9);
+    s.safe_stop(t);
+    let t = run(&mut s, t, 0.001, 60.0);
+    assert_eq!(s.probe(probe::DRIVE), 0.0);
+    // Later commands are ignored and the shaft coasts to rest.
+    run(&mut s, t, 0.5, 90.0);
+    assert_eq!(s.probe(probe::DRIVE), 0.0);
+    assert_eq!(s.probe(probe::SHAFT_SPEED), 0.0);
+    assert_eq!(s.probe(probe::SERVO_WRITE), p.null_offset);
+}
+
+#[test]
 fn same_seed_same_bits() {
     let run_once = || {
         let mut s = Servo::new(&ServoParams::default(), 77).expect("valid");
