@@ -320,7 +320,7 @@ impl Controller for ServoPi {
                 })?;
                 tx.push(frame);
                 hb.count = hb.count.wrapping_add(1);
-                hb.next = hb.next + hb.period;
+                hb.next += hb.period;
             }
         }
         Ok(())

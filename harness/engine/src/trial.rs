@@ -354,7 +354,7 @@ fn deliver_command<P: Plant + ?Sized>(
         .signals
         .iter()
         .zip(values.iter())
-        .all(|(s, v)| !(s.min < s.max) || (s.min..=s.max).contains(v));
+        .all(|(s, v)| s.min >= s.max || (s.min..=s.max).contains(v));
     if !in_range {
         summary.out_of_range_commands += 1;
         return got;
