@@ -19,6 +19,7 @@ pub mod can;
 pub mod controller;
 pub mod dbc;
 pub mod plant;
+pub mod record;
 pub mod reference;
 pub mod result;
 pub mod rng;

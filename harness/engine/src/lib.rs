@@ -25,6 +25,7 @@ pub mod bus;
 pub mod grade;
 pub mod loop_period;
 pub mod metrics;
+pub mod record;
 pub mod run;
 pub mod sched;
 pub mod trace;

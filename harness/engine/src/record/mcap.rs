@@ -1,0 +1,1082 @@
+//! A run recorded as MCAP, for Foxglove and the `mcap` tools.
+//!
+//! The file has the header profile `""` and library `"hilbench <version>"`, zstd-compressed
+//! chunks (single-threaded compression, so one run's file is byte for byte the same on every
+//! machine), the scenario file as an attachment (`application/toml`, log and create time 0), and
+//! one metadata record named `"hilbench"` holding the pairs given to [`McapSink::new`].
+//!
+//! ## Topics
+//!
+//! Every message is JSON (`message_encoding = "json"`) with a `jsonschema` schema, which Foxglove
+//! decodes and plots without plugins. Trials restart virtual time at zero, so they overlap in time
+//! and are separated by topic; `{case}` is the case label with every character outside
+//! `[A-Za-z0-9_.=-]` replaced by `_` (`"Kp=2 Ki=0.5"` → `Kp=2_Ki=0.5`; an empty label is `_`;
+//! when two labels come out the same, the later one gets `_2`, `_3`, … appended), and `{k}` is
+//! the trial index given to [`RecordSink::begin_trial`]. Per-trial channels carry the metadata
+//! `case` (the label as given) and `trial`.
+//!
+//! | topic | schema name | message |
+//! |---|---|---|
+//! | `/{case}/trial{k}/can` | `hilbench.CanFrame` | `{"t_ns":5000000,"id":256,"extended":false,"remote":false,"dlc":2,"data":[0,2],"sender":"PLANT"}` |
+//! | `/{case}/trial{k}/{channel}` | `hilbench.values.{channel}` | `{"t_ns":5000000,"angle_deg":12.5,"rate_dps":null}` |
+//! | `/{case}/trial{k}/events` | `hilbench.Event` | `{"t_ns":…,"kind":"end_stop","detail":"…"}` |
+//! | `/{case}/trial{k}/result` | `hilbench.Result` | the trial's result JSON, as given |
+//! | `/run/result` | `hilbench.Result` | the run's result JSON, as given |
+//!
+//! - `can`: `id` is the raw 11- or 29-bit identifier; `data` the data bytes (empty for a remote
+//!   frame, whose requested length is `dlc`); `sender` the sending node.
+//! - Values: one number property per name given for that channel, plus `t_ns`. A non-finite value
+//!   is written as `null` (JSON has neither NaN nor infinity) and the schema types every value
+//!   `["number", "null"]`. A channel's schema is built at its first call, from its names; a
+//!   channel name must itself be in `[A-Za-z0-9_.=-]` and not `can`, `events` or `result`.
+//! - Results: the first [`RecordSink::result`] after `begin_trial` is the trial's; any other is
+//!   the run's (`/run/result`). The text must be a JSON object; the schema is
+//!   `{"type":"object"}`.
+//!
+//! Message `log_time` and `publish_time` are the virtual time in nanoseconds; `sequence` counts
+//! from 0 per channel. The exact schemas are [`can_schema`], [`values_schema`],
+//! [`event_schema`] and [`result_schema`].
+//!
+//! ## Always readable
+//!
+//! A call that breaks the contract (a frame before any trial, a values channel whose names
+//! changed, a result that is not a JSON object, any call after `finish`) is refused with
+//! [`RecordError::Format`] before anything is written, so the file stays valid. `finish` writes
+//! the summary and footer; dropping an unfinished sink finishes it, ignoring errors, so an early
+//! return or a panic still leaves a file every MCAP reader opens — call
+//! [`RecordSink::finish`] (or [`McapSink::into_inner`]) to see the errors. Only a failure of the
+//! underlying writer itself (disk full) can leave a truncated file.
+
+use std::borrow::Cow;
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::fmt;
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::Path;
+
+use ::mcap::records::{MessageHeader, Metadata};
+use ::mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
+use hilbench_core::record::{RecordError, RecordSink};
+use hilbench_core::{CanFrame, Frame, SimTime};
+use serde::Serialize;
+use serde_json::{json, Value};
+
+/// The header's library field.
+pub const LIBRARY: &str = concat!("hilbench ", env!("CARGO_PKG_VERSION"));
+/// The topic of the whole run's result.
+pub const RUN_RESULT_TOPIC: &str = "/run/result";
+/// The name of the metadata record holding the pairs given to [`McapSink::new`].
+pub const METADATA_NAME: &str = "hilbench";
+/// The media type of the scenario attachment.
+pub const SCENARIO_MEDIA_TYPE: &str = "application/toml";
+/// Schema name of the `can` topics.
+pub const CAN_SCHEMA_NAME: &str = "hilbench.CanFrame";
+/// Schema name of the `events` topics.
+pub const EVENT_SCHEMA_NAME: &str = "hilbench.Event";
+/// Schema name of the result topics.
+pub const RESULT_SCHEMA_NAME: &str = "hilbench.Result";
+
+const MESSAGE_ENCODING: &str = "json";
+const SCHEMA_ENCODING: &str = "jsonschema";
+/// Per-trial topic names that a values channel may not take.
+const RESERVED_CHANNELS: [&str; 3] = ["can", "events", "result"];
+
+/// The JSON schema of a `can` message.
+pub fn can_schema() -> Value {
+    json!({
+        "title": CAN_SCHEMA_NAME,
+        "description": "A CAN frame that completed on the simulated bus",
+        "type": "object",
+        "properties": {
+            "t_ns": {"type": "integer", "minimum": 0, "description": "virtual time, ns"},
+            "id": {"type": "integer", "minimum": 0, "maximum": 0x1FFF_FFFF,
+                   "description": "raw 11-bit (standard) or 29-bit (extended) identifier"},
+            "extended": {"type": "boolean"},
+            "remote": {"type": "boolean"},
+            "dlc": {"type": "integer", "minimum": 0, "maximum": 8},
+            "data": {"type": "array", "maxItems": 8,
+                     "items": {"type": "integer", "minimum": 0, "maximum": 255}},
+            "sender": {"type": "string", "description": "sending node (PLANT, HARNESS, DUT)"}
+        },
+        "required": ["t_ns", "id", "extended", "remote", "dlc", "data", "sender"],
+        "additionalProperties": false
+    })
+}
+
+/// The JSON schema of an `events` message.
+pub fn event_schema() -> Value {
+    json!({
+        "title": EVENT_SCHEMA_NAME,
+        "type": "object",
+        "properties": {
+            "t_ns": {"type": "integer", "minimum": 0, "description": "virtual time, ns"},
+            "kind": {"type": "string", "description": "machine-readable: fault, end_stop, watchdog, end, …"},
+            "detail": {"type": "string"}
+        },
+        "required": ["t_ns", "kind", "detail"],
+        "additionalProperties": false
+    })
+}
+
+/// The JSON schema of a result message: any object.
+pub fn result_schema() -> Value {
+    json!({"type": "object"})
+}
+
+/// The JSON schema of values channel `channel` with value names `names`.
+pub fn values_schema(channel: &str, names: &[&str]) -> Value {
+    let mut properties = serde_json::Map::new();
+    properties.insert(
+        "t_ns".into(),
+        json!({"type": "integer", "minimum": 0, "description": "virtual time, ns"}),
+    );
+    for name in names {
+        properties.insert(
+            (*name).to_string(),
+            json!({"type": ["number", "null"], "description": "null when not finite"}),
+        );
+    }
+    let required: Vec<&str> = std::iter::once("t_ns")
+        .chain(names.iter().copied())
+        .collect();
+    json!({
+        "title": format!("hilbench.values.{channel}"),
+        "type": "object",
+        "properties": properties,
+        "required": required,
+        "additionalProperties": false
+    })
+}
+
+/// `label` with every character outside `[A-Za-z0-9_.=-]` replaced by `_`; `_` if empty.
+pub fn sanitize(label: &str) -> String {
+    if label.is_empty() {
+        return "_".to_string();
+    }
+    label
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '=' | '-') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+fn mcap_error(e: McapError) -> RecordError {
+    match e {
+        McapError::Io(e) => RecordError::Io(e),
+        other => RecordError::Format(format!("mcap: {other}")),
+    }
+}
+
+fn format_error(msg: impl Into<String>) -> RecordError {
+    RecordError::Format(format!("mcap: {}", msg.into()))
+}
+
+/// A channel written to: its id and next sequence number.
+#[derive(Debug, Clone, Copy)]
+struct Chan {
+    id: u16,
+    seq: u32,
+}
+
+/// A values channel as fixed at its first call.
+#[derive(Debug)]
+struct ValuesDef {
+    schema_id: u16,
+    names: Vec<String>,
+    /// `,"name":` for each name, JSON-escaped.
+    keys: Vec<Vec<u8>>,
+}
+
+/// The trial being recorded.
+#[derive(Debug)]
+struct Trial {
+    case: String,
+    trial: u32,
+    /// `/{case}/trial{k}`.
+    prefix: String,
+    can: Option<Chan>,
+    events: Option<Chan>,
+    result: Option<Chan>,
+    values: HashMap<String, Chan>,
+}
+
+#[derive(Serialize)]
+struct CanMessage<'a> {
+    t_ns: u64,
+    id: u32,
+    extended: bool,
+    remote: bool,
+    dlc: usize,
+    data: &'a [u8],
+    sender: &'a str,
+}
+
+#[derive(Serialize)]
+struct EventMessage<'a> {
+    t_ns: u64,
+    kind: &'a str,
+    detail: &'a str,
+}
+
+/// Records a run as MCAP; see the [module documentation](self).
+pub struct McapSink<W: Write + Seek> {
+    /// `None` once finished.
+    writer: Option<Writer<W>>,
+    /// The underlying writer after `finish`, for [`McapSink::into_inner`].
+    inner: Option<W>,
+    can_schema: u16,
+    event_schema: u16,
+    result_schema: u16,
+    values: HashMap<String, ValuesDef>,
+    /// Case label → topic segment.
+    segments: HashMap<String, String>,
+    used_segments: HashSet<String>,
+    begun: HashSet<(String, u32)>,
+    trial: Option<Trial>,
+    run_result: Option<Chan>,
+    /// The message being written, reused.
+    buf: Vec<u8>,
+}
+
+impl<W: Write + Seek> fmt::Debug for McapSink<W> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("McapSink")
+            .field("finished", &self.writer.is_none())
+            .field("trial", &self.trial)
+            .field("values_channels", &self.values.keys().collect::<Vec<_>>())
+            .finish_non_exhaustive()
+    }
+}
+
+impl McapSink<BufWriter<File>> {
+    /// Creates (or truncates) the MCAP file at `path`; see [`McapSink::new`].
+    pub fn create(
+        path: impl AsRef<Path>,
+        scenario_name: &str,
+        scenario_text: &str,
+        metadata: &[(&str, &str)],
+    ) -> Result<Self, RecordError> {
+        let file = File::create(path)?;
+        Self::new(BufWriter::new(file), scenario_name, scenario_text, metadata)
+    }
+}
+
+impl<W: Write + Seek> McapSink<W> {
+    /// Starts an MCAP file on `writer`: the header, the scenario file as an attachment named
+    /// `scenario_name` (its file name, e.g. `step.toml`) holding `scenario_text`, and the
+    /// metadata record `"hilbench"` with `metadata` (e.g. `seed`, `version`; keys must differ).
+    pub fn new(
+        writer: W,
+        scenario_name: &str,
+        scenario_text: &str,
+        metadata: &[(&str, &str)],
+    ) -> Result<Self, RecordError> {
+        let mut pairs = BTreeMap::new();
+        for (k, v) in metadata {
+            if pairs.insert((*k).to_string(), (*v).to_string()).is_some() {
+                return Err(format_error(format!("metadata key {k:?} given twice")));
+            }
+        }
+        let options = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .compression_threads(0)
+            .profile("")
+            .library(LIBRARY);
+        let mut w = options.create(writer).map_err(mcap_error)?;
+        w.attach(&Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: scenario_name.to_string(),
+            media_type: SCENARIO_MEDIA_TYPE.to_string(),
+            data: Cow::Borrowed(scenario_text.as_bytes()),
+        })
+        .map_err(mcap_error)?;
+        w.write_metadata(&Metadata {
+            name: METADATA_NAME.to_string(),
+            metadata: pairs,
+        })
+        .map_err(mcap_error)?;
+        let mut schema = |name: &str, value: Value| -> Result<u16, RecordError> {
+            let bytes = serde_json::to_vec(&value).map_err(|e| format_error(e.to_string()))?;
+            w.add_schema(name, SCHEMA_ENCODING, &bytes)
+                .map_err(mcap_error)
+        };
+        let can_schema = schema(CAN_SCHEMA_NAME, can_schema())?;
+        let event_schema = schema(EVENT_SCHEMA_NAME, event_schema())?;
+        let result_schema = schema(RESULT_SCHEMA_NAME, result_schema())?;
+        Ok(McapSink {
+            writer: Some(w),
+            inner: None,
+            can_schema,
+            event_schema,
+            result_schema,
+            values: HashMap::new(),
+            segments: HashMap::new(),
+            used_segments: HashSet::new(),
+            begun: HashSet::new(),
+            trial: None,
+            run_result: None,
+            buf: Vec::with_capacity(256),
+        })
+    }
+
+    /// Finishes the file (if not yet finished) and returns the underlying writer.
+    pub fn into_inner(mut self) -> Result<W, RecordError> {
+        self.finish()?;
+        self.inner
+            .take()
+            .ok_or_else(|| format_error("the writer was lost when finishing failed"))
+    }
+
+    fn open_writer(writer: &mut Option<Writer<W>>) -> Result<&mut Writer<W>, RecordError> {
+        writer
+            .as_mut()
+            .ok_or_else(|| format_error("the recording is already finished"))
+    }
+}
+
+/// The channel in `slot`, added on first use.
+fn channel<W: Write + Seek>(
+    w: &mut Writer<W>,
+    slot: &mut Option<Chan>,
+    schema_id: u16,
+    topic: &str,
+    metadata: &BTreeMap<String, String>,
+) -> Result<Chan, RecordError> {
+    if let Some(c) = slot {
+        return Ok(*c);
+    }
+    let id = w
+        .add_channel(schema_id, topic, MESSAGE_ENCODING, metadata)
+        .map_err(mcap_error)?;
+    let c = Chan { id, seq: 0 };
+    *slot = Some(c);
+    Ok(c)
+}
+
+fn trial_metadata(trial: &Trial) -> BTreeMap<String, String> {
+    BTreeMap::from([
+        ("case".to_string(), trial.case.clone()),
+        ("trial".to_string(), trial.trial.to_string()),
+    ])
+}
+
+/// Writes `data` on `chan` at `t` and advances its sequence number.
+fn put<W: Write + Seek>(
+    w: &mut Writer<W>,
+    chan: &mut Chan,
+    t: SimTime,
+    data: &[u8],
+) -> Result<(), RecordError> {
+    let ns = t.as_nanos();
+    w.write_to_known_channel(
+        &MessageHeader {
+            channel_id: chan.id,
+            sequence: chan.seq,
+            log_time: ns,
+            publish_time: ns,
+        },
+        data,
+    )
+    .map_err(mcap_error)?;
+    chan.seq = chan.seq.wrapping_add(1);
+    Ok(())
+}
+
+fn no_trial(what: &str) -> RecordError {
+    format_error(format!("{what} before any trial began"))
+}
+
+/// Checks a new values channel's name and value names.
+fn check_values_channel(channel: &str, names: &[&str]) -> Result<(), RecordError> {
+    if channel.is_empty() || sanitize(channel) != channel {
+        return Err(format_error(format!(
+            "values channel name {channel:?} must be non-empty and in [A-Za-z0-9_.=-]"
+        )));
+    }
+    if RESERVED_CHANNELS.contains(&channel) {
+        return Err(format_error(format!(
+            "values channel name {channel:?} is taken by another topic"
+        )));
+    }
+    let mut seen = HashSet::new();
+    for name in names {
+        if *name == "t_ns" {
+            return Err(format_error(format!(
+                "values channel {channel:?}: the name \"t_ns\" is reserved for the time"
+            )));
+        }
+        if !seen.insert(*name) {
+            return Err(format_error(format!(
+                "values channel {channel:?}: the name {name:?} is given twice"
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn same_names(fixed: &[String], names: &[&str]) -> bool {
+    fixed.len() == names.len() && fixed.iter().zip(names).all(|(a, b)| a == b)
+}
+
+impl<W: Write + Seek> RecordSink for McapSink<W> {
+    fn begin_trial(&mut self, case: &str, trial: u32) -> Result<(), RecordError> {
+        Self::open_writer(&mut self.writer)?;
+        if !self.begun.insert((case.to_string(), trial)) {
+            return Err(format_error(format!(
+                "trial {trial} of case {case:?} was already recorded"
+            )));
+        }
+        let segment = match self.segments.get(case) {
+            Some(s) => s.clone(),
+            None => {
+                let base = sanitize(case);
+                let mut segment = base.clone();
+                let mut n = 2u32;
+                while self.used_segments.contains(&segment) {
+                    segment = format!("{base}_{n}");
+                    n += 1;
+                }
+                self.used_segments.insert(segment.clone());
+                self.segments.insert(case.to_string(), segment.clone());
+                segment
+            }
+        };
+        self.trial = Some(Trial {
+            case: case.to_string(),
+            trial,
+            prefix: format!("/{segment}/trial{trial}"),
+            can: None,
+            events: None,
+            result: None,
+            values: HashMap::new(),
+        });
+        Ok(())
+    }
+
+    fn frame(&mut self, t: SimTime, sender: &str, frame: &CanFrame) -> Result<(), RecordError> {
+        let w = Self::open_writer(&mut self.writer)?;
+        let trial = self.trial.as_mut().ok_or_else(|| no_trial("a frame"))?;
+        let mut chan = match trial.can {
+            Some(c) => c,
+            None => {
+                let meta = trial_metadata(trial);
+                let topic = format!("{}/can", trial.prefix);
+                channel(w, &mut trial.can, self.can_schema, &topic, &meta)?
+            }
+        };
+        self.buf.clear();
+        serde_json::to_writer(
+            &mut self.buf,
+            &CanMessage {
+                t_ns: t.as_nanos(),
+                id: frame.raw_id(),
+                extended: frame.is_extended(),
+                remote: frame.is_remote_frame(),
+                dlc: frame.dlc(),
+                data: Frame::data(frame),
+                sender,
+            },
+        )
+        .map_err(|e| format_error(e.to_string()))?;
+        put(w, &mut chan, t, &self.buf)?;
+        trial.can = Some(chan);
+        Ok(())
+    }
+
+    fn values(
+        &mut self,
+        t: SimTime,
+        channel_name: &str,
+        names: &[&str],
+        values: &[f64],
+    ) -> Result<(), RecordError> {
+        let w = Self::open_writer(&mut self.writer)?;
+        let trial = self
+            .trial
+            .as_mut()
+            .ok_or_else(|| no_trial("a values record"))?;
+        if names.len() != values.len() {
+            return Err(format_error(format!(
+                "values channel {channel_name:?}: {} names but {} values",
+                names.len(),
+                values.len()
+            )));
+        }
+        let def = match self.values.get(channel_name) {
+            Some(def) => {
+                if !same_names(&def.names, names) {
+                    return Err(format_error(format!(
+                        "values channel {channel_name:?}: names {names:?} differ from the first \
+                         call's {:?}",
+                        def.names
+                    )));
+                }
+                def
+            }
+            None => {
+                check_values_channel(channel_name, names)?;
+                let schema = serde_json::to_vec(&values_schema(channel_name, names))
+                    .map_err(|e| format_error(e.to_string()))?;
+                let schema_id = w
+                    .add_schema(
+                        &format!("hilbench.values.{channel_name}"),
+                        SCHEMA_ENCODING,
+                        &schema,
+                    )
+                    .map_err(mcap_error)?;
+                let mut keys = Vec::with_capacity(names.len());
+                for name in names {
+                    let mut key = b",".to_vec();
+                    serde_json::to_writer(&mut key, name)
+                        .map_err(|e| format_error(e.to_string()))?;
+                    key.push(b':');
+                    keys.push(key);
+                }
+                self.values.insert(
+                    channel_name.to_string(),
+                    ValuesDef {
+                        schema_id,
+                        names: names.iter().map(|n| (*n).to_string()).collect(),
+                        keys,
+                    },
+                );
+                self.values
+                    .get(channel_name)
+                    .ok_or_else(|| format_error("values channel vanished"))?
+            }
+        };
+        let mut chan = match trial.values.get(channel_name) {
+            Some(c) => *c,
+            None => {
+                let meta = trial_metadata(trial);
+                let topic = format!("{}/{channel_name}", trial.prefix);
+                let mut slot = None;
+                let c = channel(w, &mut slot, def.schema_id, &topic, &meta)?;
+                trial.values.insert(channel_name.to_string(), c);
+                c
+            }
+        };
+        self.buf.clear();
+        self.buf.extend_from_slice(b"{\"t_ns\":");
+        self.buf
+            .extend_from_slice(t.as_nanos().to_string().as_bytes());
+        for (key, v) in def.keys.iter().zip(values) {
+            self.buf.extend_from_slice(key);
+            if v.is_finite() {
+                serde_json::to_writer(&mut self.buf, v).map_err(|e| format_error(e.to_string()))?;
+            } else {
+                self.buf.extend_from_slice(b"null");
+            }
+        }
+        self.buf.push(b'}');
+        put(w, &mut chan, t, &self.buf)?;
+        trial.values.insert(channel_name.to_string(), chan);
+        Ok(())
+    }
+
+    fn event(&mut self, t: SimTime, kind: &str, detail: &str) -> Result<(), RecordError> {
+        let w = Self::open_writer(&mut self.writer)?;
+        let trial = self.trial.as_mut().ok_or_else(|| no_trial("an event"))?;
+        let mut chan = match trial.events {
+            Some(c) => c,
+            None => {
+                let meta = trial_metadata(trial);
+                let topic = format!("{}/events", trial.prefix);
+                channel(w, &mut trial.events, self.event_schema, &topic, &meta)?
+            }
+        };
+        self.buf.clear();
+        serde_json::to_writer(
+            &mut self.buf,
+            &EventMessage {
+                t_ns: t.as_nanos(),
+                kind,
+                detail,
+            },
+        )
+        .map_err(|e| format_error(e.to_string()))?;
+        put(w, &mut chan, t, &self.buf)?;
+        trial.events = Some(chan);
+        Ok(())
+    }
+
+    fn result(&mut self, t: SimTime, json: &str) -> Result<(), RecordError> {
+        let w = Self::open_writer(&mut self.writer)?;
+        match serde_json::from_str::<Value>(json) {
+            Ok(Value::Object(_)) => {}
+            Ok(_) => return Err(format_error("a result must be a JSON object")),
+            Err(e) => return Err(format_error(format!("a result is not JSON: {e}"))),
+        }
+        match self.trial.as_mut() {
+            Some(trial) if trial.result.is_none() => {
+                let meta = trial_metadata(trial);
+                let topic = format!("{}/result", trial.prefix);
+                let mut chan = channel(w, &mut trial.result, self.result_schema, &topic, &meta)?;
+                put(w, &mut chan, t, json.as_bytes())?;
+                trial.result = Some(chan);
+            }
+            _ => {
+                let mut chan = channel(
+                    w,
+                    &mut self.run_result,
+                    self.result_schema,
+                    RUN_RESULT_TOPIC,
+                    &BTreeMap::new(),
+                )?;
+                put(w, &mut chan, t, json.as_bytes())?;
+                self.run_result = Some(chan);
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the summary and footer and flushes the writer. A second call does nothing.
+    fn finish(&mut self) -> Result<(), RecordError> {
+        let Some(mut w) = self.writer.take() else {
+            return Ok(());
+        };
+        let finished = w.finish().map(|_| ());
+        let mut inner = w.into_inner();
+        let flushed = inner.flush();
+        self.inner = Some(inner);
+        finished.map_err(mcap_error)?;
+        flushed?;
+        Ok(())
+    }
+}
+
+impl<W: Write + Seek> Drop for McapSink<W> {
+    /// Finishes the file if [`RecordSink::finish`] was not called, ignoring errors.
+    fn drop(&mut self) {
+        let _ = self.finish();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ::mcap::records::Record;
+    use ::mcap::{MessageStream, Summary};
+    use hilbench_core::{ExtendedId, StandardId};
+    use std::io::Cursor;
+
+    const SCENARIO: &str = "name = \"step\"\nseed = 7\n";
+    const TRUTH: [&str; 2] = ["angle_deg", "rate_dps"];
+
+    fn ms(n: u64) -> SimTime {
+        SimTime::from_millis(n)
+    }
+
+    fn new_sink(file: &mut Cursor<Vec<u8>>) -> McapSink<&mut Cursor<Vec<u8>>> {
+        McapSink::new(
+            file,
+            "step.toml",
+            SCENARIO,
+            &[("seed", "7"), ("version", "0.1.0")],
+        )
+        .expect("start mcap")
+    }
+
+    /// Two trials of "Kp=2 Ki=0.5" and one of "Kp=4", then the run result. Per trial: 3 frames
+    /// (standard, extended, remote), `k + 2` truth records, 1 event, 1 result.
+    fn record(sink: &mut impl RecordSink) {
+        let std_frame = CanFrame::standard(0x100, &[0x00, 0x02]).expect("frame");
+        let ext = ExtendedId::new(0x1234_5678).expect("id");
+        let ext_frame = CanFrame::new(ext, &[0xde, 0xad, 0xbe, 0xef]).expect("frame");
+        let sid = StandardId::new(0x7ff).expect("id");
+        let remote = CanFrame::new_remote(sid, 4).expect("frame");
+        for (case, trial) in [("Kp=2 Ki=0.5", 0), ("Kp=2 Ki=0.5", 1), ("Kp=4", 0)] {
+            sink.begin_trial(case, trial).expect("begin");
+            sink.frame(ms(1), "PLANT", &std_frame).expect("frame");
+            for i in 0..u64::from(trial) + 2 {
+                let v = if i == 1 { f64::NAN } else { 0.5 * i as f64 };
+                sink.values(ms(2 + i), "truth", &TRUTH, &[v, f64::INFINITY])
+                    .expect("values");
+            }
+            sink.frame(ms(5), "DUT", &ext_frame).expect("frame");
+            sink.frame(ms(6), "HARNESS", &remote).expect("frame");
+            sink.event(ms(7), "end", "trial \"done\"").expect("event");
+            sink.result(ms(8), r#"{"passed":true}"#)
+                .expect("trial result");
+        }
+        sink.result(ms(8), r#"{"cases":2}"#).expect("run result");
+    }
+
+    #[derive(Debug, Default)]
+    struct Topic {
+        schema_name: String,
+        schema_encoding: String,
+        message_encoding: String,
+        schema: Value,
+        metadata: BTreeMap<String, String>,
+        /// (log_time, publish_time, sequence, message)
+        messages: Vec<(u64, u64, u32, Value)>,
+    }
+
+    fn read_back(bytes: &[u8]) -> BTreeMap<String, Topic> {
+        let mut topics: BTreeMap<String, Topic> = BTreeMap::new();
+        for m in MessageStream::new(bytes).expect("mcap opens") {
+            let m = m.expect("message reads");
+            let topic = topics.entry(m.channel.topic.clone()).or_default();
+            let schema = m
+                .channel
+                .schema
+                .as_ref()
+                .expect("every channel has a schema");
+            topic.schema_name = schema.name.clone();
+            topic.schema_encoding = schema.encoding.clone();
+            topic.message_encoding = m.channel.message_encoding.clone();
+            topic.schema = serde_json::from_slice(&schema.data).expect("schema is JSON");
+            topic.metadata = m.channel.metadata.clone();
+            let msg: Value = serde_json::from_slice(&m.data).expect("message is JSON");
+            topic
+                .messages
+                .push((m.log_time, m.publish_time, m.sequence, msg));
+        }
+        topics
+    }
+
+    /// The keys of `msg` are exactly the schema's required keys, with the schema's types.
+    fn conforms(schema: &Value, msg: &Value) -> bool {
+        let Some(obj) = msg.as_object() else {
+            return false;
+        };
+        let Some(props) = schema["properties"].as_object() else {
+            return schema["type"] == "object";
+        };
+        let required: Vec<&str> = schema["required"]
+            .as_array()
+            .map(|r| r.iter().filter_map(Value::as_str).collect())
+            .unwrap_or_default();
+        let mut keys: Vec<&str> = obj.keys().map(String::as_str).collect();
+        let mut req = required.clone();
+        keys.sort_unstable();
+        req.sort_unstable();
+        keys == req
+            && obj.iter().all(|(k, v)| {
+                let types: Vec<&str> = match &props[k]["type"] {
+                    Value::String(s) => vec![s.as_str()],
+                    Value::Array(a) => a.iter().filter_map(Value::as_str).collect(),
+                    _ => vec![],
+                };
+                types.iter().any(|t| match *t {
+                    "integer" => v.is_u64() || v.is_i64(),
+                    "number" => v.is_number(),
+                    "null" => v.is_null(),
+                    "boolean" => v.is_boolean(),
+                    "string" => v.is_string(),
+                    "array" => v.is_array(),
+                    "object" => v.is_object(),
+                    _ => false,
+                })
+            })
+    }
+
+    #[test]
+    fn a_synthetic_run_reads_back() {
+        let mut file = Cursor::new(Vec::new());
+        {
+            let mut sink = new_sink(&mut file);
+            record(&mut sink);
+            sink.finish().expect("finish");
+        }
+        let bytes = file.into_inner();
+        let topics = read_back(&bytes);
+
+        let counts: Vec<(&str, usize)> = topics
+            .iter()
+            .map(|(k, t)| (k.as_str(), t.messages.len()))
+            .collect();
+        assert_eq!(
+            counts,
+            [
+                ("/Kp=2_Ki=0.5/trial0/can", 3),
+                ("/Kp=2_Ki=0.5/trial0/events", 1),
+                ("/Kp=2_Ki=0.5/trial0/result", 1),
+                ("/Kp=2_Ki=0.5/trial0/truth", 2),
+                ("/Kp=2_Ki=0.5/trial1/can", 3),
+                ("/Kp=2_Ki=0.5/trial1/events", 1),
+                ("/Kp=2_Ki=0.5/trial1/result", 1),
+                ("/Kp=2_Ki=0.5/trial1/truth", 3),
+                ("/Kp=4/trial0/can", 3),
+                ("/Kp=4/trial0/events", 1),
+                ("/Kp=4/trial0/result", 1),
+                ("/Kp=4/trial0/truth", 2),
+                ("/run/result", 1),
+            ]
+        );
+
+        for (name, topic) in &topics {
+            assert_eq!(topic.message_encoding, "json", "{name}");
+            assert_eq!(topic.schema_encoding, "jsonschema", "{name}");
+            for (i, (log, publish, seq, msg)) in topic.messages.iter().enumerate() {
+                assert_eq!(log, publish, "{name}: publish_time is log_time");
+                assert_eq!(*seq as usize, i, "{name}: sequence counts per channel");
+                assert!(
+                    conforms(&topic.schema, msg),
+                    "{name}: {msg} vs {}",
+                    topic.schema
+                );
+                if let Some(t_ns) = msg.get("t_ns") {
+                    assert_eq!(t_ns.as_u64(), Some(*log), "{name}: log_time is t_ns");
+                }
+            }
+            if name != RUN_RESULT_TOPIC {
+                let trial = if name.contains("trial1") { "1" } else { "0" };
+                let case = if name.starts_with("/Kp=4") {
+                    "Kp=4"
+                } else {
+                    "Kp=2 Ki=0.5"
+                };
+                assert_eq!(topic.metadata.get("case").map(String::as_str), Some(case));
+                assert_eq!(topic.metadata.get("trial").map(String::as_str), Some(trial));
+            }
+        }
+
+        let can = &topics["/Kp=2_Ki=0.5/trial0/can"];
+        assert_eq!(can.schema_name, CAN_SCHEMA_NAME);
+        assert_eq!(can.schema, can_schema());
+        let can_msgs: Vec<&Value> = can.messages.iter().map(|m| &m.3).collect();
+        assert_eq!(
+            can_msgs,
+            [
+                &json!({"t_ns": 1_000_000, "id": 256, "extended": false, "remote": false,
+                        "dlc": 2, "data": [0, 2], "sender": "PLANT"}),
+                &json!({"t_ns": 5_000_000, "id": 0x1234_5678, "extended": true, "remote": false,
+                        "dlc": 4, "data": [0xde, 0xad, 0xbe, 0xef], "sender": "DUT"}),
+                &json!({"t_ns": 6_000_000, "id": 0x7ff, "extended": false, "remote": true,
+                        "dlc": 4, "data": [], "sender": "HARNESS"}),
+            ]
+        );
+        let times: Vec<u64> = can.messages.iter().map(|m| m.0).collect();
+        assert_eq!(times, [1_000_000, 5_000_000, 6_000_000]);
+
+        let truth = &topics["/Kp=2_Ki=0.5/trial1/truth"];
+        assert_eq!(truth.schema_name, "hilbench.values.truth");
+        assert_eq!(truth.schema, values_schema("truth", &TRUTH));
+        let truth_msgs: Vec<&Value> = truth.messages.iter().map(|m| &m.3).collect();
+        assert_eq!(
+            truth_msgs,
+            [
+                &json!({"t_ns": 2_000_000, "angle_deg": 0.0, "rate_dps": null}),
+                &json!({"t_ns": 3_000_000, "angle_deg": null, "rate_dps": null}),
+                &json!({"t_ns": 4_000_000, "angle_deg": 1.0, "rate_dps": null}),
+            ]
+        );
+
+        let events = &topics["/Kp=4/trial0/events"];
+        assert_eq!(events.schema_name, EVENT_SCHEMA_NAME);
+        assert_eq!(
+            events.messages[0].3,
+            json!({"t_ns": 7_000_000, "kind": "end", "detail": "trial \"done\""})
+        );
+        let result = &topics["/Kp=4/trial0/result"];
+        assert_eq!(result.schema, json!({"type": "object"}));
+        assert_eq!(result.messages[0].3, json!({"passed": true}));
+        assert_eq!(
+            topics[RUN_RESULT_TOPIC].messages[0].3,
+            json!({"cases": 2}),
+            "the second result of the last trial is the run's"
+        );
+        assert!(topics[RUN_RESULT_TOPIC].metadata.is_empty());
+
+        // Header, attachment, metadata, compression.
+        let first = ::mcap::read::LinearReader::new(&bytes)
+            .expect("linear reader")
+            .next()
+            .expect("a first record")
+            .expect("header reads");
+        match first {
+            Record::Header(h) => {
+                assert_eq!(h.profile, "");
+                assert_eq!(h.library, format!("hilbench {}", env!("CARGO_PKG_VERSION")));
+            }
+            other => panic!("first record is {other:?}"),
+        }
+        let summary = Summary::read(&bytes)
+            .expect("summary reads")
+            .expect("a summary section");
+        let stats = summary.stats.as_ref().expect("statistics");
+        assert_eq!(stats.message_count, 23);
+        assert_eq!(stats.attachment_count, 1);
+        assert_eq!(stats.metadata_count, 1);
+        assert!(summary
+            .chunk_indexes
+            .iter()
+            .all(|c| c.compression == "zstd"));
+        assert_eq!(summary.attachment_indexes.len(), 1);
+        let att = ::mcap::read::attachment(&bytes, &summary.attachment_indexes[0])
+            .expect("attachment reads");
+        assert_eq!(att.name, "step.toml");
+        assert_eq!(att.media_type, "application/toml");
+        assert_eq!(&att.data[..], SCENARIO.as_bytes());
+        assert_eq!(summary.metadata_indexes.len(), 1);
+        let meta =
+            ::mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).expect("metadata reads");
+        assert_eq!(meta.name, "hilbench");
+        assert_eq!(
+            meta.metadata,
+            BTreeMap::from([
+                ("seed".to_string(), "7".to_string()),
+                ("version".to_string(), "0.1.0".to_string())
+            ])
+        );
+    }
+
+    #[test]
+    fn the_same_run_gives_the_same_bytes() {
+        let once = || {
+            let mut file = Cursor::new(Vec::new());
+            let mut sink = new_sink(&mut file);
+            record(&mut sink);
+            sink.finish().expect("finish");
+            drop(sink);
+            file.into_inner()
+        };
+        assert_eq!(once(), once());
+    }
+
+    #[test]
+    fn dropping_without_finish_leaves_a_readable_file() {
+        let mut file = Cursor::new(Vec::new());
+        {
+            let mut sink = new_sink(&mut file);
+            sink.begin_trial("a", 0).expect("begin");
+            let f = CanFrame::standard(0x100, &[1]).expect("frame");
+            sink.frame(ms(1), "PLANT", &f).expect("frame");
+            // An early return or a panic: no finish.
+        }
+        let bytes = file.into_inner();
+        assert!(bytes.ends_with(::mcap::MAGIC), "footer magic written");
+        let topics = read_back(&bytes);
+        assert_eq!(topics["/a/trial0/can"].messages.len(), 1);
+        let summary = Summary::read(&bytes).expect("summary reads");
+        assert!(summary.is_some());
+
+        // A panic in the middle of a run.
+        let mut file = Cursor::new(Vec::new());
+        let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let mut sink = new_sink(&mut file);
+            sink.begin_trial("a", 0).expect("begin");
+            sink.event(ms(1), "fault", "about to panic").expect("event");
+            panic!("controller crashed");
+        }));
+        assert!(caught.is_err());
+        let topics = read_back(file.get_ref());
+        assert_eq!(topics["/a/trial0/events"].messages.len(), 1);
+    }
+
+    #[test]
+    fn refused_calls_leave_the_file_valid() {
+        let mut file = Cursor::new(Vec::new());
+        {
+            let mut sink = new_sink(&mut file);
+            let f = CanFrame::standard(0x100, &[1]).expect("frame");
+            let refused = |r: Result<(), RecordError>| matches!(r, Err(RecordError::Format(_)));
+            assert!(
+                refused(sink.frame(ms(0), "PLANT", &f)),
+                "frame before a trial"
+            );
+            assert!(refused(sink.values(ms(0), "truth", &["a"], &[1.0])));
+            assert!(refused(sink.event(ms(0), "end", "")));
+            sink.begin_trial("a", 0).expect("begin");
+            assert!(refused(sink.begin_trial("a", 0)), "the same trial twice");
+            sink.values(ms(1), "truth", &["a", "b"], &[1.0, 2.0])
+                .expect("values");
+            assert!(
+                refused(sink.values(ms(2), "truth", &["a"], &[1.0, 2.0])),
+                "lengths"
+            );
+            assert!(
+                refused(sink.values(ms(2), "truth", &["a", "c"], &[1.0, 2.0])),
+                "names changed"
+            );
+            assert!(
+                refused(sink.values(ms(2), "other", &["a", "a"], &[1.0, 2.0])),
+                "duplicates"
+            );
+            assert!(
+                refused(sink.values(ms(2), "other", &["t_ns"], &[1.0])),
+                "reserved name"
+            );
+            assert!(
+                refused(sink.values(ms(2), "can", &["x"], &[1.0])),
+                "reserved channel"
+            );
+            assert!(
+                refused(sink.values(ms(2), "a/b", &["x"], &[1.0])),
+                "bad channel name"
+            );
+            assert!(refused(sink.result(ms(3), "not json")));
+            assert!(refused(sink.result(ms(3), "[1, 2]")), "not an object");
+            sink.frame(ms(4), "PLANT", &f).expect("frame");
+            sink.finish().expect("finish");
+            sink.finish().expect("a second finish does nothing");
+            assert!(refused(sink.frame(ms(5), "PLANT", &f)), "after finish");
+            assert!(refused(sink.begin_trial("b", 0)), "after finish");
+            assert!(refused(sink.result(ms(5), "{}")), "after finish");
+        }
+        let topics = read_back(file.get_ref());
+        let counts: Vec<(&str, usize)> = topics
+            .iter()
+            .map(|(k, t)| (k.as_str(), t.messages.len()))
+            .collect();
+        assert_eq!(counts, [("/a/trial0/can", 1), ("/a/trial0/truth", 1)]);
+    }
+
+    #[test]
+    fn case_labels_are_sanitised_and_kept_apart() {
+        assert_eq!(sanitize("Kp=2 Ki=0.5"), "Kp=2_Ki=0.5");
+        assert_eq!(sanitize("a/b\\c:d\u{e9}-x.y_z"), "a_b_c_d_-x.y_z");
+        assert_eq!(sanitize(""), "_");
+        let mut file = Cursor::new(Vec::new());
+        {
+            let mut sink = new_sink(&mut file);
+            let f = CanFrame::standard(0x1, &[]).expect("frame");
+            for (case, trial) in [("a b", 0), ("a_b", 0), ("a/b", 0), ("a b", 1), ("", 0)] {
+                sink.begin_trial(case, trial).expect("begin");
+                sink.frame(ms(1), "PLANT", &f).expect("frame");
+            }
+            sink.finish().expect("finish");
+        }
+        let topics = read_back(file.get_ref());
+        let names: Vec<(&str, &str)> = topics
+            .iter()
+            .map(|(k, t)| (k.as_str(), t.metadata["case"].as_str()))
+            .collect();
+        assert_eq!(
+            names,
+            [
+                ("/_/trial0/can", ""),
+                ("/a_b/trial0/can", "a b"),
+                ("/a_b/trial1/can", "a b"),
+                ("/a_b_2/trial0/can", "a_b"),
+                ("/a_b_3/trial0/can", "a/b"),
+            ]
+        );
+    }
+
+    #[test]
+    fn into_inner_returns_a_finished_file() {
+        let sink = McapSink::new(Cursor::new(Vec::new()), "s.toml", "", &[]).expect("start");
+        let bytes = sink.into_inner().expect("finish").into_inner();
+        assert!(bytes.starts_with(::mcap::MAGIC) && bytes.ends_with(::mcap::MAGIC));
+        assert!(read_back(&bytes).is_empty());
+        assert!(
+            McapSink::new(
+                Cursor::new(Vec::new()),
+                "s.toml",
+                "",
+                &[("k", "1"), ("k", "2")]
+            )
+            .is_err(),
+            "a metadata key twice"
+        );
+    }
+}
