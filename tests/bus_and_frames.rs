@@ -8,6 +8,7 @@ use hilbench_core::{CanFrame, Controller, ControllerError, DutInfo, Plant, SimTi
 use hilbench_engine::binding::bind;
 use hilbench_engine::trial::{run_trial, TrialConfig};
 use hilbench_plants::servo::{probe, Servo, ServoParams};
+use std::sync::atomic::AtomicBool;
 
 const STEP: &str = "name = \"s\"\nplant = \"servo\"\nduration_s = 3.0\n[reference]\nkind = \"step\"\nt_s = 1.0\nfrom = 0.0\nto = 90.0\n";
 
@@ -176,6 +177,8 @@ fn the_watchdog_stops_the_rig_when_the_controller_falls_silent() {
         &bindings,
         &Reference::Constant { value: 0.0 },
         &cfg,
+        &mut (),
+        &AtomicBool::new(false),
     )
     .expect("runs");
     match out.end {
@@ -213,6 +216,8 @@ fn heartbeats_each_way() {
         &bindings,
         &Reference::Constant { value: 0.0 },
         &cfg,
+        &mut (),
+        &AtomicBool::new(false),
     )
     .expect("runs");
     assert_eq!(out.end, hilbench_core::result::EndReason::Finished);
@@ -229,6 +234,8 @@ fn heartbeats_each_way() {
         &bindings,
         &Reference::Constant { value: 0.0 },
         &cfg,
+        &mut (),
+        &AtomicBool::new(false),
     )
     .expect("runs");
     assert_eq!(out.heartbeat_lapses, 0);
@@ -247,6 +254,8 @@ fn out_of_range_commands_are_refused_and_counted() {
         &bindings,
         &Reference::Constant { value: 0.0 },
         &cfg,
+        &mut (),
+        &AtomicBool::new(false),
     )
     .expect("runs");
     assert!(out.bus.out_of_range_commands >= 39, "{:?}", out.bus);
@@ -298,6 +307,8 @@ fn junk_frames_are_counted_and_never_move_the_plant() {
         &bindings,
         &Reference::Constant { value: 45.0 },
         &cfg,
+        &mut (),
+        &AtomicBool::new(false),
     )
     .expect("runs");
     assert_eq!(out.bus.unknown_frames, 200);
@@ -342,6 +353,8 @@ fn a_failing_controller_ends_the_trial_with_its_reason() {
         &bindings,
         &Reference::Constant { value: 0.0 },
         &cfg,
+        &mut (),
+        &AtomicBool::new(false),
     )
     .expect("runs");
     match out.end {

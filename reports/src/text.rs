@@ -118,13 +118,22 @@ pub fn sweep_table(run: &RunResult) -> String {
 /// it and the worst value.
 pub fn verdict(run: &RunResult) -> String {
     let mut s = String::new();
-    let failed: Vec<_> = run.cases.iter().filter(|c| !c.passed).collect();
-    if failed.is_empty() {
+    if run.interrupted {
+        let ran: usize = run.cases.iter().map(|c| c.trials.len()).sum();
         let _ = writeln!(
             s,
-            "PASS: all {} case(s) met every threshold",
-            run.cases.len()
+            "INTERRUPTED: stopped by the user after {ran} trial(s); the tables hold what ran"
         );
+    }
+    let failed: Vec<_> = run.cases.iter().filter(|c| !c.passed).collect();
+    if failed.is_empty() {
+        if !run.interrupted {
+            let _ = writeln!(
+                s,
+                "PASS: all {} case(s) met every threshold",
+                run.cases.len()
+            );
+        }
         return s;
     }
     let _ = writeln!(
@@ -147,6 +156,9 @@ pub fn verdict(run: &RunResult) -> String {
                     Some(format!(
                         "watchdog: no valid command for {timeout_s:.3} s after {last_command_s:.3} s; the harness stopped the actuators"
                     ))
+                }
+                hilbench_core::result::EndReason::Interrupted => {
+                    Some("interrupted (Ctrl-C) before the trial's end".into())
                 }
                 hilbench_core::result::EndReason::Finished => None,
             };

@@ -120,6 +120,7 @@ fn run() -> RunResult {
                 sd: Some(0.771),
             }],
         }),
+        interrupted: false,
         passed: false,
     }
 }

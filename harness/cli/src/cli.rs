@@ -48,6 +48,13 @@ pub struct RunArgs {
     /// files into this directory.
     #[arg(long, value_name = "DIR")]
     pub trace: Option<PathBuf>,
+    /// Record the run to this MCAP file (bus frames, sensor readings, commands, ground truth,
+    /// events, results; the scenario attached), for Foxglove or the mcap tools.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
+    /// Write the bus traffic to this file in candump -L format (can-utils, python-can, cantools).
+    #[arg(long, value_name = "FILE.log")]
+    pub candump: Option<PathBuf>,
     /// No progress on stderr.
     #[arg(long, short)]
     pub quiet: bool,

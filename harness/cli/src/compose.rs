@@ -1,6 +1,7 @@
 //! From a validated scenario to a runnable set-up: the DBC, the cases and the factory.
 
 use hilbench_core::dbc::{Dbc, DbcError};
+use hilbench_core::record::RecordSink;
 use hilbench_core::result::Metric;
 use hilbench_core::scenario::{DbcSource, Scenario, ScenarioError};
 use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
@@ -9,6 +10,7 @@ use hilbench_engine::{run_scenario, CaseSpec, Rig, RunError, RunOutput};
 use hilbench_plants::servo::{Servo, ServoParams};
 use hilbench_plants::ParamError;
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
 
 /// The scenario `hilbench run` runs with no argument: 003's step test (Table 8).
 pub const DEFAULT_SCENARIO: &str = include_str!("../../../scenarios/servo/step.toml");
@@ -172,11 +174,22 @@ pub fn compose(scenario: Scenario) -> Result<Composed, ComposeError> {
 }
 
 impl Composed {
-    /// Runs every case and trial.
+    /// Runs every case and trial, without recording.
     pub fn run(
         &self,
         keep_traces: bool,
         progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<RunOutput, RunError> {
+        self.run_recorded(keep_traces, progress, &mut (), &AtomicBool::new(false))
+    }
+
+    /// Runs every case and trial into `rec`, stopping early when `stop` is set.
+    pub fn run_recorded<R: RecordSink + ?Sized>(
+        &self,
+        keep_traces: bool,
+        progress: &mut dyn FnMut(usize, usize),
+        rec: &mut R,
+        stop: &AtomicBool,
     ) -> Result<RunOutput, RunError> {
         let mut build = |case: usize, seed: u64| -> Result<Rig, String> {
             let plant = Servo::new(&self.plant, seed).map_err(|e| e.to_string())?;
@@ -191,6 +204,13 @@ impl Composed {
             &mut build,
             keep_traces,
             progress,
+            rec,
+            stop,
         )
+    }
+
+    /// Trials the run will have in all (every case × its trials).
+    pub fn total_trials(&self) -> usize {
+        self.cases.len() * hilbench_engine::run::trials_per_case(&self.scenario) as usize
     }
 }

@@ -1,6 +1,7 @@
 //! `hilbench`: run, validate and grade hardware-in-the-loop scenarios.
 //!
-//! Exit codes: 0 every case passed, 1 error (bad input, I/O), 2 usage, 3 a graded failure.
+//! Exit codes: 0 every case passed, 1 error (bad input, I/O), 2 usage, 3 a graded failure,
+//! 130 interrupted by Ctrl-C (results and recordings of what ran are still written).
 
 mod cli;
 mod commands;
@@ -15,6 +16,8 @@ pub enum Outcome {
     Pass,
     /// A graded failure: the controller did not meet the scenario's thresholds.
     Fail,
+    /// Stopped by Ctrl-C; what ran is reported and recorded.
+    Interrupted,
 }
 
 fn main() -> ExitCode {
@@ -22,6 +25,8 @@ fn main() -> ExitCode {
     match commands::dispatch(args) {
         Ok(Outcome::Pass) => ExitCode::SUCCESS,
         Ok(Outcome::Fail) => ExitCode::from(3),
+        // 128 + SIGINT, as shells report a process ended by Ctrl-C.
+        Ok(Outcome::Interrupted) => ExitCode::from(130),
         Err(e) => {
             eprintln!("error: {}", chain(&e));
             ExitCode::from(1)

@@ -266,3 +266,145 @@ fn two_processes_print_identical_results() {
     assert!(!a.stdout.is_empty());
     assert_eq!(a.stdout, b.stdout);
 }
+
+/// Runs `tests/data/check_recording.py`, or returns `None` when Python checks are skipped.
+fn check_recording(args: &[&Path]) -> Option<String> {
+    if std::env::var("HILBENCH_SKIP_PYTHON").as_deref() == Ok("1") {
+        eprintln!("SKIP: HILBENCH_SKIP_PYTHON=1");
+        return None;
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/check_recording.py");
+    let out = Command::new("python3")
+        .arg(&script)
+        .args(args)
+        .output()
+        .expect("python3 runs (install it, then pip install -r tests/requirements.txt)");
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(
+        out.status.success(),
+        "check_recording.py failed (missing packages? pip install -r tests/requirements.txt):\n{stdout}{stderr}"
+    );
+    Some(stdout.into_owned())
+}
+
+/// cantools decodes the run's candump log with the repo's DBC, and every decoded value equals
+/// the value the run itself recorded in its MCAP for that frame; the python mcap reader reads
+/// every channel.
+#[test]
+fn recordings_agree_with_cantools_and_the_mcap_reader() {
+    let dir = scratch("record");
+    let (mcap, log) = (dir.join("run.mcap"), dir.join("run.log"));
+    let out = hilbench(&[
+        "run",
+        "-q",
+        "scenarios/servo/triangle.toml",
+        "--trials",
+        "1",
+        "--record",
+        mcap.to_str().expect("utf-8"),
+        "--candump",
+        log.to_str().expect("utf-8"),
+    ]);
+    // Three gain sets, one trial each: make it one trial in all so the log is one bus (can0).
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let dut = scratch("record1");
+    let (mcap1, log1) = (dut.join("run.mcap"), dut.join("run.log"));
+    let single = dut.join("one.toml");
+    let text = std::fs::read_to_string(repo().join("scenarios/servo/triangle.toml")).expect("read");
+    let one_case = text.replace(
+        "[[dut.gains]]\nkp = 1.2\nki = 0.2\n[[dut.gains]]\nkp = 1.5\nki = 0.5\n",
+        "",
+    );
+    assert_ne!(
+        one_case, text,
+        "the triangle scenario's first two gain sets were removed"
+    );
+    std::fs::write(
+        &single,
+        one_case.replace(
+            "data/003_table10.csv",
+            &repo()
+                .join("scenarios/servo/data/003_table10.csv")
+                .display()
+                .to_string(),
+        ),
+    )
+    .expect("write");
+    let out = hilbench(&[
+        "run",
+        "-q",
+        single.to_str().expect("utf-8"),
+        "--trials",
+        "1",
+        "--record",
+        mcap1.to_str().expect("utf-8"),
+        "--candump",
+        log1.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let dbc = repo().join("scenarios/servo/servo.dbc");
+    if let Some(report) = check_recording(&[&dbc, &mcap1, &log1]) {
+        let matched: usize = report
+            .lines()
+            .find_map(|l| l.strip_prefix("MATCHED "))
+            .and_then(|n| n.trim().parse().ok())
+            .expect("a MATCHED line");
+        // 23 s at 200 Hz × 3 messages plus 10 Hz heartbeats each way.
+        assert!(matched > 13_000, "{report}");
+        assert!(report.contains("INTERRUPTED false"), "{report}");
+    }
+    if let Some(report) = check_recording(&[&dbc, &mcap]) {
+        // 3 trials × (can, 5 messages, truth, reference, result) + /run/result.
+        assert!(report.contains("TOPICS 28"), "{report}");
+    }
+}
+
+/// Ctrl-C mid-run: exit 130, the trial in progress ends, and the MCAP is finalised and readable,
+/// with a run result that says it was interrupted.
+#[test]
+fn ctrl_c_leaves_a_readable_recording_and_exits_130() {
+    let dir = scratch("sigint");
+    let mcap = dir.join("run.mcap");
+    let child = Command::new(env!("CARGO_BIN_EXE_hilbench"))
+        .args([
+            "run",
+            "-q",
+            "scenarios/servo/step.toml",
+            "--trials",
+            "100000",
+            "--record",
+        ])
+        .arg(&mcap)
+        .current_dir(repo())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("starts");
+    // Long enough to install the handler and start recording; the run would take minutes.
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(killed.success());
+    let out = child.wait_with_output().expect("exits");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(130), "{stdout}");
+    assert!(stdout.contains("INTERRUPTED"), "{stdout}");
+    let dbc = repo().join("scenarios/servo/servo.dbc");
+    if let Some(report) = check_recording(&[&dbc, &mcap]) {
+        assert!(report.contains("INTERRUPTED true"), "{report}");
+    }
+}

@@ -70,6 +70,8 @@ impl Stability {
 pub enum EndReason {
     /// It ran its full length.
     Finished,
+    /// Stopped by the user (Ctrl-C) before its end.
+    Interrupted,
     /// The controller failed; the message says how.
     ControllerFailed {
         /// What happened.
@@ -219,6 +221,9 @@ pub struct RunResult {
     pub cases: Vec<CaseResult>,
     /// Published figures the scenario compares against.
     pub comparison: Option<Comparison>,
+    /// The run was stopped (Ctrl-C) before every trial ran; the cases hold what did.
+    #[serde(default)]
+    pub interrupted: bool,
     /// Every case passed.
     pub passed: bool,
 }

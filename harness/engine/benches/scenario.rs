@@ -12,6 +12,7 @@ use hilbench_engine::binding::bind;
 use hilbench_engine::trial::{run_trial, TrialConfig};
 use hilbench_plants::servo::{Servo, ServoParams};
 use std::hint::black_box;
+use std::sync::atomic::AtomicBool;
 
 const DBC: &str = include_str!("../../../scenarios/servo/servo.dbc");
 
@@ -41,8 +42,17 @@ fn step_trial(c: &mut Criterion) {
             let mut plant = Servo::new(&ServoParams::default(), 1).expect("default params");
             let mut dut = ServoPi::new(&dbc, Gains { kp: 2.0, ki: 0.5 }, Params::default())
                 .expect("the shipped DBC has the PI's messages");
-            let out = run_trial(&mut plant, &mut dut, &dbc, &bindings, &reference, &cfg)
-                .expect("trial runs");
+            let out = run_trial(
+                &mut plant,
+                &mut dut,
+                &dbc,
+                &bindings,
+                &reference,
+                &cfg,
+                &mut (),
+                &AtomicBool::new(false),
+            )
+            .expect("trial runs");
             black_box(out.trace.len())
         })
     });

@@ -22,6 +22,8 @@ pub const NODE_HARNESS: NodeId = 1;
 pub const NODE_DUT: NodeId = 2;
 /// Nodes on the bus.
 pub const NODES: usize = 3;
+/// The nodes' names, as the DBC spells them, by node id.
+pub const NODE_NAMES: [&str; NODES] = ["PLANT", "HARNESS", "DUT"];
 
 /// Signals the harness publishes: the reference, and its heartbeat's alive counter.
 pub const HARNESS_SIGNALS: &[&str] = &["setpoint_deg", "harness_alive_counter"];

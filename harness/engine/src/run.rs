@@ -13,6 +13,7 @@ use crate::trace::Trace;
 use crate::trial::{run_trial, TrialConfig, TrialError};
 use hilbench_core::dbc::Dbc;
 use hilbench_core::plant::signal_index;
+use hilbench_core::record::{RecordError, RecordSink};
 use hilbench_core::reference::Reference;
 use hilbench_core::result::{
     metric, CaseResult, Check, EndReason, EventRecord, Metric, MetricSummary, RunResult,
@@ -20,7 +21,8 @@ use hilbench_core::result::{
 };
 use hilbench_core::rng::trial_seed;
 use hilbench_core::scenario::{GradedSignal, ReferencePlan, Scenario};
-use hilbench_core::{Controller, Plant};
+use hilbench_core::{Controller, Plant, SimTime};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// A case of a run: a label and the parameters that distinguish it.
 #[derive(Clone, Debug, PartialEq)]
@@ -84,6 +86,15 @@ pub enum RunError {
         /// What.
         message: String,
     },
+}
+
+fn record_error(sc: &Scenario, case: &str, trial: u32, e: RecordError) -> RunError {
+    RunError::Trial {
+        file: sc.file.clone(),
+        case: case.into(),
+        trial,
+        source: Box::new(TrialError::Record(e)),
+    }
 }
 
 /// One trial's reference and grading kind.
@@ -165,13 +176,21 @@ fn check_thresholds(sc: &Scenario) -> Result<(), RunError> {
 }
 
 /// Runs every case and trial of `sc`. `progress(done, total)` is called after each trial.
-pub fn run_scenario(
+///
+/// Everything each trial does goes to `rec`, then the trial's result, then at the end the run's
+/// result; the caller finishes the sink on every way the run ends. When `stop` is set
+/// (Ctrl-C), the trial in progress ends as interrupted, no further trial starts, and the result
+/// says `interrupted`.
+#[allow(clippy::too_many_arguments)] // the run's distinct inputs; bundling them would hide that
+pub fn run_scenario<R: RecordSink + ?Sized>(
     sc: &Scenario,
     dbc: &Dbc,
     cases: &[CaseSpec],
     build: &mut Factory<'_>,
     keep_traces: bool,
     progress: &mut dyn FnMut(usize, usize),
+    rec: &mut R,
+    stop: &AtomicBool,
 ) -> Result<RunOutput, RunError> {
     check_thresholds(sc)?;
     let trials = trials_per_case(sc);
@@ -185,6 +204,11 @@ pub fn run_scenario(
         let mut trial_results = Vec::with_capacity(trials as usize);
         let mut sweep_points = Vec::new();
         for k in 0..trials {
+            if stop.load(Ordering::Relaxed) {
+                break;
+            }
+            rec.begin_trial(&case.label, k)
+                .map_err(|e| record_error(sc, &case.label, k, e))?;
             let seed = trial_seed(sc.seed, k);
             let (mut plant, mut dut) = build(ci, seed).map_err(RunError::Build)?;
             // Every plant the factory builds has the same static signal tables: bind once.
@@ -225,6 +249,8 @@ pub fn run_scenario(
                 bindings,
                 &reference,
                 &cfg,
+                rec,
+                stop,
             )
             .map_err(|source| RunError::Trial {
                 file: sc.file.clone(),
@@ -271,6 +297,13 @@ pub fn run_scenario(
                     })
                     .collect(),
             });
+            if let Some(t) = trial_results.last() {
+                let json = serde_json::to_string(t).map_err(|e| {
+                    record_error(sc, &case.label, k, RecordError::Format(e.to_string()))
+                })?;
+                rec.result(duration, &json)
+                    .map_err(|e| record_error(sc, &case.label, k, e))?;
+            }
             if dut_info.is_none() {
                 dut_info = Some(dut.info());
                 probe_names = plant.probes().iter().map(|s| s.name).collect();
@@ -280,9 +313,12 @@ pub fn run_scenario(
             }
             progress(ci * trials as usize + k as usize + 1, total);
         }
-        out_cases.push(case_result(case, trial_results, &sweep_points, sc));
+        if !trial_results.is_empty() {
+            out_cases.push(case_result(case, trial_results, &sweep_points, sc));
+        }
     }
-    let passed = out_cases.iter().all(|c| c.passed);
+    let interrupted = stop.load(Ordering::Relaxed);
+    let passed = !interrupted && out_cases.iter().all(|c| c.passed);
     let result = RunResult {
         hilbench_version: env!("CARGO_PKG_VERSION").into(),
         scenario: sc.name.clone(),
@@ -300,8 +336,13 @@ pub fn run_scenario(
         thresholds: sc.grading.pass.clone(),
         cases: out_cases,
         comparison: sc.compare.clone(),
+        interrupted,
         passed,
     };
+    let json = serde_json::to_string(&result)
+        .map_err(|e| record_error(sc, "run", 0, RecordError::Format(e.to_string())))?;
+    rec.result(SimTime::ZERO, &json)
+        .map_err(|e| record_error(sc, "run", 0, e))?;
     Ok(RunOutput {
         result,
         traces,

@@ -15,16 +15,18 @@
 //!
 //! The controller sees the plant only through frames; frames take their real time on the wire.
 
-use crate::binding::{Bindings, Source, Target, NODES, NODE_DUT};
+use crate::binding::{Bindings, Source, Target, NODES, NODE_DUT, NODE_NAMES};
 use crate::bus::{BusError, NodeId, SimBus};
 use crate::loop_period::LoopPeriod;
 use crate::sched::Calendar;
 use crate::trace::Trace;
 use hilbench_core::dbc::{Dbc, EncodeError};
+use hilbench_core::record::{RecordError, RecordSink};
 use hilbench_core::reference::Reference;
 use hilbench_core::result::{BusSummary, EndReason};
 use hilbench_core::scenario::Jitter;
 use hilbench_core::{CanFrame, Controller, Frame, Plant, PlantEvent, SimTime, TimedFrame};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Timing of one trial.
 #[derive(Clone, Debug, PartialEq)]
@@ -84,21 +86,42 @@ pub enum TrialError {
     /// The bus refused an operation (an engine bug if it happens).
     #[error("bus: {0}")]
     Bus(#[from] BusError),
+    /// The recording could not be written.
+    #[error("recording: {0}")]
+    Record(#[from] RecordError),
 }
 
 const SLOT_BUS: usize = 0;
 const SLOT_PUB: usize = 1;
 
 /// Runs one trial of `plant` under `dut`.
-pub fn run_trial<P: Plant + ?Sized, C: Controller + ?Sized>(
+///
+/// Every completed frame, published signal set, decoded command, trace sample and event goes to
+/// `rec` (pass `&mut ()` for no recording: the calls then compile to nothing). When `stop` is
+/// set (Ctrl-C), the trial ends at the next event as [`EndReason::Interrupted`].
+#[allow(clippy::too_many_arguments)] // the trial's distinct inputs; bundling them would hide that
+pub fn run_trial<P, C, R>(
     plant: &mut P,
     dut: &mut C,
     dbc: &Dbc,
     bindings: &Bindings,
     reference: &Reference,
     cfg: &TrialConfig,
-) -> Result<TrialOutput, TrialError> {
+    rec: &mut R,
+    stop: &AtomicBool,
+) -> Result<TrialOutput, TrialError>
+where
+    P: Plant + ?Sized,
+    C: Controller + ?Sized,
+    R: RecordSink + ?Sized,
+{
     let n_pub = bindings.publications.len();
+    let signal_names: Vec<Vec<&str>> = dbc
+        .messages()
+        .iter()
+        .map(|m| m.signals.iter().map(|s| s.name.as_str()).collect())
+        .collect();
+    let probe_names: Vec<&str> = plant.probes().iter().map(|s| s.name).collect();
     let slot_dut = SLOT_PUB + n_pub;
     let slot_trace = slot_dut + 1;
     let slot_watchdog = slot_trace + 1;
@@ -146,6 +169,10 @@ pub fn run_trial<P: Plant + ?Sized, C: Controller + ?Sized>(
     let mut probes = vec![0.0; n_probes];
 
     while let Some((slot, now)) = cal.peek() {
+        if stop.load(Ordering::Relaxed) {
+            end = EndReason::Interrupted;
+            break;
+        }
         // Physics up to the last step boundary at or before `now`.
         while plant_t + dt <= now {
             plant_t += dt;
@@ -158,6 +185,7 @@ pub fn run_trial<P: Plant + ?Sized, C: Controller + ?Sized>(
                     Some(t) => cal.set(SLOT_BUS, t),
                     None => cal.clear(SLOT_BUS),
                 }
+                rec.frame(now, NODE_NAMES[done.from], &done.frame)?;
                 if done.from == NODE_DUT {
                     let got = deliver_command(
                         plant,
@@ -168,6 +196,10 @@ pub fn run_trial<P: Plant + ?Sized, C: Controller + ?Sized>(
                         &mut values,
                         &mut summary,
                     );
+                    if let Some(i) = got.decoded {
+                        let names = &signal_names[i];
+                        rec.values(now, &dbc.messages()[i].name, names, &values[..names.len()])?;
+                    }
                     if got.command {
                         last_command = Some(now);
                         if let Some(timeout) = cfg.watchdog {
@@ -206,6 +238,8 @@ pub fn run_trial<P: Plant + ?Sized, C: Controller + ?Sized>(
                             t: now,
                             source,
                         })?;
+                let names = &signal_names[p.message];
+                rec.values(now, &m.name, names, &values[..names.len()])?;
                 batch.push((p.node, frame));
                 cal.set(s, now + p.period);
                 // Publications due at the same instant arbitrate together.
@@ -232,11 +266,10 @@ pub fn run_trial<P: Plant + ?Sized, C: Controller + ?Sized>(
                 for (i, v) in probes.iter_mut().enumerate() {
                     *v = plant.probe(i);
                 }
-                trace.push(
-                    now.as_secs_f64(),
-                    reference.value(now.as_secs_f64()),
-                    &probes,
-                );
+                let r = reference.value(now.as_secs_f64());
+                trace.push(now.as_secs_f64(), r, &probes);
+                rec.values(now, "truth", &probe_names, &probes)?;
+                rec.values(now, "reference", &["reference"], &[r])?;
                 cal.set(slot_trace, now + cfg.trace_period);
             }
             s if s == slot_watchdog => {
@@ -282,6 +315,9 @@ pub fn run_trial<P: Plant + ?Sized, C: Controller + ?Sized>(
     summary.frames = stats.frames;
     summary.load = stats.load(cfg.duration);
     events.sort_by_key(|e| e.t);
+    for e in &events {
+        rec.event(e.t, e.kind, &e.detail)?;
+    }
     Ok(TrialOutput {
         trace,
         end,
@@ -318,6 +354,8 @@ fn submit(
 /// What a frame from the controller carried.
 #[derive(Copy, Clone, Debug, Default)]
 struct Got {
+    /// The frame decoded: its DBC message index (its values are in the scratch buffer).
+    decoded: Option<usize>,
     /// A valid command reached the plant.
     command: bool,
     /// The controller's heartbeat.
@@ -350,6 +388,7 @@ fn deliver_command<P: Plant + ?Sized>(
         summary.bad_frames += 1;
         return got;
     }
+    got.decoded = Some(i);
     let in_range = m
         .signals
         .iter()

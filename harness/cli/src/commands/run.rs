@@ -3,15 +3,56 @@
 use crate::cli::RunArgs;
 use crate::Outcome;
 use anyhow::Context;
-use hilbench_cli::compose::{compose, default_scenario};
+use hilbench_cli::compose::{compose, default_scenario, Composed};
+use hilbench_core::record::RecordSink;
 use hilbench_core::scenario::Scenario;
+use hilbench_engine::record::{CandumpSink, McapSink};
 use hilbench_reports::{csv, markdown, text};
 use std::io::{IsTerminal, Write};
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 fn write_file(path: &Path, what: &str, contents: &str) -> anyhow::Result<()> {
     std::fs::write(path, contents)
         .with_context(|| format!("cannot write the {what} to {}", path.display()))
+}
+
+/// The recordings asked for: MCAP and/or candump, either possibly absent.
+type Sinks = (
+    Option<McapSink<std::io::BufWriter<std::fs::File>>>,
+    Option<CandumpSink<std::fs::File>>,
+);
+
+fn open_sinks(args: &RunArgs, composed: &Composed) -> anyhow::Result<Sinks> {
+    let sc = &composed.scenario;
+    let mcap = match &args.record {
+        None => None,
+        Some(path) => {
+            let name = Path::new(&sc.file)
+                .file_name()
+                .map_or("scenario.toml".into(), |n| n.to_string_lossy().into_owned());
+            let seed = sc.seed.to_string();
+            let meta = [
+                ("hilbench_version", env!("CARGO_PKG_VERSION")),
+                ("scenario", sc.name.as_str()),
+                ("scenario_file", sc.file.as_str()),
+                ("seed", seed.as_str()),
+            ];
+            Some(
+                McapSink::create(path, &name, &sc.source_text, &meta)
+                    .with_context(|| format!("cannot create the recording {}", path.display()))?,
+            )
+        }
+    };
+    let candump = match &args.candump {
+        None => None,
+        Some(path) => Some(
+            CandumpSink::create(path, composed.total_trials())
+                .with_context(|| format!("cannot create the candump log {}", path.display()))?,
+        ),
+    };
+    Ok((mcap, candump))
 }
 
 /// Runs the scenario; exit code 3 when a case fails its thresholds.
@@ -41,7 +82,21 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
             let _ = std::io::stderr().flush();
         }
     };
-    let out = composed.run(args.trace.is_some(), &mut progress)?;
+    // Ctrl-C: the trial in progress ends, no other starts, and everything below still runs, so
+    // the recordings are finalised and the results written with `interrupted` set.
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        // If a handler cannot be installed (another is), Ctrl-C simply kills the process.
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
+    }
+    let mut sinks = open_sinks(&args, &composed)?;
+    let ran = composed.run_recorded(args.trace.is_some(), &mut progress, &mut sinks, &stop);
+    // Finish the recordings whether or not the run succeeded, then report the run's own error
+    // first if it had one.
+    let finished = sinks.finish();
+    let out = ran?;
+    finished.context("cannot finish the recording")?;
     let result = &out.result;
 
     let json_to_stdout = args.json.as_deref() == Some(Path::new("-"));
@@ -85,7 +140,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     if !json_to_stdout {
         print!("{}", text::render(result));
     }
-    Ok(if result.passed {
+    Ok(if result.interrupted {
+        Outcome::Interrupted
+    } else if result.passed {
         Outcome::Pass
     } else {
         Outcome::Fail

@@ -1,0 +1,75 @@
+#!/usr/bin/env python3
+"""Checks a hilbench recording with outside tools.
+
+usage: check_recording.py DBC MCAP [CANDUMP]
+
+- Reads every message of every channel of MCAP with the `mcap` package and decodes its JSON;
+  prints `TOPICS n`, and `INTERRUPTED true|false` from /run/result.
+- With CANDUMP: decodes every line with cantools and the DBC, and compares, per DBC message, the
+  sequence of decoded values with the values the run recorded on its own `/<case>/trialK/<Message>`
+  channels (within half a scaling step), allowing the one frame still on the wire at the end.
+  Prints `MATCHED n` (frames compared).
+Exits non-zero with a message on any mismatch.
+"""
+import json
+import re
+import sys
+from collections import defaultdict
+
+import cantools
+from mcap.reader import make_reader
+
+dbc_path, mcap_path = sys.argv[1], sys.argv[2]
+candump_path = sys.argv[3] if len(sys.argv) > 3 else None
+db = cantools.database.load_file(dbc_path)
+
+recorded = defaultdict(list)  # (trial prefix, message) -> [values dict]
+topics = set()
+interrupted = None
+with open(mcap_path, "rb") as f:
+    for schema, channel, message in make_reader(f).iter_messages():
+        topics.add(channel.topic)
+        body = json.loads(message.data)
+        if channel.topic == "/run/result":
+            interrupted = body.get("interrupted")
+            continue
+        parts = channel.topic.strip("/").split("/")
+        if len(parts) == 3:
+            recorded[(parts[0], parts[1], parts[2])].append(body)
+print("TOPICS", len(topics))
+print("INTERRUPTED", "true" if interrupted else "false")
+
+if candump_path:
+    line_re = re.compile(r"^\((\d+\.\d{6})\) (\S+) ([0-9A-F]{3}|[0-9A-F]{8})#([0-9A-F]*)$")
+    decoded = defaultdict(list)  # (iface, message) -> [values dict]
+    with open(candump_path) as f:
+        for n, line in enumerate(f, 1):
+            m = line_re.match(line.strip())
+            if not m:
+                sys.exit(f"candump line {n} does not parse: {line!r}")
+            frame_id = int(m.group(3), 16)
+            try:
+                msg = db.get_message_by_frame_id(frame_id)
+            except KeyError:
+                sys.exit(f"candump line {n}: id {frame_id:#x} not in the DBC")
+            decoded[(m.group(2), msg.name)].append(msg.decode(bytes.fromhex(m.group(4))))
+    # One trial in the run: the log's iface is can0 and the MCAP has one case/trial prefix.
+    prefixes = sorted({(c, t) for (c, t, _) in recorded})
+    if len(prefixes) != 1:
+        sys.exit(f"expected one recorded trial, found {prefixes}")
+    case, trial = prefixes[0]
+    matched = 0
+    for (iface, name), frames in decoded.items():
+        ours = recorded.get((case, trial, name), [])
+        # Values are recorded when sampled; a publication at the trial's last instant is still on
+        # the wire when the trial ends, so the log may lack exactly that one frame.
+        if len(ours) - len(frames) not in (0, 1):
+            sys.exit(f"{name}: cantools decoded {len(frames)} frames, the run recorded {len(ours)}")
+        msg = db.get_message_by_name(name)
+        for k, (theirs, mine) in enumerate(zip(frames, ours)):
+            for sig in msg.signals:
+                a, b = float(theirs[sig.name]), float(mine[sig.name])
+                if abs(a - b) > abs(sig.scale) / 2 + 1e-9:
+                    sys.exit(f"{name}[{k}].{sig.name}: cantools {a}, run {b}")
+            matched += 1
+    print("MATCHED", matched)
