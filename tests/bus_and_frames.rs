@@ -84,6 +84,7 @@ fn one_second_servo() -> (Dbc, Servo, hilbench_engine::binding::Bindings, TrialC
         trace_period: SimTime::from_millis(5),
         seed: 1,
         watchdog: None,
+        faults: Vec::new(),
     };
     (dbc, plant, bindings, cfg)
 }

@@ -4,4 +4,5 @@ mod util;
 
 mod bus_and_frames;
 mod determinism;
+mod faults;
 mod servo_thesis;

@@ -18,6 +18,7 @@ pub mod blocks;
 pub mod can;
 pub mod controller;
 pub mod dbc;
+pub mod faults;
 pub mod plant;
 pub mod record;
 pub mod reference;

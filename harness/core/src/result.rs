@@ -130,6 +130,24 @@ pub struct BusSummary {
     /// Command frames with a value outside its DBC range (not applied).
     #[serde(default)]
     pub out_of_range_commands: u64,
+    /// Frames the receivers discarded (injected `drop` faults).
+    #[serde(default)]
+    pub dropped: u64,
+    /// Error frames on the wire (injected `corrupt` faults; each is retransmitted).
+    #[serde(default)]
+    pub error_frames: u64,
+    /// Duplicate deliveries (injected `duplicate` faults).
+    #[serde(default)]
+    pub duplicates: u64,
+    /// Frames held back before arbitration (injected `delay` faults).
+    #[serde(default)]
+    pub delayed: u64,
+    /// Times a node went bus-off.
+    #[serde(default)]
+    pub bus_off: u64,
+    /// Frames refused because their node was bus-off.
+    #[serde(default)]
+    pub refused_bus_off: u64,
 }
 
 /// One trial of one case.

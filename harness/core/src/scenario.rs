@@ -237,6 +237,9 @@ pub struct RawBus {
     pub bitrate: Option<u32>,
     /// DBC file relative to the scenario (default: the plant's shipped DBC).
     pub dbc: Option<String>,
+    /// Faults to inject (`[[bus.faults]]`, see [`crate::faults::FaultSpec`]).
+    #[serde(default)]
+    pub faults: Vec<crate::faults::FaultSpec>,
 }
 
 /// `[loop_period]` as written.
@@ -418,6 +421,8 @@ pub struct Scenario {
     pub compare: Option<crate::result::Comparison>,
     /// Command watchdog timeout (`None`: off).
     pub watchdog: Option<SimTime>,
+    /// Bus faults to inject, validated (ids and nodes are resolved against the DBC when run).
+    pub faults: Vec<crate::faults::FaultSpec>,
     /// The file's text, kept for recordings and reproducers.
     pub source_text: String,
 }
@@ -470,6 +475,11 @@ impl Scenario {
         let bitrate = raw.bus.bitrate.unwrap_or(500_000);
         if !(10_000..=1_000_000).contains(&bitrate) {
             return Err(v.invalid("bus.bitrate", bitrate, "10000..=1000000 bit/s"));
+        }
+        for (i, f) in raw.bus.faults.iter().enumerate() {
+            f.validate().map_err(|(field, allowed)| {
+                v.invalid(&format!("bus.faults[{i}].{field}"), "given", &allowed)
+            })?;
         }
         let dbc = match raw.bus.dbc {
             None => DbcSource::Default,
@@ -585,6 +595,7 @@ impl Scenario {
             trace_period,
             compare,
             watchdog,
+            faults: raw.bus.faults,
             source_text: text.into(),
         })
     }

@@ -5,13 +5,14 @@
 //! of every case uses the same seed, so gain sets are compared on the same noise realisations
 //! (common random numbers), and a scenario plus its seed reproduces every figure bit for bit.
 
-use crate::binding::{bind, BindError};
+use crate::binding::{bind, BindError, NODE_NAMES};
+use crate::bus::{resolve, ResolvedFault};
 use crate::grade::{checks, grade, threshold_metrics, TrialKind};
 use crate::metrics::sine::bandwidth_3db;
 use crate::metrics::stats::summarize;
 use crate::trace::Trace;
 use crate::trial::{run_trial, TrialConfig, TrialError};
-use hilbench_core::dbc::Dbc;
+use hilbench_core::dbc::{dbc_raw_id, Dbc};
 use hilbench_core::plant::signal_index;
 use hilbench_core::record::{RecordError, RecordSink};
 use hilbench_core::reference::Reference;
@@ -86,6 +87,39 @@ pub enum RunError {
         /// What.
         message: String,
     },
+}
+
+/// Resolves the scenario's faults: node names to bus nodes, and every frame fault's id to a
+/// message of the DBC (a fault on an id nothing sends would silently never fire).
+fn resolve_faults(sc: &Scenario, dbc: &Dbc) -> Result<Vec<ResolvedFault>, RunError> {
+    let unsupported = |i: usize, message: String| RunError::Unsupported {
+        file: sc.file.clone(),
+        message: format!("bus.faults[{i}]: {message}"),
+    };
+    sc.faults
+        .iter()
+        .enumerate()
+        .map(|(i, spec)| {
+            let f = resolve(spec, |name| NODE_NAMES.iter().position(|n| *n == name))
+                .map_err(|m| unsupported(i, m))?;
+            let id = match &f {
+                ResolvedFault::Drop { id, .. }
+                | ResolvedFault::Corrupt { id, .. }
+                | ResolvedFault::Duplicate { id, .. }
+                | ResolvedFault::Delay { id, .. } => Some(*id),
+                ResolvedFault::BusOff { .. } => None,
+            };
+            if let Some(id) = id {
+                if dbc.message_index_by_id(id).is_none() {
+                    return Err(unsupported(
+                        i,
+                        format!("id {:#x} is not a message of the DBC", dbc_raw_id(id)),
+                    ));
+                }
+            }
+            Ok(f)
+        })
+        .collect()
 }
 
 fn record_error(sc: &Scenario, case: &str, trial: u32, e: RecordError) -> RunError {
@@ -193,6 +227,7 @@ pub fn run_scenario<R: RecordSink + ?Sized>(
     stop: &AtomicBool,
 ) -> Result<RunOutput, RunError> {
     check_thresholds(sc)?;
+    let faults = resolve_faults(sc, dbc)?;
     let trials = trials_per_case(sc);
     let total = cases.len() * trials as usize;
     let mut out_cases = Vec::with_capacity(cases.len());
@@ -241,6 +276,7 @@ pub fn run_scenario<R: RecordSink + ?Sized>(
                 trace_period: sc.trace_period,
                 seed,
                 watchdog: sc.watchdog,
+                faults: faults.clone(),
             };
             let out = run_trial(
                 plant.as_mut(),

@@ -16,7 +16,7 @@
 //! The controller sees the plant only through frames; frames take their real time on the wire.
 
 use crate::binding::{Bindings, Source, Target, NODES, NODE_DUT, NODE_NAMES};
-use crate::bus::{BusError, NodeId, SimBus};
+use crate::bus::{BusError, Delivered, FaultEvent, NodeId, ResolvedFault, SimBus};
 use crate::loop_period::LoopPeriod;
 use crate::sched::Calendar;
 use crate::trace::Trace;
@@ -48,6 +48,8 @@ pub struct TrialConfig {
     /// Command watchdog: the longest time without a valid command before the harness stops the
     /// actuators and ends the trial (`None`: off).
     pub watchdog: Option<SimTime>,
+    /// Bus faults to inject (drawn from the trial seed).
+    pub faults: Vec<ResolvedFault>,
 }
 
 /// What a trial produced.
@@ -146,7 +148,9 @@ where
     let mut last_command = None;
     let mut lapses = 0u64;
 
-    let mut bus = SimBus::new(cfg.bitrate, NODES)?;
+    let mut bus = SimBus::with_faults(cfg.bitrate, NODES, cfg.faults.clone(), cfg.seed)?;
+    let mut delivered: Vec<Delivered> = Vec::new();
+    let mut fault_events: Vec<FaultEvent> = Vec::new();
     let dt = plant.step_period();
     let mut plant_t = SimTime::ZERO;
     let n_probes = plant.probes().len();
@@ -180,40 +184,48 @@ where
         }
         match slot {
             SLOT_BUS => {
-                let (done, next) = bus.complete(now)?;
-                match next {
-                    Some(t) => cal.set(SLOT_BUS, t),
-                    None => cal.clear(SLOT_BUS),
-                }
-                rec.frame(now, NODE_NAMES[done.from], &done.frame)?;
-                if done.from == NODE_DUT {
-                    let got = deliver_command(
-                        plant,
-                        dbc,
-                        bindings,
-                        &done.frame,
-                        now,
-                        &mut values,
-                        &mut summary,
-                    );
-                    if let Some(i) = got.decoded {
-                        let names = &signal_names[i];
-                        rec.values(now, &dbc.messages()[i].name, names, &values[..names.len()])?;
+                bus.advance(now, &mut delivered);
+                schedule_bus(&bus, &mut cal);
+                for done in delivered.drain(..) {
+                    // On the wire either way; a dropped frame never reaches the receivers.
+                    rec.frame(done.t_end, NODE_NAMES[done.from], &done.frame)?;
+                    if done.dropped {
+                        continue;
                     }
-                    if got.command {
-                        last_command = Some(now);
-                        if let Some(timeout) = cfg.watchdog {
-                            cal.set(slot_watchdog, now + timeout);
+                    if done.from == NODE_DUT {
+                        let got = deliver_command(
+                            plant,
+                            dbc,
+                            bindings,
+                            &done.frame,
+                            now,
+                            &mut values,
+                            &mut summary,
+                        );
+                        if let Some(i) = got.decoded {
+                            let names = &signal_names[i];
+                            rec.values(
+                                now,
+                                &dbc.messages()[i].name,
+                                names,
+                                &values[..names.len()],
+                            )?;
                         }
+                        if got.command {
+                            last_command = Some(now);
+                            if let Some(timeout) = cfg.watchdog {
+                                cal.set(slot_watchdog, now + timeout);
+                            }
+                        }
+                        if let (true, Some(timeout)) = (got.heartbeat, bindings.heartbeat_timeout) {
+                            cal.set(slot_heartbeat, now + timeout);
+                        }
+                    } else {
+                        inbox.push(TimedFrame {
+                            t: done.t_end,
+                            frame: done.frame,
+                        });
                     }
-                    if let (true, Some(timeout)) = (got.heartbeat, bindings.heartbeat_timeout) {
-                        cal.set(slot_heartbeat, now + timeout);
-                    }
-                } else {
-                    inbox.push(TimedFrame {
-                        t: now,
-                        frame: done.frame,
-                    });
                 }
             }
             s if s < slot_dut => {
@@ -310,10 +322,24 @@ where
             _ => break, // the end
         }
         plant.drain_events(&mut events);
+        bus.drain_fault_events(&mut fault_events);
+        for f in fault_events.drain(..) {
+            let node = NODE_NAMES.get(f.node).copied().unwrap_or("?");
+            events.push(PlantEvent {
+                t: f.t,
+                kind: "bus_fault",
+                detail: format!("{} (id 0x{:X}, node {node}): {}", f.kind, f.id, f.detail),
+            });
+        }
     }
     let stats = bus.stats();
     summary.frames = stats.frames;
     summary.load = stats.load(cfg.duration);
+    summary.dropped = stats.dropped;
+    summary.error_frames = stats.error_frames;
+    summary.duplicates = stats.duplicates;
+    summary.delayed = stats.delayed;
+    summary.bus_off = stats.bus_off;
     events.sort_by_key(|e| e.t);
     for e in &events {
         rec.event(e.t, e.kind, &e.detail)?;
@@ -329,6 +355,9 @@ where
     })
 }
 
+/// Queues `batch` on the bus at `now` and reschedules the bus. Frames of a node that is bus-off
+/// are refused and counted, as are frames that find their node's queue full (a controller's
+/// full mailbox): both are bus conditions the trial survives, never harness faults.
 fn submit(
     bus: &mut SimBus,
     cal: &mut Calendar,
@@ -336,19 +365,29 @@ fn submit(
     batch: &mut Vec<(NodeId, CanFrame)>,
     summary: &mut BusSummary,
 ) -> Result<(), TrialError> {
+    let before = batch.len();
+    batch.retain(|(node, _)| !bus.is_bus_off(*node));
+    summary.refused_bus_off += (before - batch.len()) as u64;
     if batch.is_empty() {
         return Ok(());
     }
     match bus.submit_batch(now, batch) {
-        Ok(Some(t_end)) => cal.set(SLOT_BUS, t_end),
-        Ok(None) => {}
-        // A full transmit queue drops the batch's frames, as a controller's full mailbox would;
-        // counted, never fatal.
+        Ok(_) => {}
         Err(BusError::QueueFull { .. }) => summary.queue_overflows += batch.len() as u64,
+        Err(BusError::BusOff { .. }) => summary.refused_bus_off += batch.len() as u64,
         Err(e) => return Err(e.into()),
     }
     batch.clear();
+    schedule_bus(bus, cal);
     Ok(())
+}
+
+/// Points the bus's calendar slot at the next time the bus needs attention.
+fn schedule_bus(bus: &SimBus, cal: &mut Calendar) {
+    match bus.next_event() {
+        Some(t) => cal.set(SLOT_BUS, t),
+        None => cal.clear(SLOT_BUS),
+    }
 }
 
 /// What a frame from the controller carried.

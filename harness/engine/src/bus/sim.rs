@@ -7,10 +7,10 @@
 //! the frame submitted first. A remote frame and a data frame of the same id are treated as
 //! equal, as `Id`'s `Ord` is.
 //!
-//! The winner occupies the bus for [`frame_duration`]; it is delivered at the end of EOF
-//! (`t_end`), and the bus then stays busy for [`INTERFRAME_BITS`] more bit times. A frame's whole
-//! occupancy `round((bits + 3) · 10⁹ / bitrate)` ns is rounded once, so busy time never drifts;
-//! the interframe gap is therefore 3 bit times to within 1 ns.
+//! The winner occupies the bus for [`frame_duration`](super::frame_duration); it is delivered at
+//! the end of EOF (`t_end`), and the bus then stays busy for [`INTERFRAME_BITS`] more bit times.
+//! A frame's whole occupancy `round((bits + 3) · 10⁹ / bitrate)` ns is rounded once, so busy
+//! time never drifts; the interframe gap is therefore 3 bit times to within 1 ns.
 //!
 //! The simulator is driven by its caller's event loop: [`SimBus::submit`] and
 //! [`SimBus::complete`] return the `t_end` of any transmission they start, and the caller calls
@@ -26,8 +26,19 @@
 //! Frames submitted after such a commit but before its SOF wait for the next arbitration (a real
 //! bus would let them join if they arrive before the end of the intermission). A frame leaves its
 //! node's queue when it wins arbitration; the queue bound counts waiting frames only.
+//!
+//! # Faults
+//!
+//! A bus built with [`SimBus::with_faults`] ([`super::faults`]) has time-driven work of its own
+//! (delayed frames, error frames, bus-off, recovery). Drive it with [`SimBus::next_event`] and
+//! [`SimBus::advance`], not the return values of `submit`/`complete`: after every `submit*` or
+//! `advance`, schedule the bus at `next_event()`; then call `advance(now, &mut delivered)` and
+//! hand each delivered frame that is not [`Delivered::dropped`] to its receivers. `advance` drives
+//! a bus without faults too (it is then `complete`). Without faults every method behaves as
+//! before, at the cost of one `is_none` check.
 
 use super::bits::{bits_to_time, stuffed_bit_count, INTERFRAME_BITS};
+use super::faults::Faults;
 use hilbench_core::{CanFrame, Frame, Id, SimTime};
 
 /// Index of a node on the bus, `0..nodes`.
@@ -45,7 +56,8 @@ pub enum BusError {
     /// The node index is not below the node count.
     #[error("unknown node {node} (the bus has {nodes} nodes)")]
     UnknownNode { node: NodeId, nodes: usize },
-    /// `complete` was called with no frame in flight.
+    /// `complete` was called with no frame in flight (or, with faults, while the transmission in
+    /// flight is being destroyed by an error frame: use [`SimBus::advance`]).
     #[error("complete at {} ns with no frame in flight", .now.as_nanos())]
     NotInFlight { now: SimTime },
     /// `complete` was called at another time than the in-flight frame's `t_end`.
@@ -54,6 +66,9 @@ pub enum BusError {
     /// The node's transmit queue holds `max_queue` frames already; the frame was not queued.
     #[error("transmit queue of node {node} is full")]
     QueueFull { node: NodeId },
+    /// The node is bus-off (an injected fault): its controller refuses to transmit.
+    #[error("node {node} is bus-off")]
+    BusOff { node: NodeId },
     /// The bitrate is outside `allowed`.
     #[error("bitrate {bitrate} bit/s outside {allowed}")]
     BadBitrate { bitrate: u32, allowed: &'static str },
@@ -76,20 +91,37 @@ pub struct Delivered {
     pub t_start: SimTime,
     /// End of EOF: when receivers have the frame.
     pub t_end: SimTime,
+    /// A `drop` fault hit it: it used the bus, but receivers discard it (do not deliver it).
+    pub dropped: bool,
+    /// The retransmitted copy of a `duplicate` fault (receivers get the frame a second time).
+    pub duplicate: bool,
 }
 
 /// Counters of a [`SimBus`].
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct BusStats {
-    /// Frames delivered.
+    /// Frames that completed on the wire (dropped ones and duplicate copies included).
     pub frames: u64,
-    /// Occupied time of the delivered frames, interframe space included (added at delivery, so
-    /// it may run up to 3 bit times ahead of the delivery time).
+    /// Occupied time of completed frames and error frames, interframe space included (added at
+    /// completion, so it may run up to 3 bit times ahead of the completion time).
     pub busy: SimTime,
     /// Longest any node's transmit queue has been (waiting frames only).
     pub max_queue_depth: usize,
-    /// Frames delivered per node.
+    /// Frames that completed on the wire, per node.
     pub per_node_frames: Vec<u64>,
+    /// Completed frames receivers discarded (`drop` faults).
+    pub dropped: u64,
+    /// Transmissions destroyed by an error frame (`corrupt` faults).
+    pub error_frames: u64,
+    /// Duplicate copies queued (`duplicate` faults).
+    pub duplicates: u64,
+    /// Frames held back by `delay` faults.
+    pub delayed: u64,
+    /// Times a node went bus-off.
+    pub bus_off: u64,
+    /// Submitted frames discarded when their node went bus-off (waiting, delayed or being
+    /// retransmitted; duplicate copies not counted), per node.
+    pub flushed: Vec<u64>,
 }
 
 impl BusStats {
@@ -104,33 +136,45 @@ impl BusStats {
 
 /// A waiting frame. `key` orders like the frame's `Id`; `seq` is the global submission order.
 #[derive(Copy, Clone, Debug)]
-struct Queued {
-    key: u32,
-    seq: u64,
-    frame: CanFrame,
+pub(super) struct Queued {
+    pub(super) key: u32,
+    pub(super) seq: u64,
+    pub(super) frame: CanFrame,
+    /// The copy of a `duplicate` fault (never duplicated again).
+    pub(super) copy: bool,
 }
 
 /// The transmission the bus has committed to (possibly starting in the future).
 #[derive(Copy, Clone, Debug)]
-struct InFlight {
-    delivered: Delivered,
+pub(super) struct InFlight {
+    pub(super) delivered: Delivered,
     /// End of the interframe space: the next arbitration point.
-    t_free: SimTime,
+    pub(super) t_free: SimTime,
+    /// When the bus needs attention: `t_end`, or the end of the error delimiter if corrupted.
+    pub(super) event: SimTime,
+    pub(super) queued: Queued,
+    /// Bit position of an injected bit error.
+    pub(super) corrupt: Option<u32>,
+    /// A `duplicate` fault hit it.
+    pub(super) dup: bool,
 }
 
 /// The simulated bus; see the module docs.
 #[derive(Clone, Debug)]
 pub struct SimBus {
-    bitrate: u32,
-    max_queue: usize,
+    pub(super) bitrate: u32,
+    pub(super) max_queue: usize,
     /// Per node, sorted by descending `(key, seq)`: the frame it presents is last.
-    queues: Vec<Vec<Queued>>,
+    pub(super) queues: Vec<Vec<Queued>>,
     next_seq: u64,
-    pending: usize,
-    in_flight: Option<InFlight>,
+    /// Waiting frames: queued, plus (with faults) delayed and awaiting retransmission.
+    pub(super) pending: usize,
+    pub(super) in_flight: Option<InFlight>,
     /// When the bus is free after the last transmission.
-    free_at: SimTime,
-    stats: BusStats,
+    pub(super) free_at: SimTime,
+    pub(super) stats: BusStats,
+    /// `None` without faults: the fast path.
+    pub(super) faults: Option<Box<Faults>>,
 }
 
 /// Arbitration key, ordered exactly like `Id`'s `Ord`: (base id, IDE, id extension).
@@ -179,11 +223,11 @@ impl SimBus {
             in_flight: None,
             free_at: SimTime::ZERO,
             stats: BusStats {
-                frames: 0,
-                busy: SimTime::ZERO,
-                max_queue_depth: 0,
                 per_node_frames: vec![0; nodes],
+                flushed: vec![0; nodes],
+                ..BusStats::default()
             },
+            faults: None,
         })
     }
 
@@ -195,7 +239,9 @@ impl SimBus {
     /// Queues `frame` for transmission by `node` at `now`. If nothing is in flight, arbitration
     /// runs at once and a transmission starts at `now` (or when the interframe space after the
     /// last frame ends); its `t_end` is returned and the caller must call [`SimBus::complete`]
-    /// then. Otherwise `None`: the frame waits.
+    /// then. Otherwise `None`: the frame waits. With faults, `BusOff` if the node is bus-off,
+    /// and schedule with [`SimBus::next_event`] instead (a started transmission may be corrupted
+    /// and a frame may be held back).
     pub fn submit(
         &mut self,
         now: SimTime,
@@ -203,14 +249,19 @@ impl SimBus {
         frame: CanFrame,
     ) -> Result<Option<SimTime>, BusError> {
         self.check_node(node)?;
-        let depth = self.enqueue(node, frame)?;
-        self.stats.max_queue_depth = self.stats.max_queue_depth.max(depth);
+        if self.faults.is_some() {
+            self.submit_faulty(now, &[(node, frame)])?;
+        } else {
+            let depth = self.enqueue(node, frame)?;
+            self.stats.max_queue_depth = self.stats.max_queue_depth.max(depth);
+        }
         Ok(self.start_if_free(now))
     }
 
     /// Queues all `frames` at the same instant `now`, then arbitrates once, so the lowest id
     /// among them (and anything already waiting) wins. All or nothing: on an error nothing is
-    /// queued.
+    /// queued (with faults, `BusOff` if any frame's node is bus-off: see
+    /// [`SimBus::is_bus_off`] to leave those out).
     pub fn submit_batch(
         &mut self,
         now: SimTime,
@@ -218,6 +269,10 @@ impl SimBus {
     ) -> Result<Option<SimTime>, BusError> {
         for &(node, _) in frames {
             self.check_node(node)?;
+        }
+        if self.faults.is_some() {
+            self.submit_faulty(now, frames)?;
+            return Ok(self.start_if_free(now));
         }
         let first_seq = self.next_seq;
         for &(node, frame) in frames {
@@ -238,9 +293,14 @@ impl SimBus {
 
     /// The frame in flight completes at `now`, which must be the `t_end` returned when it started.
     /// Returns it, and if frames are waiting, starts the next arbitration at the end of the
-    /// interframe space and returns that transmission's `t_end`.
+    /// interframe space and returns that transmission's `t_end`. With faults, prefer
+    /// [`SimBus::advance`]: `complete` does not run the bus's other time-driven work, and refuses
+    /// (`NotInFlight`) a transmission being destroyed by an error frame.
     pub fn complete(&mut self, now: SimTime) -> Result<(Delivered, Option<SimTime>), BusError> {
         let flight = self.in_flight.ok_or(BusError::NotInFlight { now })?;
+        if flight.corrupt.is_some() {
+            return Err(BusError::NotInFlight { now });
+        }
         let done = flight.delivered;
         if now != done.t_end {
             return Err(BusError::WrongCompletionTime {
@@ -253,7 +313,47 @@ impl SimBus {
         self.stats.frames += 1;
         self.stats.busy += flight.t_free - done.t_start;
         self.stats.per_node_frames[done.from] += 1;
+        if self.faults.is_some() {
+            self.after_delivery(&flight, now);
+        }
         Ok((done, self.start_if_free(now)))
+    }
+
+    /// The next time the bus needs [`SimBus::advance`]: the end of the transmission in flight
+    /// (`t_end`, or the end of the error delimiter of a corrupted one), the release of a delayed
+    /// frame, a bus-off or a recovery. `None` when nothing is scheduled.
+    pub fn next_event(&self) -> Option<SimTime> {
+        let flight = self.in_flight.map(|f| f.event);
+        match &self.faults {
+            None => flight,
+            Some(f) => [flight, f.next_event()].into_iter().flatten().min(),
+        }
+    }
+
+    /// Runs everything due at or before `now`, in time order, appending completed frames to
+    /// `out` (dropped ones too, marked [`Delivered::dropped`]); returns [`SimBus::next_event`].
+    /// At one instant: recoveries, then scheduled bus-offs, then delayed frames entering their
+    /// queues, then the transmission in flight (whose arbitration sees all of those). Call it at
+    /// each `next_event()`: submitting frames between a due event and the `advance` that runs it
+    /// would let them join an arbitration that was already over.
+    pub fn advance(&mut self, now: SimTime, out: &mut Vec<Delivered>) -> Option<SimTime> {
+        while let Some(t) = self.next_event().filter(|&t| t <= now) {
+            if self.faults.is_some() && self.fault_step(t) {
+                continue;
+            }
+            let Some(flight) = self.in_flight else { break };
+            if flight.corrupt.is_some() {
+                self.in_flight = None;
+                self.after_error(&flight, t);
+                self.start_if_free(t);
+            } else {
+                match self.complete(t) {
+                    Ok((d, _)) => out.push(d),
+                    Err(_) => break, // unreachable: `t` is the flight's `t_end`
+                }
+            }
+        }
+        self.next_event()
     }
 
     /// The counters.
@@ -261,30 +361,43 @@ impl SimBus {
         &self.stats
     }
 
-    /// Frames waiting in transmit queues (the one in flight not included).
+    /// Frames waiting to be sent (the one in flight not included): queued and, with faults,
+    /// delayed or awaiting retransmission.
     pub fn pending(&self) -> usize {
         self.pending
     }
 
-    /// True when nothing is in flight and nothing is waiting.
+    /// True when nothing is in flight and nothing is waiting (with faults, a bus-off or
+    /// recovery may still be scheduled: see [`SimBus::next_event`]).
     pub fn idle(&self) -> bool {
         self.in_flight.is_none() && self.pending == 0
     }
 
     /// Inserts into `node`'s queue (already checked) without arbitrating; returns its new length.
     fn enqueue(&mut self, node: NodeId, frame: CanFrame) -> Result<usize, BusError> {
-        let queue = &mut self.queues[node];
-        if queue.len() >= self.max_queue {
+        if self.queues[node].len() >= self.max_queue {
             return Err(BusError::QueueFull { node });
         }
+        Ok(self.insert(node, frame))
+    }
+
+    /// Inserts into `node`'s queue, bound not checked; returns its new length.
+    pub(super) fn insert(&mut self, node: NodeId, frame: CanFrame) -> usize {
+        let queue = &mut self.queues[node];
         let key = arbitration_key(frame.id());
         // Descending order; an equal key sorts before the older frames of that key (FIFO).
         let at = queue.partition_point(|q| q.key > key);
         let seq = self.next_seq;
-        queue.insert(at, Queued { key, seq, frame });
+        let queued = Queued {
+            key,
+            seq,
+            frame,
+            copy: false,
+        };
+        queue.insert(at, queued);
         self.next_seq += 1;
         self.pending += 1;
-        Ok(queue.len())
+        queue.len()
     }
 
     fn check_node(&self, node: NodeId) -> Result<(), BusError> {
@@ -299,36 +412,51 @@ impl SimBus {
     }
 
     /// If nothing is in flight and frames wait, arbitrates and commits to the winner, starting at
-    /// `max(now, free_at)`; returns its `t_end`.
-    fn start_if_free(&mut self, now: SimTime) -> Option<SimTime> {
+    /// `max(now, free_at)`; returns its event time (`t_end` unless corrupted).
+    pub(super) fn start_if_free(&mut self, now: SimTime) -> Option<SimTime> {
         if self.in_flight.is_some() || self.pending == 0 {
             return None;
         }
-        let mut best: Option<(NodeId, (u32, u64))> = None;
-        for (node, queue) in self.queues.iter().enumerate() {
-            if let Some(q) = queue.last() {
-                if best.is_none_or(|(_, b)| (q.key, q.seq) < b) {
-                    best = Some((node, (q.key, q.seq)));
+        let (node, q) = match self.faults.as_deref_mut() {
+            Some(f) => f.arbitrate(&mut self.queues)?,
+            None => {
+                let mut best: Option<(NodeId, (u32, u64))> = None;
+                for (node, queue) in self.queues.iter().enumerate() {
+                    if let Some(q) = queue.last() {
+                        if best.is_none_or(|(_, b)| (q.key, q.seq) < b) {
+                            best = Some((node, (q.key, q.seq)));
+                        }
+                    }
                 }
+                let (node, _) = best?;
+                (node, self.queues[node].pop()?)
             }
-        }
-        let (node, _) = best?;
-        let q = self.queues[node].pop()?;
+        };
         self.pending -= 1;
-        let bits = u64::from(stuffed_bit_count(&q.frame));
+        let bits = stuffed_bit_count(&q.frame);
         let t_start = now.max(self.free_at);
-        let t_end = t_start + bits_to_time(bits, self.bitrate);
-        let t_free = t_start + bits_to_time(bits + u64::from(INTERFRAME_BITS), self.bitrate);
-        self.in_flight = Some(InFlight {
+        let t_end = t_start + bits_to_time(u64::from(bits), self.bitrate);
+        let t_free = t_start + bits_to_time(u64::from(bits + INTERFRAME_BITS), self.bitrate);
+        let mut flight = InFlight {
             delivered: Delivered {
                 from: node,
                 frame: q.frame,
                 t_start,
                 t_end,
+                dropped: false,
+                duplicate: q.copy,
             },
             t_free,
-        });
-        Some(t_end)
+            event: t_end,
+            queued: q,
+            corrupt: None,
+            dup: false,
+        };
+        if let Some(f) = self.faults.as_deref_mut() {
+            f.decide(&mut flight, bits, self.bitrate);
+        }
+        self.in_flight = Some(flight);
+        Some(flight.event)
     }
 }
 
