@@ -366,3 +366,46 @@ fn a_failing_controller_ends_the_trial_with_its_reason() {
     }
     assert!(out.trace.t_s.last().copied().unwrap_or(1.0) < 0.2);
 }
+
+/// Graded, not just counted: a controller that sends junk fails its trial, and the checks name
+/// what it sent.
+#[test]
+fn junk_from_the_controller_fails_the_trial_by_name() {
+    let composed = load_text(STEP);
+    let mut build = |_: usize, seed: u64| -> Result<hilbench_engine::Rig, String> {
+        let plant = Servo::new(&ServoParams::default(), seed).map_err(|e| e.to_string())?;
+        Ok((Box::new(plant), Box::new(Junk)))
+    };
+    let out = hilbench_engine::run_scenario(
+        &composed.scenario,
+        &composed.dbc,
+        &composed.cases,
+        &mut build,
+        false,
+        &mut |_, _| {},
+        &mut (),
+        &AtomicBool::new(false),
+    )
+    .expect("runs");
+    let t = &out.result.cases[0].trials[0];
+    assert!(!t.passed);
+    let failed: Vec<&str> = t
+        .checks
+        .iter()
+        .filter(|c| !c.passed)
+        .map(|c| c.metric.as_str())
+        .collect();
+    assert!(
+        failed.contains(&"unknown_frames_from_dut") && failed.contains(&"bad_frames_from_dut"),
+        "{failed:?}"
+    );
+    // It never sent a valid command, so the watchdog stopped the rig after 0.1 s.
+    assert!(
+        matches!(t.end, hilbench_core::result::EndReason::WatchdogExpired { last_command_s, .. } if last_command_s == 0.0)
+    );
+    let verdict = hilbench_reports::text::verdict(&out.result);
+    assert!(
+        verdict.contains("watchdog: no valid command") && verdict.contains("bad_frames_from_dut"),
+        "{verdict}"
+    );
+}

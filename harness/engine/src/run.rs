@@ -297,6 +297,21 @@ pub fn run_scenario<R: RecordSink + ?Sized>(
             let (metrics, stability) =
                 grade(&out.trace, &reference, kind, &sc.grading, graded, truth);
             let mut checks = checks(&metrics, &stability, &sc.grading.pass);
+            // What the controller put on the bus that the rig could not use: a real drive rejects
+            // such frames, so a controller that sends them fails the trial, naming them.
+            for (name, n) in [
+                ("unknown_frames_from_dut", out.bus.unknown_frames),
+                ("bad_frames_from_dut", out.bus.bad_frames),
+                ("out_of_range_commands", out.bus.out_of_range_commands),
+            ] {
+                checks.push(Check {
+                    metric: name.into(),
+                    value: Some(n as f64),
+                    op: "<=".into(),
+                    limit: 0.0,
+                    passed: n == 0,
+                });
+            }
             if out.heartbeat_monitored {
                 let lapses = out.heartbeat_lapses as f64;
                 checks.push(Check {
