@@ -89,6 +89,29 @@ fn one_second_servo() -> (Dbc, Servo, hilbench_engine::binding::Bindings, TrialC
     (dbc, plant, bindings, cfg)
 }
 
+/// Runs one trial of the servo under `dut`, holding the reference at `value`, unrecorded.
+fn constant_trial(
+    plant: &mut Servo,
+    dut: &mut dyn Controller,
+    dbc: &Dbc,
+    bindings: &hilbench_engine::binding::Bindings,
+    cfg: &TrialConfig,
+    value: f64,
+) -> hilbench_engine::trial::TrialOutput {
+    let reference = Reference::Constant { value };
+    run_trial(
+        plant,
+        dut,
+        dbc,
+        bindings,
+        &reference,
+        cfg,
+        &mut (),
+        &AtomicBool::new(false),
+    )
+    .expect("runs")
+}
+
 /// Sends a valid command (null, then 30) every wake-up until `until`, a heartbeat only if
 /// `heartbeat`, and remembers the harness heartbeat counters it receives.
 struct Scripted {
@@ -171,17 +194,7 @@ fn the_watchdog_stops_the_rig_when_the_controller_falls_silent() {
     let (dbc, mut plant, bindings, mut cfg) = one_second_servo();
     cfg.watchdog = Some(SimTime::from_millis(100));
     let mut dut = Scripted::new(&dbc, SimTime::from_millis(400), true, 30.0);
-    let out = run_trial(
-        &mut plant,
-        &mut dut,
-        &dbc,
-        &bindings,
-        &Reference::Constant { value: 0.0 },
-        &cfg,
-        &mut (),
-        &AtomicBool::new(false),
-    )
-    .expect("runs");
+    let out = constant_trial(&mut plant, &mut dut, &dbc, &bindings, &cfg, 0.0);
     match out.end {
         hilbench_core::result::EndReason::WatchdogExpired {
             last_command_s,
@@ -210,17 +223,7 @@ fn heartbeats_each_way() {
     let (dbc, mut plant, bindings, cfg) = one_second_servo();
     assert_eq!(bindings.heartbeat_timeout, Some(SimTime::from_millis(300)));
     let mut quiet = Scripted::new(&dbc, SimTime::MAX, false, -7.2);
-    let out = run_trial(
-        &mut plant,
-        &mut quiet,
-        &dbc,
-        &bindings,
-        &Reference::Constant { value: 0.0 },
-        &cfg,
-        &mut (),
-        &AtomicBool::new(false),
-    )
-    .expect("runs");
+    let out = constant_trial(&mut plant, &mut quiet, &dbc, &bindings, &cfg, 0.0);
     assert_eq!(out.end, hilbench_core::result::EndReason::Finished);
     // Missing at 300 ms; re-armed only by a heartbeat, so one lapse.
     assert_eq!(out.heartbeat_lapses, 1);
@@ -228,17 +231,7 @@ fn heartbeats_each_way() {
     assert_eq!(quiet.counters, (0..10).map(f64::from).collect::<Vec<_>>());
     let (_, mut plant, _, _) = one_second_servo();
     let mut talking = Scripted::new(&dbc, SimTime::MAX, true, -7.2);
-    let out = run_trial(
-        &mut plant,
-        &mut talking,
-        &dbc,
-        &bindings,
-        &Reference::Constant { value: 0.0 },
-        &cfg,
-        &mut (),
-        &AtomicBool::new(false),
-    )
-    .expect("runs");
+    let out = constant_trial(&mut plant, &mut talking, &dbc, &bindings, &cfg, 0.0);
     assert_eq!(out.heartbeat_lapses, 0);
 }
 
@@ -248,17 +241,7 @@ fn out_of_range_commands_are_refused_and_counted() {
     let (dbc, mut plant, bindings, mut cfg) = one_second_servo();
     cfg.watchdog = Some(SimTime::from_millis(200));
     let mut dut = Scripted::new(&dbc, SimTime::MAX, true, 500.0);
-    let out = run_trial(
-        &mut plant,
-        &mut dut,
-        &dbc,
-        &bindings,
-        &Reference::Constant { value: 0.0 },
-        &cfg,
-        &mut (),
-        &AtomicBool::new(false),
-    )
-    .expect("runs");
+    let out = constant_trial(&mut plant, &mut dut, &dbc, &bindings, &cfg, 0.0);
     assert!(out.bus.out_of_range_commands >= 39, "{:?}", out.bus);
     assert!(matches!(
         out.end,
@@ -301,17 +284,7 @@ impl Controller for Junk {
 #[test]
 fn junk_frames_are_counted_and_never_move_the_plant() {
     let (dbc, mut plant, bindings, cfg) = one_second_servo();
-    let out = run_trial(
-        &mut plant,
-        &mut Junk,
-        &dbc,
-        &bindings,
-        &Reference::Constant { value: 45.0 },
-        &cfg,
-        &mut (),
-        &AtomicBool::new(false),
-    )
-    .expect("runs");
+    let out = constant_trial(&mut plant, &mut Junk, &dbc, &bindings, &cfg, 45.0);
     assert_eq!(out.bus.unknown_frames, 200);
     assert_eq!(out.bus.bad_frames, 200);
     assert!(out.trace.probes[probe::SHAFT_ANGLE]
@@ -347,17 +320,7 @@ impl Controller for Crashes {
 #[test]
 fn a_failing_controller_ends_the_trial_with_its_reason() {
     let (dbc, mut plant, bindings, cfg) = one_second_servo();
-    let out = run_trial(
-        &mut plant,
-        &mut Crashes,
-        &dbc,
-        &bindings,
-        &Reference::Constant { value: 0.0 },
-        &cfg,
-        &mut (),
-        &AtomicBool::new(false),
-    )
-    .expect("runs");
+    let out = constant_trial(&mut plant, &mut Crashes, &dbc, &bindings, &cfg, 0.0);
     match out.end {
         hilbench_core::result::EndReason::ControllerFailed { message } => {
             assert!(message.contains("segfault"))
