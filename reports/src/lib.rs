@@ -7,7 +7,8 @@
 //!
 //! - [`table`]: the table model shared by every format;
 //! - [`text`]: the terminal rendering and the verdict;
-//! - [`markdown`], [`csv`]: the same tables for documents and spreadsheets.
+//! - [`markdown`], [`csv`]: the same tables for documents and spreadsheets;
+//! - [`junit`]: JUnit XML for CI, one test case per case and trial.
 //!
 //! ```
 //! use hilbench_reports::table::display_name;
@@ -15,6 +16,7 @@
 //! ```
 
 pub mod csv;
+pub mod junit;
 pub mod markdown;
 pub mod table;
 pub mod text;

@@ -206,20 +206,24 @@ pub fn verdict(run: &RunResult) -> String {
     s
 }
 
+/// A stability verdict in words, e.g. `sustained oscillation of ±5.8° at 12.4 Hz`.
+pub fn stability_phrase(stability: &Stability) -> String {
+    match stability {
+        Stability::SustainedOscillation {
+            amplitude_deg,
+            frequency_hz,
+        } => format!("sustained oscillation of ±{amplitude_deg:.1}° at {frequency_hz:.1} Hz"),
+        Stability::Diverging { growth_ratio } => {
+            format!("diverging (amplitude ×{growth_ratio:.1} over the window)")
+        }
+        Stability::Stable => "stable".into(),
+        Stability::NotAssessed => "not judged".into(),
+    }
+}
+
 fn describe(ch: &Check, stability: &Stability, all: &[(&Check, &Stability)], n: &str) -> String {
     if ch.metric == "stability" {
-        let what = match stability {
-            Stability::SustainedOscillation {
-                amplitude_deg,
-                frequency_hz,
-            } => {
-                format!("sustained oscillation of ±{amplitude_deg:.1}° at {frequency_hz:.1} Hz")
-            }
-            Stability::Diverging { growth_ratio } => {
-                format!("diverging (amplitude ×{growth_ratio:.1} over the window)")
-            }
-            _ => "unstable".into(),
-        };
+        let what = stability_phrase(stability);
         return format!("stability ({n} trials): {what}; the scenario requires a stable loop");
     }
     let values: Vec<f64> = all.iter().filter_map(|(c, _)| c.value).collect();

@@ -139,3 +139,8 @@ fn markdown_table() {
 fn csv_summary() {
     insta::assert_snapshot!(hilbench_reports::csv::summary(&run()));
 }
+
+#[test]
+fn junit_xml() {
+    insta::assert_snapshot!(hilbench_reports::junit::render(&run()));
+}
