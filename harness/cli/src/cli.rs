@@ -19,6 +19,9 @@ pub enum Command {
     Run(RunArgs),
     /// Check scenario files without running them.
     Validate(ValidateArgs),
+    /// Feed a recorded run's sensor stream to a controller and report where its commands
+    /// diverge from the recorded ones (exit 3 if they do).
+    Replay(ReplayArgs),
 }
 
 /// `hilbench run`.
@@ -66,4 +69,31 @@ pub struct ValidateArgs {
     /// Scenario files or directories (searched for *.toml).
     #[arg(required = true)]
     pub paths: Vec<PathBuf>,
+}
+
+/// `hilbench replay`.
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The recording, as written by `hilbench run --record FILE.mcap`.
+    #[arg(value_name = "RUN.mcap")]
+    pub recording: PathBuf,
+    /// Replay only this case (its label, e.g. "Kp=2 Ki=0.5"; default: every recorded case).
+    #[arg(long, value_name = "LABEL")]
+    pub case: Option<String>,
+    /// Replay only this trial (default: every recorded trial).
+    #[arg(long, value_name = "K")]
+    pub trial: Option<u32>,
+    /// Replace the controller's proportional gain (0..=1000).
+    #[arg(long, value_name = "X")]
+    pub kp: Option<f64>,
+    /// Replace the controller's integral gain (0..=1000).
+    #[arg(long, value_name = "Y")]
+    pub ki: Option<f64>,
+    /// Use this scenario file instead of the one attached to the recording.
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Largest |replayed - recorded| that is not a divergence, in each signal's unit (default:
+    /// half the signal's DBC factor, i.e. any different raw value diverges).
+    #[arg(long, value_name = "T")]
+    pub tolerance: Option<f64>,
 }

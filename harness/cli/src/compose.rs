@@ -4,6 +4,7 @@ use hilbench_core::dbc::{Dbc, DbcError};
 use hilbench_core::record::RecordSink;
 use hilbench_core::result::Metric;
 use hilbench_core::scenario::{DbcSource, Scenario, ScenarioError};
+use hilbench_core::Controller;
 use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use hilbench_dut::DutError;
 use hilbench_engine::{run_scenario, CaseSpec, Rig, RunError, RunOutput};
@@ -207,6 +208,27 @@ impl Composed {
             rec,
             stop,
         )
+    }
+
+    /// The reference controller of case `case` (an index into [`Composed::cases`]) with its
+    /// `kp` and/or `ki` replaced when given, and the label of the gains it runs with
+    /// (`Kp=3 Ki=0.5`, as the case labels are written).
+    pub fn controller(
+        &self,
+        case: usize,
+        kp: Option<f64>,
+        ki: Option<f64>,
+    ) -> Result<(Box<dyn Controller>, String), String> {
+        let g = self
+            .gains
+            .get(case)
+            .ok_or_else(|| format!("no case {case}: the scenario has {}", self.gains.len()))?;
+        let g = Gains {
+            kp: kp.unwrap_or(g.kp),
+            ki: ki.unwrap_or(g.ki),
+        };
+        let dut = ServoPi::new(&self.dbc, g, self.dut).map_err(|e| e.to_string())?;
+        Ok((Box::new(dut), format!("Kp={} Ki={}", g.kp, g.ki)))
     }
 
     /// Trials the run will have in all (every case × its trials).

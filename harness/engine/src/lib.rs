@@ -26,6 +26,7 @@ pub mod grade;
 pub mod loop_period;
 pub mod metrics;
 pub mod record;
+pub mod replay;
 pub mod run;
 pub mod sched;
 pub mod trace;

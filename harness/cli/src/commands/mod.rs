@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+mod replay;
 mod run;
 mod validate;
 
@@ -11,5 +12,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Run(args) => run::run(args),
         Command::Validate(args) => validate::run(args),
+        Command::Replay(args) => replay::run(args),
     }
 }

@@ -1,0 +1,277 @@
+//! `hilbench replay` as a user meets it: a run recorded with `hilbench run --record`, replayed
+//! against the same controller (identical), against changed gains (a divergence at the step),
+//! on the wrong wake-up schedule (a divergence), and against files that are not recordings.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn hilbench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hilbench"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("the hilbench binary runs")
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hilbench-replay-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// A 3 s step at t = 1 s, two gain sets. The controller wakes at a phase of 0 with up to 2 ms
+/// of latency, so about one wake-up in ten comes before that period's feedback frame has
+/// completed: which frames a wake-up gets depends on the jittered schedule. No sensor spikes, so
+/// before the step the controller's error is exactly zero and its P gain does not matter.
+const SCENARIO: &str = r#"
+name = "replay-check"
+plant = "servo"
+duration_s = 3.0
+trials = 4
+seed = 11
+[reference]
+kind = "step"
+t_s = 1.0
+from = 0.0
+to = 90.0
+[[dut.gains]]
+kp = 2.0
+ki = 0.5
+[[dut.gains]]
+kp = 1.0
+ki = 0.2
+[loop_period]
+phase_s = 0.0
+jitter = { kind = "uniform", max_s = 0.002 }
+[plant_params]
+spike_probability = 0.0
+"#;
+
+const CASES: [&str; 2] = ["Kp=2 Ki=0.5", "Kp=1 Ki=0.2"];
+
+/// Records SCENARIO (one trial per gain set) as MCAP and candump; returns (scenario, mcap, log).
+fn record(name: &str) -> (PathBuf, PathBuf, PathBuf) {
+    let dir = scratch(name);
+    let scenario = dir.join("scenario.toml");
+    std::fs::write(&scenario, SCENARIO).expect("write scenario");
+    let mcap = dir.join("run.mcap");
+    let log = dir.join("run.log");
+    let out = hilbench(&[
+        "run",
+        "-q",
+        s(&scenario),
+        "--trials",
+        "1",
+        "--record",
+        s(&mcap),
+        "--candump",
+        s(&log),
+    ]);
+    // A graded failure (3) is still a recording.
+    assert!(
+        matches!(out.status.code(), Some(0 | 3)),
+        "run failed: {}",
+        text(&out.stderr)
+    );
+    assert!(mcap.is_file() && log.is_file(), "recordings written");
+    (scenario, mcap, log)
+}
+
+/// ServoCommand frames (id 0x020, sent only by the controller) per candump interface, in the
+/// order the interfaces appear (`c0t0` is the first case's trial 0, `c1t0` the second's).
+fn recorded_commands(log: &Path) -> Vec<(String, usize)> {
+    let mut counts: Vec<(String, usize)> = Vec::new();
+    for line in std::fs::read_to_string(log).expect("read log").lines() {
+        let mut parts = line.split_whitespace();
+        let (_, iface, frame) = (parts.next(), parts.next(), parts.next());
+        let (Some(iface), Some(frame)) = (iface, frame) else {
+            panic!("candump line {line:?}");
+        };
+        let i = match counts.iter().position(|(n, _)| n == iface) {
+            Some(i) => i,
+            None => {
+                counts.push((iface.to_string(), 0));
+                counts.len() - 1
+            }
+        };
+        if frame.starts_with("020#") {
+            counts[i].1 += 1;
+        }
+    }
+    counts
+}
+
+/// The line of stdout for case `case` trial `k`.
+fn line_of<'a>(stdout: &'a str, case: &str, k: u32) -> &'a str {
+    let prefix = format!("{case} trial {k}");
+    stdout
+        .lines()
+        .find(|l| l.starts_with(&prefix))
+        .unwrap_or_else(|| panic!("no line for {prefix}: {stdout}"))
+}
+
+/// `N` of `…: N commands compared…`.
+fn compared(line: &str) -> usize {
+    let after = line.split(": ").nth(1).expect("a colon");
+    after
+        .split(' ')
+        .next()
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no count in {line:?}"))
+}
+
+/// `X` of `first divergence at X s`.
+fn divergence_time(line: &str) -> f64 {
+    let (_, rest) = line
+        .split_once("first divergence at ")
+        .unwrap_or_else(|| panic!("no divergence in {line:?}"));
+    rest.split(' ')
+        .next()
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no time in {line:?}"))
+}
+
+#[test]
+fn the_recorded_controller_replays_identically() {
+    let (_, mcap, log) = record("identical");
+    let out = hilbench(&["replay", s(&mcap)]);
+    let stdout = text(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "stdout: {stdout}\nstderr: {}",
+        text(&out.stderr)
+    );
+    let counts = recorded_commands(&log);
+    assert_eq!(counts.len(), 2, "two trials on the bus: {counts:?}");
+    assert_eq!(stdout.lines().count(), 2, "one line per trial: {stdout}");
+    for (case, (iface, n)) in CASES.iter().zip(&counts) {
+        let line = line_of(&stdout, case, 0);
+        assert!(line.ends_with("identical"), "{line}");
+        assert!(*n > 500, "{iface}: {n} commands on the bus");
+        assert_eq!(
+            compared(line),
+            *n,
+            "{line} vs {n} ServoCommand frames on {iface}"
+        );
+    }
+
+    // One case and trial.
+    let out = hilbench(&["replay", s(&mcap), "--case", CASES[1], "--trial", "0"]);
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    assert_eq!(stdout.lines().count(), 1, "{stdout}");
+    assert!(line_of(&stdout, CASES[1], 0).ends_with("identical"));
+}
+
+#[test]
+fn a_changed_gain_diverges_at_the_step() {
+    let (_, mcap, _) = record("kp3");
+    let out = hilbench(&["replay", s(&mcap), "--kp", "3"]);
+    let stdout = text(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "stdout: {stdout}\nstderr: {}",
+        text(&out.stderr)
+    );
+    for case in CASES {
+        let line = line_of(&stdout, case, 0);
+        assert!(line.contains("ServoCommand.servo_write"), "{line}");
+        assert!(line.contains("max |difference|"), "{line}");
+        let t = divergence_time(line);
+        // Before the step the error is zero, so P does not matter; at the step it does.
+        assert!((1.0..=1.1).contains(&t), "diverged at {t} s: {line}");
+    }
+    // A gain change within the tolerance is not a divergence.
+    let out = hilbench(&[
+        "replay",
+        s(&mcap),
+        "--case",
+        CASES[0],
+        "--kp",
+        "2",
+        "--tolerance",
+        "0",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stdout));
+}
+
+#[test]
+fn the_wrong_schedule_diverges() {
+    // The same scenario without the jitter: the controller wakes on the nominal grid, before
+    // each period's feedback, so it runs one sample late and the replay must notice.
+    let (scenario, mcap, _) = record("schedule");
+    let steady = scenario.with_file_name("steady.toml");
+    let no_jitter: String = SCENARIO
+        .lines()
+        .filter(|l| !l.starts_with("jitter"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(&steady, no_jitter).expect("write scenario");
+    let out = hilbench(&["replay", s(&mcap), "--scenario", s(&steady)]);
+    let stdout = text(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "stdout: {stdout}\nstderr: {}",
+        text(&out.stderr)
+    );
+    assert!(stdout.contains("first divergence at"), "{stdout}");
+    // With the scenario as recorded it is identical again.
+    let out = hilbench(&["replay", s(&mcap), "--scenario", s(&scenario)]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stdout));
+}
+
+fn assert_clean_error(out: &Output, needles: &[&str]) {
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "exit code; stderr: {stderr}");
+    assert!(!stderr.contains("panicked"), "panic: {stderr}");
+    for n in needles {
+        assert!(stderr.contains(n), "stderr lacks `{n}`: {stderr}");
+    }
+}
+
+#[test]
+fn files_that_are_not_recordings_and_unknown_cases_are_errors() {
+    let (scenario, mcap, _) = record("errors");
+    let missing = mcap.with_file_name("nothing-here.mcap");
+    assert_clean_error(
+        &hilbench(&["replay", s(&missing)]),
+        &[s(&missing), "cannot read"],
+    );
+    assert_clean_error(
+        &hilbench(&["replay", s(&scenario)]),
+        &[s(&scenario), "not an MCAP file"],
+    );
+    assert_clean_error(
+        &hilbench(&["replay", s(&mcap), "--case", "nosuch"]),
+        &[
+            s(&mcap),
+            "nosuch",
+            "\"Kp=2 Ki=0.5\" (trial 0)",
+            "\"Kp=1 Ki=0.2\" (trial 0)",
+        ],
+    );
+    assert_clean_error(
+        &hilbench(&["replay", s(&mcap), "--trial", "7"]),
+        &["trial 7", "\"Kp=2 Ki=0.5\" (trial 0)"],
+    );
+    assert_clean_error(
+        &hilbench(&["replay", s(&mcap), "--kp", "2000"]),
+        &["--kp 2000", "0..=1000"],
+    );
+}
