@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Runs the criterion benches and prints their medians as the Markdown table of the README's
+# "Performance" section. Usage: scripts/bench.sh [extra criterion args]
+# The machine should be otherwise idle: medians on a busy 2-core machine are not comparable.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo bench -p hilbench-plants -p hilbench-engine -- "$@" >&2
+python3 - <<'PY'
+import json, pathlib
+
+# (criterion directory, what it measures, elements per iteration, unit, simulated seconds)
+rows = [
+    ("plant_servo/step_with_sensor_chain_100000", "servo plant step with its sensor chain", 100_000, "steps/s", None),
+    ("bus_route/encode_arbitrate_decode_20000", "bus: encode, arbitrate (exact stuffed length), decode", 20_000, "frames/s", None),
+    ("scenario_servo_step/trial_15s", "whole 15 s servo step trial (bus, codec, controller)", None, None, 15.0),
+    ("scenario_servo_step/trial_recorded_mcap_candump_15s", "the same trial recorded to MCAP + candump", None, None, 15.0),
+]
+base = pathlib.Path("target/criterion")
+print("| bench | median | rate |")
+print("|---|---|---|")
+medians = {}
+for d, what, n, unit, sim_s in rows:
+    f = base / d / "new" / "estimates.json"
+    if not f.exists():
+        print(f"| {what} | (not run) | |")
+        continue
+    m = json.loads(f.read_text())["median"]["point_estimate"] * 1e-9  # seconds
+    medians[d] = m
+    if n:
+        rate = f"{n / m / 1e6:.1f} M {unit}"
+    else:
+        rate = f"{sim_s / m:,.0f}× real time"
+    print(f"| {what} | {m * 1e3:.3f} ms | {rate} |")
+a = medians.get("scenario_servo_step/trial_15s")
+b = medians.get("scenario_servo_step/trial_recorded_mcap_candump_15s")
+if a and b:
+    print(f"\nRecording costs {b / a:.1f}× the unrecorded trial.")
+PY
