@@ -52,20 +52,50 @@ fn failure_lines(t: &TrialResult) -> Vec<String> {
 
 /// The run as a JUnit XML document.
 pub fn render(run: &RunResult) -> String {
-    let cases: Vec<(&str, &TrialResult)> = run
-        .cases
+    render_suite(std::slice::from_ref(run))
+}
+
+/// Several runs (a suite) as one JUnit XML document: one `<testsuite>` per run, each as
+/// [`render`] writes it, in the order given.
+pub fn render_suite(runs: &[RunResult]) -> String {
+    let (tests, failures) = runs
         .iter()
-        .flat_map(|c| c.trials.iter().map(move |t| (c.label.as_str(), t)))
-        .collect();
-    let case_checks = run.cases.iter().flat_map(|c| &c.case_checks);
-    let tests = cases.len() + case_checks.clone().count();
-    let failures =
-        cases.iter().filter(|(_, t)| !t.passed).count() + case_checks.filter(|c| !c.passed).count();
+        .map(counts)
+        .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
     let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let _ = writeln!(
         s,
         "<testsuites name=\"hilbench\" tests=\"{tests}\" failures=\"{failures}\">"
     );
+    for run in runs {
+        write_testsuite(&mut s, run);
+    }
+    let _ = writeln!(s, "</testsuites>");
+    s
+}
+
+/// The run's test cases: every case's trials, with their case labels.
+fn trial_cases(run: &RunResult) -> Vec<(&str, &TrialResult)> {
+    run.cases
+        .iter()
+        .flat_map(|c| c.trials.iter().map(move |t| (c.label.as_str(), t)))
+        .collect()
+}
+
+/// (tests, failures) of a run: one test per trial and per case-level check.
+fn counts(run: &RunResult) -> (usize, usize) {
+    let cases = trial_cases(run);
+    let case_checks = run.cases.iter().flat_map(|c| &c.case_checks);
+    let tests = cases.len() + case_checks.clone().count();
+    let failures =
+        cases.iter().filter(|(_, t)| !t.passed).count() + case_checks.filter(|c| !c.passed).count();
+    (tests, failures)
+}
+
+/// One `<testsuite>` element for the run.
+fn write_testsuite(s: &mut String, run: &RunResult) {
+    let cases = trial_cases(run);
+    let (tests, failures) = counts(run);
     let _ = writeln!(
         s,
         "  <testsuite name=\"{}\" tests=\"{tests}\" failures=\"{failures}\" errors=\"0\" skipped=\"0\">",
@@ -130,6 +160,26 @@ pub fn render(run: &RunResult) -> String {
         }
     }
     let _ = writeln!(s, "  </testsuite>");
-    let _ = writeln!(s, "</testsuites>");
-    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::baseline::tests::{case, run};
+
+    #[test]
+    fn a_suite_has_one_testsuite_per_run_and_the_totals_of_all() {
+        let a = run("a", vec![case("Kp=1 Ki=0", &[], true)]);
+        let b = run(
+            "b",
+            vec![case("Kp=2 Ki=0", &[], false), case("Kp=3 Ki=0", &[], true)],
+        );
+        let xml = render_suite(&[a.clone(), b]);
+        assert_eq!(xml.matches("<testsuite ").count(), 2, "{xml}");
+        assert!(xml.contains("<testsuites name=\"hilbench\" tests=\"3\" failures=\"1\">"));
+        assert!(xml.contains("<testsuite name=\"a\" tests=\"1\" failures=\"0\""));
+        assert!(xml.contains("<testsuite name=\"b\" tests=\"2\" failures=\"1\""));
+        // One run as a suite is the run's own document.
+        assert_eq!(render_suite(std::slice::from_ref(&a)), render(&a));
+    }
 }

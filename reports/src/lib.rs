@@ -8,14 +8,18 @@
 //! - [`table`]: the table model shared by every format;
 //! - [`text`]: the terminal rendering and the verdict;
 //! - [`markdown`], [`csv`]: the same tables for documents and spreadsheets;
-//! - [`junit`]: JUnit XML for CI, one test case per case and trial.
+//! - [`junit`]: JUnit XML for CI, one test case per case and trial;
+//! - [`baseline`]: suite results, regression baselines and their comparison;
+//! - [`html`]: one self-contained page with the tables and SVG plots of the time series.
 //!
 //! ```
 //! use hilbench_reports::table::display_name;
 //! assert_eq!(display_name("overshoot_pct"), ("Overshoot", "%"));
 //! ```
 
+pub mod baseline;
 pub mod csv;
+pub mod html;
 pub mod junit;
 pub mod markdown;
 pub mod table;

@@ -245,3 +245,108 @@ fn describe(ch: &Check, stability: &Stability, all: &[(&Check, &Stability)], n: 
     }
     line
 }
+
+/// The run's worst failure in one line, for suite summaries, with its worst value, case and
+/// trial count; `None` if every case passed. E.g. `overshoot_pct <= 5: 11.0025 (Kp=1 Ki=0.8,
+/// 10/10 trials)`. Worst first: a trial that ended early, an unstable loop, a metric never
+/// reached, a count above a zero limit, then the check that misses its limit by the largest
+/// fraction of it.
+pub fn worst_failure(run: &RunResult) -> Option<String> {
+    let mut worst: Option<(f64, String)> = None;
+    let mut offer = |severity: f64, line: String| {
+        if worst.as_ref().is_none_or(|(s, _)| severity > *s) {
+            worst = Some((severity, line));
+        }
+    };
+    for c in run.cases.iter().filter(|c| !c.passed) {
+        let n = c.trials.len();
+        let ended = c
+            .trials
+            .iter()
+            .filter(|t| t.end != hilbench_core::result::EndReason::Finished)
+            .count();
+        if ended > 0 {
+            offer(
+                f64::INFINITY,
+                format!("{ended}/{n} trial(s) ended early ({})", c.label),
+            );
+        }
+        let names: Vec<&str> = c
+            .trials
+            .first()
+            .map(|t| t.checks.iter().map(|ch| ch.metric.as_str()).collect())
+            .unwrap_or_default();
+        for name in names {
+            let failing: Vec<(&Check, &Stability)> = c
+                .trials
+                .iter()
+                .filter_map(|t| {
+                    t.checks
+                        .iter()
+                        .find(|ch| ch.metric == name && !ch.passed)
+                        .map(|ch| (ch, &t.stability))
+                })
+                .collect();
+            let Some(&(first, stability)) = failing.first() else {
+                continue;
+            };
+            let count = format!("{}, {}/{n} trials", c.label, failing.len());
+            if name == "stability" {
+                offer(
+                    UNSTABLE,
+                    format!("stability: {} ({count})", stability_phrase(stability)),
+                );
+                continue;
+            }
+            let (severity, value) = failing
+                .iter()
+                .map(|(ch, _)| (exceedance(ch), ch.value))
+                .fold(
+                    (f64::NEG_INFINITY, None),
+                    |a, b| if b.0 > a.0 { b } else { a },
+                );
+            let value = value.map_or("not reached".into(), |v| format!("{v:.4}"));
+            offer(
+                severity,
+                format!("{name} {} {}: {value} ({count})", first.op, first.limit),
+            );
+        }
+        for ch in c.case_checks.iter().filter(|ch| !ch.passed) {
+            let value = ch.value.map_or("not found".into(), |v| format!("{v:.4}"));
+            offer(
+                exceedance(ch),
+                format!(
+                    "{} {} {}: {value} ({})",
+                    ch.metric, ch.op, ch.limit, c.label
+                ),
+            );
+        }
+    }
+    worst.map(|(_, line)| line)
+}
+
+/// Severities of [`worst_failure`] above any fraction of a limit (an ended trial is infinite).
+const UNSTABLE: f64 = f64::MAX;
+const NOT_REACHED: f64 = f64::MAX / 2.0;
+const OVER_ZERO: f64 = f64::MAX / 4.0;
+
+/// By how much of its limit a failed check misses it.
+fn exceedance(ch: &Check) -> f64 {
+    let Some(v) = ch.value else {
+        return NOT_REACHED;
+    };
+    let over = if ch.op == ">=" {
+        ch.limit - v
+    } else {
+        v - ch.limit
+    };
+    if ch.limit == 0.0 {
+        if over > 0.0 {
+            OVER_ZERO
+        } else {
+            over
+        }
+    } else {
+        over / ch.limit.abs()
+    }
+}

@@ -1,0 +1,699 @@
+//! Regression baselines: a suite's results ([`SuiteResult`]), the figures a baseline records for
+//! each scenario and case ([`Baseline`]), and the comparison of a run with them ([`diff`]).
+//!
+//! A baseline is JSON:
+//!
+//! ```json
+//! {
+//!   "tolerance": { "default": { "abs": 1e-9, "rel": 0.0 }, "overshoot_pct": { "abs": 0.01 } },
+//!   "scenarios": { "servo-step": { "Kp=2 Ki=0.5": { "overshoot_pct": 6.076 } } }
+//! }
+//! ```
+//!
+//! The figures of a case are the mean of each metric over its trials, its case-level metrics
+//! (a sweep's `bandwidth_3db_hz`) and the mean over its trials of each protocol check that is
+//! not a metric (`unknown_frames_from_dut`, `dut_heartbeat_lapses`, …). A figure moves when it
+//! changes by more than `max(abs, rel·|baseline|)`, in the [`Direction`] its name implies.
+//!
+//! ```
+//! use hilbench_reports::baseline::{direction, Direction};
+//! assert_eq!(direction("overshoot_pct"), Direction::LargerIsWorse);
+//! assert_eq!(direction("bandwidth_3db_hz"), Direction::SmallerIsWorse);
+//! ```
+
+use hilbench_core::result::{CaseResult, RunResult};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// What `hilbench suite --json` writes and `hilbench merge` reads and writes: the runs of a
+/// suite, or of one shard of it, in scenario-file order. It holds no wall-clock figures, so the
+/// same scenarios give the same file byte for byte however they were scheduled.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SuiteResult {
+    /// hilbench version that produced the runs.
+    pub hilbench_version: String,
+    /// `(k, n)`: the runs are shard k of n (scenarios whose sorted index i has i % n == k - 1);
+    /// `None` for a whole suite or a merged one.
+    pub shard: Option<(u32, u32)>,
+    /// One run per scenario.
+    pub runs: Vec<RunResult>,
+}
+
+/// How far a figure may move before it counts: `max(abs, rel·|baseline|)`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tolerance {
+    /// Absolute tolerance, in the metric's unit (default 0).
+    #[serde(default)]
+    pub abs: f64,
+    /// Relative tolerance, a fraction of the baseline value (default 0).
+    #[serde(default)]
+    pub rel: f64,
+}
+
+impl Tolerance {
+    /// Used when the baseline gives none: results are deterministic, so only rounding is
+    /// forgiven.
+    pub const DEFAULT: Tolerance = Tolerance {
+        abs: 1e-9,
+        rel: 0.0,
+    };
+
+    /// The largest move from `baseline` that does not count.
+    pub fn allowed(&self, baseline: f64) -> f64 {
+        self.abs.max(self.rel * baseline.abs())
+    }
+}
+
+/// Figures of one case: metric name → value (`None`: the metric did not exist in any trial).
+pub type CaseFigures = BTreeMap<String, Option<f64>>;
+
+/// The recorded state of a suite.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Baseline {
+    /// Tolerance per metric name; the key `default` applies to every other metric.
+    #[serde(default)]
+    pub tolerance: BTreeMap<String, Tolerance>,
+    /// Scenario name → case label → figures.
+    pub scenarios: BTreeMap<String, BTreeMap<String, CaseFigures>>,
+}
+
+impl Baseline {
+    /// A baseline recording `runs`, with these tolerances (none given: `default` =
+    /// [`Tolerance::DEFAULT`]).
+    pub fn from_runs(runs: &[RunResult], tolerance: Option<BTreeMap<String, Tolerance>>) -> Self {
+        let tolerance = tolerance
+            .unwrap_or_else(|| BTreeMap::from([("default".to_string(), Tolerance::DEFAULT)]));
+        let scenarios = runs
+            .iter()
+            .map(|r| {
+                let cases = r
+                    .cases
+                    .iter()
+                    .map(|c| (c.label.clone(), case_figures(c).into_iter().collect()))
+                    .collect();
+                (r.scenario.clone(), cases)
+            })
+            .collect();
+        Baseline {
+            tolerance,
+            scenarios,
+        }
+    }
+
+    /// The tolerance for `metric`: its own, else `default`, else [`Tolerance::DEFAULT`].
+    pub fn tolerance_for(&self, metric: &str) -> Tolerance {
+        self.tolerance
+            .get(metric)
+            .or_else(|| self.tolerance.get("default"))
+            .copied()
+            .unwrap_or(Tolerance::DEFAULT)
+    }
+}
+
+/// The figures a baseline records for a case, in the run's order: each metric's mean over the
+/// trials, then the case-level metrics, then the mean of each check that is not a metric (the
+/// protocol counts the engine checks on every trial). `stability` has no value and is left out;
+/// a change of stability moves the metrics.
+pub fn case_figures(case: &CaseResult) -> Vec<(String, Option<f64>)> {
+    let mut out: Vec<(String, Option<f64>)> = Vec::new();
+    let mut push = |name: &str, value: Option<f64>| {
+        if !out.iter().any(|(n, _)| n == name) {
+            out.push((name.to_string(), value));
+        }
+    };
+    for m in &case.summary {
+        push(&m.name, m.mean);
+    }
+    for m in &case.case_metrics {
+        push(&m.name, m.value);
+    }
+    let check_names: Vec<&str> = case
+        .trials
+        .first()
+        .map(|t| t.checks.iter().map(|c| c.metric.as_str()).collect())
+        .unwrap_or_default();
+    for name in check_names.into_iter().filter(|n| *n != "stability") {
+        let values: Vec<f64> = case
+            .trials
+            .iter()
+            .filter_map(|t| t.checks.iter().find(|c| c.metric == name))
+            .filter_map(|c| c.value)
+            .collect();
+        let mean = (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64);
+        push(name, mean);
+    }
+    out
+}
+
+/// Which way a metric gets worse.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Direction {
+    /// Errors, times, overshoot, counts.
+    LargerIsWorse,
+    /// The bandwidth.
+    SmallerIsWorse,
+    /// A signed error (`mean_error_deg`, a bias): a larger magnitude is worse.
+    LargerMagnitudeIsWorse,
+    /// No better or worse (a gain, a phase): any move counts as a change.
+    Either,
+}
+
+/// The direction of a metric, from its name.
+pub fn direction(metric: &str) -> Direction {
+    if metric == "bandwidth_3db_hz" {
+        Direction::SmallerIsWorse
+    } else if metric.starts_with("mean_error_") {
+        Direction::LargerMagnitudeIsWorse
+    } else if metric.ends_with("_error_deg")
+        || metric.ends_with("_error_pct")
+        || metric.ends_with("_time_s")
+        || metric.starts_with("overshoot_")
+        || metric.contains("_frames")
+        || metric.ends_with("_commands")
+        || metric.ends_with("lapses")
+    {
+        Direction::LargerIsWorse
+    } else {
+        Direction::Either
+    }
+}
+
+/// How a figure differs from the baseline.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ChangeKind {
+    /// Moved in its worse direction beyond tolerance: a regression.
+    Worse,
+    /// Moved in its better direction beyond tolerance.
+    Better,
+    /// Moved beyond tolerance with no better direction, or appeared or vanished as a value
+    /// (`null` ↔ a number): a regression.
+    Changed,
+    /// In the baseline, not in the run: a regression.
+    Missing,
+    /// In the run, not in the baseline.
+    New,
+}
+
+impl ChangeKind {
+    /// Worse, changed and missing figures are regressions.
+    pub fn is_regression(self) -> bool {
+        matches!(
+            self,
+            ChangeKind::Worse | ChangeKind::Changed | ChangeKind::Missing
+        )
+    }
+
+    /// `WORSE`, `BETTER`, ….
+    pub fn word(self) -> &'static str {
+        match self {
+            ChangeKind::Worse => "WORSE",
+            ChangeKind::Better => "BETTER",
+            ChangeKind::Changed => "CHANGED",
+            ChangeKind::Missing => "MISSING",
+            ChangeKind::New => "NEW",
+        }
+    }
+}
+
+/// One figure (or one whole case, `metric: None`) that differs from the baseline.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Change {
+    /// Scenario name.
+    pub scenario: String,
+    /// Case label.
+    pub case: String,
+    /// Metric name; `None` when the whole case is missing or new.
+    pub metric: Option<String>,
+    /// The baseline's value (`None`: absent, or recorded as `null`).
+    pub baseline: Option<f64>,
+    /// The run's value (`None`: absent, or `null`).
+    pub now: Option<f64>,
+    /// The tolerance that applied, `max(abs, rel·|baseline|)`.
+    pub allowed: f64,
+    /// What kind of difference.
+    pub kind: ChangeKind,
+}
+
+/// Enough decimals to show a move of `delta`: at least 3, two significant digits of the move.
+fn decimals(delta: f64) -> usize {
+    if delta == 0.0 || !delta.is_finite() {
+        return 3;
+    }
+    let d = (-delta.abs().log10()).ceil() + 1.0;
+    d.clamp(3.0, 15.0) as usize
+}
+
+/// A tolerance as written in a baseline: `0.01`, `1e-9`.
+fn tolerance_text(x: f64) -> String {
+    if x != 0.0 && x.abs() < 1e-3 {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+fn value(v: Option<f64>, dec: usize) -> String {
+    v.map_or("null".into(), |v| format!("{v:.dec$}"))
+}
+
+impl Change {
+    /// The tolerance that applied, as printed: `0.01`, `1e-9`.
+    pub fn tolerance(&self) -> String {
+        tolerance_text(self.allowed)
+    }
+
+    /// The baseline value, the run's value and the move, as printed: `6.076`, `6.400`,
+    /// `+0.324`, with enough decimals to show the move; `missing`, `new` or `null` where there
+    /// is no number, and an empty move.
+    pub fn values(&self) -> (String, String, String) {
+        match (self.kind, self.baseline, self.now) {
+            (ChangeKind::Missing, b, _) => (value(b, 3), "missing".into(), String::new()),
+            (ChangeKind::New, _, n) => ("new".into(), value(n, 3), String::new()),
+            (_, Some(b), Some(n)) => {
+                let dec = decimals(n - b);
+                (
+                    format!("{b:.dec$}"),
+                    format!("{n:.dec$}"),
+                    format!("{:+.dec$}", n - b),
+                )
+            }
+            (_, b, n) => (value(b, 3), value(n, 3), String::new()),
+        }
+    }
+}
+
+impl fmt::Display for Change {
+    /// `servo-step / Kp=2 Ki=0.5 / overshoot_pct: 6.076 -> 6.400 (+0.324, tolerance 0.01) WORSE`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} / {}", self.scenario, self.case)?;
+        let word = self.kind.word();
+        let Some(metric) = &self.metric else {
+            return match self.kind {
+                ChangeKind::New => write!(f, ": new case {word}"),
+                _ => write!(f, ": case missing from the run {word}"),
+            };
+        };
+        write!(f, " / {metric}: ")?;
+        let (b, n, delta) = self.values();
+        match self.kind {
+            ChangeKind::Missing => write!(f, "{b} -> missing {word}"),
+            ChangeKind::New => write!(f, "new, {n} {word}"),
+            _ if delta.is_empty() => write!(f, "{b} -> {n} {word}"),
+            _ => write!(
+                f,
+                "{b} -> {n} ({delta}, tolerance {}) {word}",
+                self.tolerance()
+            ),
+        }
+    }
+}
+
+/// How `now` differs from `base` for `metric`, if beyond `allowed`.
+fn classify(metric: &str, base: Option<f64>, now: Option<f64>, allowed: f64) -> Option<ChangeKind> {
+    let (b, n) = match (base, now) {
+        (None, None) => return None,
+        (Some(b), Some(n)) => (b, n),
+        _ => return Some(ChangeKind::Changed),
+    };
+    let (worse_by, better_by) = match direction(metric) {
+        Direction::LargerIsWorse => (n - b, b - n),
+        Direction::SmallerIsWorse => (b - n, n - b),
+        Direction::LargerMagnitudeIsWorse => (n.abs() - b.abs(), b.abs() - n.abs()),
+        Direction::Either => {
+            // A NaN on either side counts as a change.
+            let within = (n - b).abs() <= allowed;
+            return (!within).then_some(ChangeKind::Changed);
+        }
+    };
+    if worse_by > allowed {
+        Some(ChangeKind::Worse)
+    } else if better_by > allowed {
+        Some(ChangeKind::Better)
+    } else if (n - b).abs() <= allowed {
+        None
+    } else {
+        // A signed metric that crossed zero without its magnitude moving beyond tolerance,
+        // or a NaN.
+        Some(ChangeKind::Changed)
+    }
+}
+
+/// Every difference between `runs` and `baseline`, in the runs' order (scenario, case, then
+/// metric), each case's missing figures after its present ones. Scenarios of the baseline that
+/// are not among `runs` are not compared (a shard or a chosen set of files runs a subset); see
+/// [`not_run`].
+pub fn diff(baseline: &Baseline, runs: &[RunResult]) -> Vec<Change> {
+    let mut out = Vec::new();
+    for run in runs {
+        let recorded = baseline.scenarios.get(&run.scenario);
+        for case in &run.cases {
+            let change = |metric: Option<&str>, b, n, allowed, kind| Change {
+                scenario: run.scenario.clone(),
+                case: case.label.clone(),
+                metric: metric.map(str::to_string),
+                baseline: b,
+                now: n,
+                allowed,
+                kind,
+            };
+            let Some(base) = recorded.and_then(|s| s.get(&case.label)) else {
+                out.push(change(None, None, None, 0.0, ChangeKind::New));
+                continue;
+            };
+            let figures = case_figures(case);
+            for (name, now) in &figures {
+                let allowed_for =
+                    |b: Option<f64>| baseline.tolerance_for(name).allowed(b.unwrap_or(0.0));
+                match base.get(name) {
+                    None => out.push(change(Some(name), None, *now, 0.0, ChangeKind::New)),
+                    Some(b) => {
+                        let allowed = allowed_for(*b);
+                        if let Some(kind) = classify(name, *b, *now, allowed) {
+                            out.push(change(Some(name), *b, *now, allowed, kind));
+                        }
+                    }
+                }
+            }
+            for (name, b) in base {
+                if !figures.iter().any(|(n, _)| n == name) {
+                    out.push(change(Some(name), *b, None, 0.0, ChangeKind::Missing));
+                }
+            }
+        }
+        if let Some(rec) = recorded {
+            for label in rec.keys() {
+                if !run.cases.iter().any(|c| &c.label == label) {
+                    out.push(Change {
+                        scenario: run.scenario.clone(),
+                        case: label.clone(),
+                        metric: None,
+                        baseline: None,
+                        now: None,
+                        allowed: 0.0,
+                        kind: ChangeKind::Missing,
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Scenarios the baseline records that are not among `runs`, in name order.
+pub fn not_run<'a>(baseline: &'a Baseline, runs: &[RunResult]) -> Vec<&'a str> {
+    baseline
+        .scenarios
+        .keys()
+        .filter(|name| !runs.iter().any(|r| &r.scenario == *name))
+        .map(String::as_str)
+        .collect()
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use hilbench_core::result::{Check, EndReason, Metric, MetricSummary, Stability, TrialResult};
+    use hilbench_core::scenario::{GradedSignal, Thresholds};
+    use hilbench_core::DutInfo;
+
+    /// A case with these metric means, one trial, and a passing protocol check.
+    pub(crate) fn case(label: &str, means: &[(&str, Option<f64>)], passed: bool) -> CaseResult {
+        let trial = TrialResult {
+            trial: 0,
+            seed: 1,
+            metrics: means.iter().map(|(n, v)| Metric::new(n, *v)).collect(),
+            stability: Stability::Stable,
+            checks: vec![
+                Check {
+                    metric: "overshoot_pct".into(),
+                    value: Some(6.4),
+                    op: "<=".into(),
+                    limit: 5.0,
+                    passed,
+                },
+                Check {
+                    metric: "unknown_frames_from_dut".into(),
+                    value: Some(0.0),
+                    op: "<=".into(),
+                    limit: 0.0,
+                    passed: true,
+                },
+            ],
+            passed,
+            end: EndReason::Finished,
+            bus: Default::default(),
+            dut_wakeups: 10,
+            events: vec![],
+        };
+        CaseResult {
+            label: label.into(),
+            params: vec![],
+            trials: vec![trial],
+            summary: means
+                .iter()
+                .map(|(n, v)| MetricSummary {
+                    name: (*n).into(),
+                    mean: *v,
+                    sd: v.map(|_| 0.0),
+                    n: u32::from(v.is_some()),
+                    missing: u32::from(v.is_none()),
+                })
+                .collect(),
+            case_metrics: vec![],
+            case_checks: vec![],
+            passed,
+        }
+    }
+
+    pub(crate) fn run(scenario: &str, cases: Vec<CaseResult>) -> RunResult {
+        RunResult {
+            hilbench_version: "0.1.0".into(),
+            scenario: scenario.into(),
+            file: format!("scenarios/{scenario}.toml"),
+            plant: "servo".into(),
+            dut: DutInfo {
+                name: "servo-pi".into(),
+                transport: "in-process".into(),
+                version: None,
+            },
+            seed: 1,
+            trials: 1,
+            graded_signal: GradedSignal::Measured,
+            band_pct: 5.0,
+            thresholds: Thresholds::default(),
+            passed: cases.iter().all(|c| c.passed),
+            cases,
+            comparison: None,
+            interrupted: false,
+        }
+    }
+
+    fn step(overshoot: f64, settle: Option<f64>) -> RunResult {
+        run(
+            "servo-step",
+            vec![case(
+                "Kp=2 Ki=0.5",
+                &[
+                    ("overshoot_pct", Some(overshoot)),
+                    ("settling_time_s", settle),
+                    ("gain_db", Some(-3.0)),
+                ],
+                false,
+            )],
+        )
+    }
+
+    #[test]
+    fn a_run_equal_to_its_baseline_has_no_changes() {
+        let r = [step(6.076, Some(1.2))];
+        let b = Baseline::from_runs(&r, None);
+        assert_eq!(diff(&b, &r), vec![]);
+        // The protocol check is recorded as a figure beside the metrics.
+        let figures = &b.scenarios["servo-step"]["Kp=2 Ki=0.5"];
+        assert_eq!(figures["unknown_frames_from_dut"], Some(0.0));
+        assert_eq!(figures.len(), 4, "{figures:?}");
+    }
+
+    #[test]
+    fn larger_overshoot_is_worse_and_shorter_settling_is_better() {
+        let b = Baseline::from_runs(&[step(6.076, Some(1.2))], None);
+        let changes = diff(&b, &[step(6.4, Some(1.0))]);
+        assert_eq!(changes.len(), 2, "{changes:?}");
+        assert_eq!(changes[0].kind, ChangeKind::Worse);
+        assert_eq!(changes[0].metric.as_deref(), Some("overshoot_pct"));
+        assert_eq!(changes[1].kind, ChangeKind::Better);
+        assert_eq!(changes[1].metric.as_deref(), Some("settling_time_s"));
+        assert!(changes[0].kind.is_regression() && !changes[1].kind.is_regression());
+    }
+
+    #[test]
+    fn a_move_within_tolerance_is_no_change_and_rel_scales_with_the_baseline() {
+        let mut b = Baseline::from_runs(&[step(6.076, Some(1.2))], None);
+        b.tolerance.insert(
+            "overshoot_pct".into(),
+            Tolerance {
+                abs: 0.01,
+                rel: 0.0,
+            },
+        );
+        b.tolerance
+            .insert("settling_time_s".into(), Tolerance { abs: 0.0, rel: 0.1 });
+        // +0.009 % and +0.1 s (8 % of 1.2 s) are within tolerance.
+        assert_eq!(diff(&b, &[step(6.085, Some(1.3))]), vec![]);
+        // +0.011 % and +0.2 s are not.
+        let c = diff(&b, &[step(6.087, Some(1.4))]);
+        assert_eq!(c.len(), 2, "{c:?}");
+        assert!((c[1].allowed - 0.12).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_change_without_a_better_direction_and_a_value_turning_null_are_regressions() {
+        let base = Baseline::from_runs(&[step(6.0, Some(1.2))], None);
+        let mut r = step(6.0, None);
+        r.cases[0].summary[2].mean = Some(-2.0);
+        let c = diff(&base, &[r]);
+        let kinds: Vec<_> = c.iter().map(|c| (c.metric.as_deref(), c.kind)).collect();
+        assert_eq!(
+            kinds,
+            vec![
+                (Some("settling_time_s"), ChangeKind::Changed),
+                (Some("gain_db"), ChangeKind::Changed),
+            ]
+        );
+        assert!(c.iter().all(|c| c.kind.is_regression()));
+    }
+
+    #[test]
+    fn smaller_bandwidth_is_worse_and_a_larger_bias_magnitude_is_worse() {
+        assert_eq!(
+            classify("bandwidth_3db_hz", Some(10.0), Some(9.0), 1e-9),
+            Some(ChangeKind::Worse)
+        );
+        assert_eq!(
+            classify("bandwidth_3db_hz", Some(10.0), Some(11.0), 1e-9),
+            Some(ChangeKind::Better)
+        );
+        assert_eq!(
+            classify("mean_error_deg", Some(-0.1), Some(-0.5), 1e-9),
+            Some(ChangeKind::Worse)
+        );
+        assert_eq!(
+            classify("mean_error_deg", Some(-0.5), Some(0.1), 1e-9),
+            Some(ChangeKind::Better)
+        );
+        assert_eq!(
+            classify("mean_error_deg", Some(-0.5), Some(0.5), 1e-9),
+            Some(ChangeKind::Changed)
+        );
+        assert_eq!(
+            classify("x", Some(1.0), Some(f64::NAN), 1.0),
+            Some(ChangeKind::Changed)
+        );
+        for m in [
+            "rise_time_s",
+            "steady_state_error_pct",
+            "max_abs_error_deg",
+            "overshoot_deg",
+        ] {
+            assert_eq!(direction(m), Direction::LargerIsWorse, "{m}");
+        }
+        for m in [
+            "bad_frames_from_dut",
+            "out_of_range_commands",
+            "dut_heartbeat_lapses",
+        ] {
+            assert_eq!(direction(m), Direction::LargerIsWorse, "{m}");
+        }
+        assert_eq!(direction("phase_deg"), Direction::Either);
+    }
+
+    #[test]
+    fn missing_cases_and_metrics_are_regressions_new_ones_are_not() {
+        let mut two = step(6.0, Some(1.2));
+        two.cases
+            .push(case("Kp=1 Ki=0.5", &[("overshoot_pct", Some(2.0))], true));
+        let b = Baseline::from_runs(&[two], None);
+        let mut r = step(6.0, Some(1.2));
+        r.cases[0].summary.remove(1); // settling_time_s
+        r.cases[0].summary.push(MetricSummary {
+            name: "rise_time_s".into(),
+            mean: Some(0.2),
+            sd: None,
+            n: 1,
+            missing: 0,
+        });
+        r.cases
+            .push(case("Kp=3 Ki=0.5", &[("overshoot_pct", Some(9.0))], false));
+        let c = diff(&b, &[r]);
+        let kinds: Vec<_> = c
+            .iter()
+            .map(|c| (c.case.as_str(), c.metric.as_deref(), c.kind))
+            .collect();
+        assert_eq!(
+            kinds,
+            vec![
+                ("Kp=2 Ki=0.5", Some("rise_time_s"), ChangeKind::New),
+                ("Kp=2 Ki=0.5", Some("settling_time_s"), ChangeKind::Missing),
+                ("Kp=3 Ki=0.5", None, ChangeKind::New),
+                ("Kp=1 Ki=0.5", None, ChangeKind::Missing),
+            ]
+        );
+        // A scenario absent from the runs is not compared, but is listed.
+        assert_eq!(not_run(&b, &[]), vec!["servo-step"]);
+        assert_eq!(diff(&b, &[]), vec![]);
+    }
+
+    #[test]
+    fn changes_print_scenario_case_metric_values_and_tolerance() {
+        let mut b = Baseline::from_runs(&[step(6.076, Some(1.2))], None);
+        b.tolerance.insert(
+            "overshoot_pct".into(),
+            Tolerance {
+                abs: 0.01,
+                rel: 0.0,
+            },
+        );
+        let c = diff(&b, &[step(6.4, Some(1.2 - 2e-6))]);
+        assert_eq!(
+            c[0].to_string(),
+            "servo-step / Kp=2 Ki=0.5 / overshoot_pct: 6.076 -> 6.400 (+0.324, tolerance 0.01) WORSE"
+        );
+        // Enough decimals to show a small move.
+        assert_eq!(
+            c[1].to_string(),
+            "servo-step / Kp=2 Ki=0.5 / settling_time_s: 1.2000000 -> 1.1999980 (-0.0000020, tolerance 1e-9) BETTER"
+        );
+        let missing = Change {
+            metric: None,
+            kind: ChangeKind::Missing,
+            ..c[0].clone()
+        };
+        assert_eq!(
+            missing.to_string(),
+            "servo-step / Kp=2 Ki=0.5: case missing from the run MISSING"
+        );
+    }
+
+    #[test]
+    fn the_baseline_format_parses_with_default_tolerances() {
+        let json = r#"{
+            "tolerance": { "default": { "abs": 1e-6 }, "overshoot_pct": { "abs": 0.01, "rel": 0.001 } },
+            "scenarios": { "servo-step": { "Kp=2 Ki=0.5": { "overshoot_pct": 6.076, "rise_time_s": null } } }
+        }"#;
+        let b: Baseline = serde_json::from_str(json).expect("parses");
+        assert_eq!(b.tolerance_for("overshoot_pct").rel, 0.001);
+        assert_eq!(b.tolerance_for("rise_time_s").abs, 1e-6);
+        assert_eq!(
+            b.scenarios["servo-step"]["Kp=2 Ki=0.5"]["rise_time_s"],
+            None
+        );
+        let none: Baseline = serde_json::from_str(r#"{ "scenarios": {} }"#).expect("parses");
+        assert_eq!(none.tolerance_for("x"), Tolerance::DEFAULT);
+        let e = serde_json::from_str::<Baseline>(r#"{ "scenarios": {}, "tolerances": {} }"#);
+        assert!(e.is_err(), "unknown fields are errors");
+    }
+}

@@ -1,0 +1,420 @@
+//! The HTML report on a hand-built result with synthetic traces. No snapshot (the SVG is large
+//! and plotters owns its layout): the tests check the page's structure instead: well-formed
+//! tags, every inserted string escaped, no external resource, the tables' numbers, the verdict,
+//! and the plots; and that downsampling keeps a one-sample spike.
+
+use hilbench_core::result::*;
+use hilbench_core::scenario::{GradedSignal, Thresholds};
+use hilbench_core::DutInfo;
+use hilbench_reports::html::{downsample, escape, render, Series, TrialPlot, MAX_POINTS};
+
+/// A label with every character HTML gives a meaning to.
+const NASTY: &str = "Kp=2 <blink>Ki</blink> & \"q\" 'x'";
+
+fn trial(k: u32, overshoot: f64, events: Vec<EventRecord>) -> TrialResult {
+    let passed = overshoot <= 5.0;
+    TrialResult {
+        trial: k,
+        seed: 100 + u64::from(k),
+        metrics: vec![
+            Metric::new("rise_time_s", Some(0.2)),
+            Metric::new("overshoot_pct", Some(overshoot)),
+        ],
+        stability: Stability::Stable,
+        checks: vec![Check {
+            metric: "overshoot_pct".into(),
+            value: Some(overshoot),
+            op: "<=".into(),
+            limit: 5.0,
+            passed,
+        }],
+        passed,
+        end: EndReason::Finished,
+        bus: BusSummary {
+            frames: 3100,
+            load: 0.0822,
+            error_frames: if k == 0 { 3 } else { 0 },
+            ..BusSummary::default()
+        },
+        dut_wakeups: 1000,
+        events,
+    }
+}
+
+fn case(label: &str, kp: f64, trials: Vec<TrialResult>, summary: [(f64, f64); 2]) -> CaseResult {
+    let passed = trials.iter().all(|t| t.passed);
+    CaseResult {
+        label: label.into(),
+        params: vec![Metric::new("kp", Some(kp)), Metric::new("ki", Some(0.5))],
+        summary: ["rise_time_s", "overshoot_pct"]
+            .iter()
+            .zip(summary)
+            .map(|(n, (m, sd))| MetricSummary {
+                name: (*n).into(),
+                mean: Some(m),
+                sd: Some(sd),
+                n: trials.len() as u32,
+                missing: 0,
+            })
+            .collect(),
+        trials,
+        case_metrics: vec![],
+        case_checks: vec![],
+        passed,
+    }
+}
+
+fn run() -> RunResult {
+    let events = vec![
+        EventRecord {
+            t_s: 1.23456,
+            kind: "bus_fault".into(),
+            detail: "corrupt <id 0x100> & retransmitted".into(),
+        },
+        EventRecord {
+            t_s: 2.5,
+            kind: "end_stop".into(),
+            detail: "shaft at the 270° stop".into(),
+        },
+    ];
+    let cases = vec![
+        case(
+            NASTY,
+            2.0,
+            vec![trial(0, 3.1, events), trial(1, 3.5, vec![])],
+            [(0.205, 0.005), (3.3, 0.2)],
+        ),
+        case(
+            "Kp=6 Ki=0.5",
+            6.0,
+            vec![trial(0, 6.4, vec![]), trial(1, 7.0, vec![])],
+            [(0.2, 0.0), (6.7, 0.3)],
+        ),
+    ];
+    // Only the first case's plotted trial counted bus faults.
+    let mut cases = cases;
+    cases[1].trials[0].bus.error_frames = 0;
+    RunResult {
+        hilbench_version: "0.1.0".into(),
+        scenario: "servo <step> & \"co\"".into(),
+        file: "scenarios/servo/step.toml".into(),
+        plant: "servo".into(),
+        dut: DutInfo {
+            name: "servo-pi <003>".into(),
+            transport: "in-process".into(),
+            version: None,
+        },
+        seed: 2014,
+        trials: 2,
+        graded_signal: GradedSignal::Measured,
+        band_pct: 5.0,
+        thresholds: Thresholds {
+            max_overshoot_pct: Some(5.0),
+            ..Thresholds::default()
+        },
+        passed: cases.iter().all(|c| c.passed),
+        cases,
+        comparison: Some(Comparison {
+            label: "003 Table 8".into(),
+            rows: vec![ComparisonRow {
+                params: vec![Metric::new("kp", Some(2.0)), Metric::new("ki", Some(0.5))],
+                metric: "overshoot_pct".into(),
+                mean: 3.722,
+                sd: Some(0.771),
+            }],
+        }),
+        interrupted: false,
+    }
+}
+
+/// Synthetic columns of one trial: a step at 1 s, a first-order response, a sensor reading
+/// with a one-sample spike, a command and a drive.
+struct Columns {
+    t: Vec<f64>,
+    reference: Vec<f64>,
+    truth: Vec<f64>,
+    measured: Vec<f64>,
+    command: Vec<f64>,
+    drive: Vec<f64>,
+}
+
+fn columns(n: usize) -> Columns {
+    let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.001).collect();
+    let reference: Vec<f64> = t
+        .iter()
+        .map(|&t| if t < 1.0 { 0.0 } else { 90.0 })
+        .collect();
+    let truth: Vec<f64> = t
+        .iter()
+        .map(|&t| {
+            if t < 1.0 {
+                0.0
+            } else {
+                90.0 * (1.0 - (-(t - 1.0) / 0.1).exp())
+            }
+        })
+        .collect();
+    let mut measured: Vec<f64> = truth
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v + 0.3 * ((i * 7919 % 13) as f64 / 13.0 - 0.5))
+        .collect();
+    measured[n / 2 + 1] = 250.0;
+    let command = reference
+        .iter()
+        .zip(&truth)
+        .map(|(r, y)| 0.5 * (r - y))
+        .collect();
+    let drive = reference
+        .iter()
+        .zip(&truth)
+        .map(|(r, y)| ((r - y) / 10.0).clamp(-1.0, 1.0))
+        .collect();
+    Columns {
+        t,
+        reference,
+        truth,
+        measured,
+        command,
+        drive,
+    }
+}
+
+fn plots<'a>(run: &'a RunResult, c: &'a Columns) -> Vec<TrialPlot<'a>> {
+    run.cases
+        .iter()
+        .map(|case| TrialPlot {
+            case: &case.label,
+            trial: 0,
+            t_s: &c.t,
+            reference: &c.reference,
+            measured: &c.measured,
+            truth: &c.truth,
+            extra: vec![
+                Series {
+                    name: "servo_write",
+                    values: &c.command,
+                },
+                Series {
+                    name: "drive",
+                    values: &c.drive,
+                },
+            ],
+        })
+        .collect()
+}
+
+/// Checks the page's markup: every `<` opens a tag, comment or doctype (so no inserted text
+/// carries a raw `<`), elements nest and close properly, and `<svg>` elements balance.
+/// Returns the number of `<svg>` elements.
+fn check_markup(html: &str) -> usize {
+    const VOID: &[&str] = &["meta", "br", "hr", "img", "input", "link", "wbr"];
+    let mut stack: Vec<String> = Vec::new();
+    let mut svgs = 0;
+    let mut rest = html;
+    while let Some(open) = rest.find('<') {
+        rest = &rest[open..];
+        if let Some(body) = rest.strip_prefix("<!") {
+            let end = body.find('>').expect("an unclosed <!");
+            rest = &body[end + 1..];
+            continue;
+        }
+        let end = rest.find('>').expect("an unclosed tag");
+        let tag = &rest[1..end];
+        rest = &rest[end + 1..];
+        if let Some(name) = tag.strip_prefix('/') {
+            let top = stack.pop().unwrap_or_default();
+            assert_eq!(top, name.trim(), "</{name}> closes <{top}>");
+            continue;
+        }
+        let name: String = tag
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '-')
+            .collect();
+        assert!(
+            !name.is_empty() && name.starts_with(|c: char| c.is_ascii_alphabetic()),
+            "a raw `<` in text: <{}",
+            &tag[..tag.len().min(40)]
+        );
+        if name == "svg" {
+            svgs += 1;
+        }
+        if tag.ends_with('/') || VOID.contains(&name.as_str()) {
+            continue;
+        }
+        if name == "style" {
+            // CSS is not markup: skip to its end.
+            let end = rest.find("</style>").expect("an unclosed <style>");
+            rest = &rest[end + "</style>".len()..];
+            continue;
+        }
+        stack.push(name);
+    }
+    assert!(stack.is_empty(), "unclosed elements: {stack:?}");
+    svgs
+}
+
+#[test]
+fn page_is_well_formed_and_self_contained() {
+    let r = run();
+    let c = columns(5000);
+    let html = render(&r, &plots(&r, &c));
+    assert!(html.starts_with("<!DOCTYPE html>\n<html lang=\"en\">"));
+    assert!(html.trim_end().ends_with("</html>"));
+    // Two cases, each with (a) angles, (b) errors, (c) command and drive.
+    assert_eq!(check_markup(&html), 2 * 4);
+    assert_eq!(html.matches("<svg").count(), html.matches("</svg>").count());
+    // Nothing to fetch, nothing to run: the only URL is the SVG namespace.
+    for banned in ["<script", "<link", " src=", "url(", "@import", "<iframe"] {
+        assert!(!html.contains(banned), "{banned}");
+    }
+    assert_eq!(
+        html.matches("http").count(),
+        html.matches("xmlns=\"http://www.w3.org/2000/svg\"").count()
+    );
+    // Axes labelled with units.
+    // (plotters writes each text on a line of its own.)
+    assert_eq!(html.matches(">\nTime (s)\n</text>").count(), 8);
+    assert_eq!(html.matches(">\nAngle (deg)\n</text>").count(), 2);
+    assert_eq!(html.matches(">\nError (deg)\n</text>").count(), 2);
+}
+
+#[test]
+fn every_inserted_string_is_escaped() {
+    let r = run();
+    let c = columns(500);
+    let html = render(&r, &plots(&r, &c));
+    check_markup(&html);
+    for raw in [
+        NASTY,
+        "<blink>",
+        "servo <step>",
+        "servo-pi <003>",
+        "<id 0x100>",
+    ] {
+        assert!(!html.contains(raw), "unescaped {raw:?}");
+    }
+    assert!(html.contains(&escape(NASTY)));
+    assert!(
+        html.contains("<title>servo &lt;step&gt; &amp; &quot;co&quot; — FAIL — hilbench</title>")
+    );
+    assert!(html.contains("servo-pi &lt;003&gt; [in-process]"));
+    assert!(html.contains("corrupt &lt;id 0x100&gt; &amp; retransmitted"));
+}
+
+#[test]
+fn tables_carry_the_reports_numbers_and_the_verdict() {
+    let r = run();
+    let c = columns(500);
+    let html = render(&r, &plots(&r, &c));
+    // The same cells as the terminal and Markdown tables, comparison row included.
+    for (_, _, cells) in hilbench_reports::table::rows(&r, &r.cases) {
+        for cell in cells {
+            assert!(html.contains(&format!(">{}</td>", escape(&cell))), "{cell}");
+        }
+    }
+    for s in [
+        "3.300±0.200",
+        "6.700±0.300",
+        "3.722±0.771",
+        "0/2",
+        "2/2 stable",
+    ] {
+        assert!(html.contains(s), "{s}");
+    }
+    assert!(html.contains("<tr class=\"cmp\"><th scope=\"row\">003 Table 8</th>"));
+    // The verdict, in colour, and the text report's verdict lines.
+    assert!(html.contains("<span class=\"badge fail\">FAIL</span>"));
+    assert!(html.contains("FAIL: 1 of 2 case(s) failed"));
+    assert!(html.contains("overshoot_pct &lt;= 5 violated in 2/2 trials (worst 7.0000)"));
+    assert!(html.contains("<td class=\"bad\">0/2</td>"));
+
+    let mut ok = run();
+    ok.cases.truncate(1);
+    ok.passed = true;
+    let html = render(&ok, &[]);
+    check_markup(&html);
+    assert!(html.contains("<span class=\"badge pass\">PASS</span>"));
+    assert!(html.contains("No time series were recorded"));
+}
+
+#[test]
+fn cases_show_trial_zero_its_bus_and_its_events() {
+    let r = run();
+    let c = columns(500);
+    let html = render(&r, &plots(&r, &c));
+    assert!(html.contains("One trial per case is plotted (the first, trial 0)"));
+    assert!(html.contains("<section class=\"case\" id=\"case-0\">"));
+    assert!(html.contains("<section class=\"case\" id=\"case-1\">"));
+    assert!(html.contains("href=\"#case-1\""));
+    // Bus figures of the plotted trial and of all trials.
+    assert!(html.contains("load 8.22 %, 3100 frames, 1000 controller wake-ups"));
+    assert!(html.contains("error frames (corrupt) 3</span>; the others zero"));
+    assert!(html.contains("mean load 8.22 %, 6200 frames"));
+    assert!(html.contains("<span class=\"ok\">all zero</span>"));
+    // Events with their times.
+    assert!(html.contains("<tr><td>1.2346</td><td>bus_fault</td>"));
+    assert!(
+        html.contains("<tr><td>2.5000</td><td>end_stop</td><td>shaft at the 270° stop</td></tr>")
+    );
+    assert!(html.contains("Events of trial 0 (0)"));
+    // The extra series get their own panels.
+    assert!(html.contains("Command sent by the controller (servo_write"));
+    assert!(html.contains("Motor drive applied by the amplifier (drive"));
+}
+
+#[test]
+fn downsampling_keeps_a_one_sample_spike() {
+    let n = 200_000;
+    let t: Vec<f64> = (0..n).map(|i| i as f64 * 1e-4).collect();
+    let mut v: Vec<f64> = (0..n).map(|i| (i as f64 * 1e-3).sin()).collect();
+    v[123_457] = 1000.0;
+    v[54_321] = -500.0;
+    v[99] = f64::NAN;
+    let d = downsample(&t, &v, MAX_POINTS);
+    assert!(d.len() <= MAX_POINTS, "{}", d.len());
+    assert!(d.len() > MAX_POINTS / 2);
+    assert!(d.contains(&(t[123_457], 1000.0)));
+    assert!(d.contains(&(t[54_321], -500.0)));
+    assert_eq!(d.first(), Some(&(t[0], v[0])));
+    assert_eq!(d.last(), Some(&(t[n - 1], v[n - 1])));
+    assert!(d.windows(2).all(|w| w[0].0 < w[1].0), "in time order");
+    assert!(d.iter().all(|p| p.1.is_finite()));
+    // Every bucket's extremes: the envelope of the sine survives.
+    let max = d
+        .iter()
+        .map(|p| p.1)
+        .filter(|v| *v < 2.0)
+        .fold(f64::MIN, f64::max);
+    assert!(max > 0.9999, "{max}");
+
+    // Short series are kept as they are, less their non-finite samples.
+    let d = downsample(&t[..10], &v[..10], MAX_POINTS);
+    assert_eq!(d.len(), 10);
+    let d = downsample(&[0.0, 1.0, 2.0], &[1.0, f64::INFINITY, 3.0], MAX_POINTS);
+    assert_eq!(d, vec![(0.0, 1.0), (2.0, 3.0)]);
+
+    // And the page's plots of a long series still reach the spike (250 deg; nothing else in
+    // the synthetic trial exceeds 100): an axis is labelled 200 or more.
+    let r = run();
+    let c = columns(50_000);
+    let html = render(&r, &plots(&r, &c));
+    let top = html
+        .split("</text>")
+        .filter_map(|t| t.rsplit('>').next())
+        .filter_map(|t| t.trim().replace('\u{2212}', "-").parse::<f64>().ok())
+        .fold(f64::MIN, f64::max);
+    assert!(top >= 200.0, "{top}");
+}
+
+#[test]
+#[should_panic(expected = "a raw `<` in text")]
+fn the_markup_check_catches_a_raw_lt() {
+    check_markup("<p>Kp < 2</p>");
+}
+
+#[test]
+#[should_panic(expected = "closes")]
+fn the_markup_check_catches_misnested_tags() {
+    check_markup("<div><svg></div></svg>");
+}
