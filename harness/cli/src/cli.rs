@@ -22,6 +22,16 @@ pub enum Command {
     /// Feed a recorded run's sensor stream to a controller and report where its commands
     /// diverge from the recorded ones (exit 3 if they do).
     Replay(ReplayArgs),
+    /// Run every scenario of a directory (or one shard of them), optionally in parallel and
+    /// against a regression baseline (exit 3 on a failing case, or with --baseline on a
+    /// regression).
+    Suite(SuiteArgs),
+    /// Merge the JSON results of a sharded suite into one and report on it like `suite`.
+    Merge(MergeArgs),
+    /// Search perturbations of a scenario (actuation delay, loop jitter, sensor noise and spikes,
+    /// plant parameters, initial angle, dropped commands) for one that breaks a case's pass/fail
+    /// contract; shrink it and write it as a scenario file that reproduces it (exit 3).
+    Search(SearchArgs),
 }
 
 /// `hilbench run`.
@@ -58,6 +68,10 @@ pub struct RunArgs {
     /// Write the bus traffic to this file in candump -L format (can-utils, python-can, cantools).
     #[arg(long, value_name = "FILE.log")]
     pub candump: Option<PathBuf>,
+    /// Write a self-contained HTML report to this file: the tables, and SVG plots of each
+    /// case's first trial (reference, measured and truth, error, command, drive; bus, events).
+    #[arg(long, value_name = "FILE.html")]
+    pub html: Option<PathBuf>,
     /// No progress on stderr.
     #[arg(long, short)]
     pub quiet: bool,
@@ -96,4 +110,122 @@ pub struct ReplayArgs {
     /// half the signal's DBC factor, i.e. any different raw value diverges).
     #[arg(long, value_name = "T")]
     pub tolerance: Option<f64>,
+}
+
+/// `hilbench suite`.
+#[derive(Debug, Args)]
+pub struct SuiteArgs {
+    /// Scenario files or directories (searched recursively for *.toml, run in path order).
+    #[arg(default_value = "scenarios")]
+    pub paths: Vec<PathBuf>,
+    /// Scenarios to run at once (each scenario's result is the same whatever the number).
+    #[arg(long, short, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub jobs: u32,
+    /// Run only shard K of N: the scenarios whose index i in path order has i % N == K - 1.
+    #[arg(long, value_name = "K/N", value_parser = parse_shard, conflicts_with = "update_baseline")]
+    pub shard: Option<(u32, u32)>,
+    /// Trials per gain set for every scenario (overrides the scenarios'; 1..=100000).
+    #[arg(long)]
+    pub trials: Option<u32>,
+    /// Write every run's full result as JSON to this file (what `hilbench merge` reads).
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// Reports and the baseline.
+    #[command(flatten)]
+    pub report: SuiteReportArgs,
+    /// No progress on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// What `suite` and `merge` write and compare.
+#[derive(Clone, Debug, Args)]
+pub struct SuiteReportArgs {
+    /// Write JUnit XML to this file, one <testsuite> per scenario.
+    #[arg(long, value_name = "FILE")]
+    pub junit: Option<PathBuf>,
+    /// Write a Markdown summary to this file (for a CI job summary or a PR comment).
+    #[arg(long, value_name = "FILE")]
+    pub markdown: Option<PathBuf>,
+    /// Compare every metric's mean with this baseline (JSON); exit 3 on a regression.
+    #[arg(long, value_name = "FILE")]
+    pub baseline: Option<PathBuf>,
+    /// Rewrite the --baseline file from these results (keeping its tolerances) and exit 0.
+    #[arg(long, requires = "baseline")]
+    pub update_baseline: bool,
+}
+
+/// `hilbench merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The merged result to write.
+    #[arg(value_name = "OUT.json")]
+    pub out: PathBuf,
+    /// The shards' results (`hilbench suite --shard K/N --json FILE`).
+    #[arg(value_name = "IN.json", required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Reports and the baseline.
+    #[command(flatten)]
+    pub report: SuiteReportArgs,
+}
+
+/// Parses `K/N` with 1 <= K <= N.
+fn parse_shard(s: &str) -> Result<(u32, u32), String> {
+    let err = || format!("`{s}`: expected K/N with 1 <= K <= N, e.g. 2/4");
+    let (k, n) = s.split_once('/').ok_or_else(err)?;
+    let k: u32 = k.trim().parse().map_err(|_| err())?;
+    let n: u32 = n.trim().parse().map_err(|_| err())?;
+    if (1..=n).contains(&k) {
+        Ok((k, n))
+    } else {
+        Err(err())
+    }
+}
+
+use hilbench_cli::search::Space;
+
+/// `hilbench search`. Every range includes the scenario's own value; a bound equal to it turns
+/// that dimension off.
+#[derive(Debug, Args)]
+pub struct SearchArgs {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+    /// Perturbations to try (1..=100000).
+    #[arg(long, value_name = "N", default_value_t = 64)]
+    pub cases: u32,
+    /// Search seed (default: the scenario's seed). The same seed gives the same search and the
+    /// same reproducer.
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Directory for the reproducer, `<scenario-name>-repro-<seed>.toml` (created if missing).
+    #[arg(long, value_name = "DIR", default_value = ".")]
+    pub out: PathBuf,
+    /// The case (gain set) to search, by label, e.g. "Kp=2 Ki=0.5" (default: the first).
+    #[arg(long, value_name = "LABEL")]
+    pub case: Option<String>,
+    /// Largest actuation delay tried, s (0..=2).
+    #[arg(long, value_name = "S", default_value_t = Space::DEFAULT.max_delay_s)]
+    pub max_delay_s: f64,
+    /// Largest uniform loop-period jitter tried, s (0..=1).
+    #[arg(long, value_name = "S", default_value_t = Space::DEFAULT.max_jitter_s)]
+    pub max_jitter_s: f64,
+    /// Largest factor on the potentiometer noise SD tried (0..=1000).
+    #[arg(long, value_name = "X", default_value_t = Space::DEFAULT.max_noise_scale)]
+    pub max_noise_scale: f64,
+    /// Largest sensor spike probability per sample tried (0..=1).
+    #[arg(long, value_name = "P", default_value_t = Space::DEFAULT.max_spike_probability)]
+    pub max_spike_probability: f64,
+    /// Relative spread of the plant parameters mech_time_constant_s, friction_frac,
+    /// full_drive_us and backlash_deg (0..=0.9; 0.3: each x 0.7..=1.3).
+    #[arg(long, value_name = "F", default_value_t = Space::DEFAULT.plant_spread)]
+    pub plant_spread: f64,
+    /// Largest probability of dropping the controller's command frame (0..=1; 0: no bus fault).
+    #[arg(long, value_name = "P", default_value_t = Space::DEFAULT.max_drop_probability)]
+    pub max_drop_probability: f64,
+    /// Keep the scenario's initial angle instead of searching the potentiometer's range.
+    #[arg(long)]
+    pub fixed_initial_angle: bool,
+    /// No progress on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
 }

@@ -10,3 +10,4 @@
 //! ```
 
 pub mod compose;
+pub mod search;

@@ -1,7 +1,10 @@
 //! One module per subcommand.
 
+mod merge;
 mod replay;
 mod run;
+mod search;
+mod suite;
 mod validate;
 
 use crate::cli::{Cli, Command};
@@ -13,5 +16,8 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Run(args) => run::run(args),
         Command::Validate(args) => validate::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Suite(args) => suite::run(args),
+        Command::Merge(args) => merge::run(args),
+        Command::Search(args) => search::run(args),
     }
 }

@@ -91,7 +91,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
     }
     let mut sinks = open_sinks(&args, &composed)?;
-    let ran = composed.run_recorded(args.trace.is_some(), &mut progress, &mut sinks, &stop);
+    // The HTML report plots traces too.
+    let keep_traces = args.trace.is_some() || args.html.is_some();
+    let ran = composed.run_recorded(keep_traces, &mut progress, &mut sinks, &stop);
     // Finish the recordings whether or not the run succeeded, then report the run's own error
     // first if it had one.
     let finished = sinks.finish();
@@ -137,6 +139,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
             );
         }
     }
+    if let Some(path) = &args.html {
+        write_file(path, "HTML report", &html_report(&out, &composed))?;
+    }
     if !json_to_stdout {
         print!("{}", text::render(result));
     }
@@ -147,4 +152,50 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     } else {
         Outcome::Fail
     })
+}
+
+/// The HTML report: the tables and, for each case, the plots of its first recorded trial. The
+/// columns are looked up by the plant's probe names: its graded pair (measured, ground truth)
+/// and, when present, the command and the motor drive.
+fn html_report(out: &hilbench_engine::run::RunOutput, composed: &Composed) -> String {
+    use hilbench_core::Plant;
+    use hilbench_reports::html::{Series, TrialPlot};
+    // Only the servo is composed today (compose rejects other plants); its instance names the
+    // probes it is graded on.
+    let (truth, measured) = hilbench_plants::servo::Servo::new(&Default::default(), 0)
+        .map_or(("shaft_angle_deg", "measured_angle_deg"), |p| {
+            p.graded_probes()
+        });
+    let column = |name: &str| out.probe_names.iter().position(|n| *n == name);
+    let mut plots = Vec::new();
+    for (case, spec) in composed.cases.iter().enumerate() {
+        // The first trial of the case that was recorded (trial 0 unless interrupted).
+        let Some((_, trial, trace)) = out
+            .traces
+            .iter()
+            .filter(|(c, _, _)| *c == case)
+            .min_by_key(|(_, t, _)| *t)
+        else {
+            continue;
+        };
+        let probe = |name: &str| column(name).map_or(&[][..], |i| &trace.probes[i][..]);
+        plots.push(TrialPlot {
+            case: &spec.label,
+            trial: *trial,
+            t_s: &trace.t_s,
+            reference: &trace.reference,
+            measured: probe(measured),
+            truth: probe(truth),
+            extra: ["servo_write", "drive"]
+                .into_iter()
+                .filter_map(|name| {
+                    column(name).map(|i| Series {
+                        name,
+                        values: &trace.probes[i],
+                    })
+                })
+                .collect(),
+        });
+    }
+    hilbench_reports::html::render(&out.result, &plots)
 }

@@ -1,0 +1,141 @@
+//! `hilbench merge OUT.json IN.json…`: join the results of a sharded suite (`hilbench suite
+//! --shard K/N --json IN.json` on each machine) into one, as if the suite had run in one piece,
+//! and report on it like `suite` (JUnit, Markdown, baseline).
+
+use super::suite::{by_file, report, scenario_line, suite_json};
+use crate::cli::MergeArgs;
+use crate::Outcome;
+use anyhow::Context;
+use hilbench_reports::baseline::SuiteResult;
+use std::path::{Path, PathBuf};
+
+fn read(path: &Path) -> anyhow::Result<SuiteResult> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the suite result {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: not a suite result (hilbench suite --json)",
+            path.display()
+        )
+    })
+}
+
+/// Joins the shards' runs in scenario-file order; refuses two runs of the same scenario (by
+/// file or by name), shards of different suites (`--shard K/N` with different N, or the same
+/// K twice) and results of different hilbench versions.
+pub fn merge(inputs: &[(PathBuf, SuiteResult)]) -> anyhow::Result<SuiteResult> {
+    let Some((first_path, first)) = inputs.first() else {
+        anyhow::bail!("nothing to merge");
+    };
+    let version = first.hilbench_version.clone();
+    for (path, s) in inputs {
+        if s.hilbench_version != version {
+            anyhow::bail!(
+                "{} comes from hilbench {} but {} from hilbench {version}: merge results of one build",
+                path.display(),
+                s.hilbench_version,
+                first_path.display()
+            );
+        }
+    }
+    let shards: Vec<(&PathBuf, (u32, u32))> = inputs
+        .iter()
+        .filter_map(|(p, s)| s.shard.map(|k| (p, k)))
+        .collect();
+    for (i, (path, (k, n))) in shards.iter().enumerate() {
+        for (other, (k2, n2)) in &shards[..i] {
+            if n != n2 {
+                anyhow::bail!(
+                    "{} is shard {k}/{n} but {} is shard {k2}/{n2}: shards of different splits",
+                    path.display(),
+                    other.display()
+                );
+            }
+            if k == k2 {
+                anyhow::bail!(
+                    "{} and {} are both shard {k}/{n}: shards overlap",
+                    other.display(),
+                    path.display()
+                );
+            }
+        }
+    }
+    let mut runs: Vec<(&PathBuf, hilbench_core::result::RunResult)> = inputs
+        .iter()
+        .flat_map(|(p, s)| s.runs.iter().map(move |r| (p, r.clone())))
+        .collect();
+    runs.sort_by(|a, b| by_file(&a.1, &b.1));
+    for (i, (path, run)) in runs.iter().enumerate() {
+        if let Some((other, prev)) = runs[..i]
+            .iter()
+            .find(|(_, r)| r.file == run.file || r.scenario == run.scenario)
+        {
+            anyhow::bail!(
+                "scenario `{}` ({}) is in both {} and {}: shards overlap",
+                run.scenario,
+                if prev.file == run.file {
+                    run.file.clone()
+                } else {
+                    format!("{} and {}", prev.file, run.file)
+                },
+                other.display(),
+                path.display()
+            );
+        }
+    }
+    Ok(SuiteResult {
+        hilbench_version: version,
+        shard: None,
+        runs: runs.into_iter().map(|(_, r)| r).collect(),
+    })
+}
+
+/// Merges, writes OUT, prints the per-scenario lines and reports like `suite`.
+pub fn run(args: MergeArgs) -> anyhow::Result<Outcome> {
+    // OUT is positional and first: refuse to overwrite an input given in its place by mistake.
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    };
+    if let Some(p) = args.inputs.iter().find(|p| same(p, &args.out)) {
+        anyhow::bail!(
+            "{} is both the output and an input (usage: hilbench merge OUT.json IN.json...)",
+            p.display()
+        );
+    }
+    let inputs = args
+        .inputs
+        .iter()
+        .map(|p| read(p).map(|s| (p.clone(), s)))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let merged = merge(&inputs)?;
+    if let Some(&(_, n)) = inputs.iter().find_map(|(_, s)| s.shard.as_ref()) {
+        let given: Vec<u32> = inputs
+            .iter()
+            .filter_map(|(_, s)| s.shard)
+            .map(|s| s.0)
+            .collect();
+        let missing: Vec<String> = (1..=n)
+            .filter(|k| !given.contains(k))
+            .map(|k| format!("{k}/{n}"))
+            .collect();
+        if !missing.is_empty() {
+            eprintln!(
+                "warning: shard(s) {} not given: the merged result lacks their scenarios",
+                missing.join(", ")
+            );
+        }
+    }
+    std::fs::write(&args.out, suite_json(&merged)?)
+        .with_context(|| format!("cannot write the merged result to {}", args.out.display()))?;
+    let width = merged
+        .runs
+        .iter()
+        .map(|r| r.scenario.chars().count())
+        .max()
+        .unwrap_or(0);
+    for run in &merged.runs {
+        println!("{}", scenario_line(run, width, None));
+    }
+    report(&merged, &args.report, None, 0)
+}

@@ -1,0 +1,462 @@
+//! `hilbench suite`: run every scenario of a directory (or a shard of them), in parallel if
+//! asked, print one line per scenario and a verdict, compare with a baseline, write the suite's
+//! JSON, JUnit and Markdown.
+//!
+//! Each scenario runs exactly as `hilbench run` runs it, so its result does not depend on
+//! `--jobs` or on the shard it falls in. Wall-clock times are printed, never written to the
+//! JSON, which therefore is the same byte for byte however the suite was scheduled.
+
+use crate::cli::{SuiteArgs, SuiteReportArgs};
+use crate::Outcome;
+use anyhow::Context;
+use hilbench_cli::compose::{compose, Composed};
+use hilbench_core::result::RunResult;
+use hilbench_core::scenario::Scenario;
+use hilbench_reports::baseline::{self, Baseline, Change, ChangeKind, SuiteResult};
+use hilbench_reports::{junit, markdown, text};
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{mpsc, Arc};
+use std::time::{Duration, Instant};
+
+/// Every `*.toml` under `path` (recursively, in path order), or `path` itself if it is a file.
+fn collect(path: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
+    if path.is_dir() {
+        let mut entries: Vec<_> = std::fs::read_dir(path)?.collect::<Result<_, _>>()?;
+        entries.sort_by_key(|e| e.path());
+        for e in entries {
+            let p = e.path();
+            if p.is_dir() || p.extension().is_some_and(|x| x == "toml") {
+                collect(&p, out)?;
+            }
+        }
+    } else if path.exists() {
+        out.push(path.to_path_buf());
+    } else {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::NotFound,
+            "no such file or directory",
+        ));
+    }
+    Ok(())
+}
+
+/// The order of runs in every suite file: by scenario file, component by component, as the
+/// directory walk finds them.
+pub(super) fn by_file(a: &RunResult, b: &RunResult) -> std::cmp::Ordering {
+    Path::new(&a.file).cmp(Path::new(&b.file))
+}
+
+fn write_file(path: &Path, what: &str, contents: &str) -> anyhow::Result<()> {
+    std::fs::write(path, contents)
+        .with_context(|| format!("cannot write the {what} to {}", path.display()))
+}
+
+/// The suite as pretty JSON with a final newline.
+pub(super) fn suite_json(suite: &SuiteResult) -> anyhow::Result<String> {
+    Ok(serde_json::to_string_pretty(suite)? + "\n")
+}
+
+/// The baseline named by `--baseline`: `None` when it does not exist and is to be created.
+fn load_baseline(args: &SuiteReportArgs) -> anyhow::Result<Option<Baseline>> {
+    let Some(path) = &args.baseline else {
+        return Ok(None);
+    };
+    if args.update_baseline && !path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(path).with_context(|| {
+        format!(
+            "cannot read the baseline {} (create it with --update-baseline)",
+            path.display()
+        )
+    })?;
+    let b = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a hilbench baseline", path.display()))?;
+    Ok(Some(b))
+}
+
+/// `PASS  servo-step   12/12 cases passed  0.241 s`, then the worst failure if any.
+pub(super) fn scenario_line(run: &RunResult, width: usize, wall: Option<Duration>) -> String {
+    let passed = run.cases.iter().filter(|c| c.passed).count();
+    let status = if run.interrupted {
+        "STOP"
+    } else if run.passed {
+        "PASS"
+    } else {
+        "FAIL"
+    };
+    let cases = format!("{passed}/{}", run.cases.len());
+    let mut line = format!(
+        "{status}  {:<width$}  {cases:>5} cases passed",
+        run.scenario
+    );
+    if let Some(w) = wall {
+        line.push_str(&format!("  {:>7.3} s", w.as_secs_f64()));
+    }
+    if let Some(worst) = text::worst_failure(run) {
+        line.push_str(&format!("  worst: {worst}"));
+    }
+    line
+}
+
+/// Everything after the per-scenario lines, shared by `suite` and `merge`: each failing run's
+/// failures, the comparison with the baseline, the files, the verdict and the outcome.
+///
+/// Without a baseline a failing case fails the command (exit 3). With one, only a regression
+/// does, or a failing case the baseline does not record: the baseline holds the known state,
+/// failures included. `--update-baseline` rewrites the baseline and passes. `errors` scenarios
+/// could not run: that is an error, and the baseline is not updated.
+pub(super) fn report(
+    suite: &SuiteResult,
+    args: &SuiteReportArgs,
+    elapsed: Option<Duration>,
+    errors: usize,
+) -> anyhow::Result<Outcome> {
+    let base = load_baseline(args)?;
+    let runs = &suite.runs;
+    for run in runs.iter().filter(|r| !r.passed) {
+        println!("\n{} ({}):", run.scenario, run.file);
+        for line in text::verdict(run).lines() {
+            println!("  {line}");
+        }
+    }
+    let changes: Option<Vec<Change>> = base.as_ref().map(|b| baseline::diff(b, runs));
+    let base_name = args
+        .baseline
+        .as_deref()
+        .map(|p| p.display().to_string())
+        .unwrap_or_default();
+    if let (Some(b), Some(changes)) = (&base, &changes) {
+        println!();
+        if changes.is_empty() {
+            println!("baseline {base_name}: no changes");
+        } else {
+            println!("baseline {base_name}:");
+            for c in changes {
+                println!("  {c}");
+            }
+        }
+        let skipped = baseline::not_run(b, runs);
+        if !skipped.is_empty() {
+            println!(
+                "  ({} scenario(s) of the baseline not run: {})",
+                skipped.len(),
+                skipped.join(", ")
+            );
+        }
+    }
+    if let Some(path) = &args.junit {
+        write_file(path, "JUnit XML", &junit::render_suite(runs))?;
+    }
+    if let Some(path) = &args.markdown {
+        let b = changes.as_deref().map(|c| (base_name.as_str(), c));
+        write_file(path, "Markdown summary", &markdown::render_suite(suite, b))?;
+    }
+
+    let cases: usize = runs.iter().map(|r| r.cases.len()).sum();
+    let cases_passed: usize = runs
+        .iter()
+        .map(|r| r.cases.iter().filter(|c| c.passed).count())
+        .sum();
+    let failed = runs.iter().filter(|r| !r.passed).count();
+    let took = elapsed.map_or(String::new(), |d| format!(" in {:.2} s", d.as_secs_f64()));
+    let counts = format!("{cases_passed}/{cases} cases passed{took}");
+    println!();
+    if runs.iter().any(|r| r.interrupted) {
+        println!("INTERRUPTED: stopped by the user; {counts}");
+        return Ok(Outcome::Interrupted);
+    }
+    if errors > 0 {
+        // The scenarios that ran are reported and compared above; the baseline is left alone.
+        println!("ERROR: {errors} scenario(s) could not run; {counts}");
+        anyhow::bail!("{errors} scenario(s) could not run");
+    }
+    if args.update_baseline {
+        let Some(path) = &args.baseline else {
+            anyhow::bail!("--update-baseline needs --baseline FILE");
+        };
+        // The file is rewritten from these runs alone: say what that drops.
+        let dropped = base
+            .as_ref()
+            .map(|b| baseline::not_run(b, runs).join(", "))
+            .unwrap_or_default();
+        if !dropped.is_empty() {
+            println!("dropped from the baseline (not run): {dropped}");
+        }
+        let tolerance = base.map(|b| b.tolerance);
+        let new = Baseline::from_runs(runs, tolerance);
+        write_file(
+            path,
+            "baseline",
+            &(serde_json::to_string_pretty(&new)? + "\n"),
+        )?;
+        println!(
+            "UPDATED: {} now records {} scenario(s), {cases} case(s); {counts}",
+            path.display(),
+            new.scenarios.len()
+        );
+        return Ok(Outcome::Pass);
+    }
+    let (Some(b), Some(changes)) = (&base, &changes) else {
+        return Ok(if failed == 0 {
+            println!("PASS: all {} scenario(s) passed; {counts}", runs.len());
+            Outcome::Pass
+        } else {
+            println!(
+                "FAIL: {failed} of {} scenario(s) failed; {counts}",
+                runs.len()
+            );
+            Outcome::Fail
+        });
+    };
+    let n = |k: ChangeKind| changes.iter().filter(|c| c.kind == k).count();
+    let regressions = changes.iter().filter(|c| c.kind.is_regression()).count();
+    // Failing cases the baseline does not record have no known state to match.
+    let unrecorded: Vec<String> = runs
+        .iter()
+        .flat_map(|r| {
+            r.cases
+                .iter()
+                .filter(|c| !c.passed)
+                .filter(|c| {
+                    b.scenarios
+                        .get(&r.scenario)
+                        .is_none_or(|s| !s.contains_key(&c.label))
+                })
+                .map(|c| format!("{} / {}", r.scenario, c.label))
+        })
+        .collect();
+    let moved = format!(
+        "{} worse, {} changed, {} missing; {} better, {} new",
+        n(ChangeKind::Worse),
+        n(ChangeKind::Changed),
+        n(ChangeKind::Missing),
+        n(ChangeKind::Better),
+        n(ChangeKind::New)
+    );
+    if regressions > 0 {
+        println!("REGRESSION: {regressions} regression(s) against {base_name} ({moved}); {counts}");
+        Ok(Outcome::Fail)
+    } else if !unrecorded.is_empty() {
+        println!(
+            "FAIL: {} failing case(s) not in the baseline {base_name}: {}; {counts}",
+            unrecorded.len(),
+            unrecorded.join(", ")
+        );
+        Ok(Outcome::Fail)
+    } else {
+        println!(
+            "PASS: no regressions against {base_name} ({moved}); {failed} scenario(s) fail their thresholds as recorded; {counts}"
+        );
+        Ok(Outcome::Pass)
+    }
+}
+
+/// What a worker sends back: the scenario's index, its result or error, its wall time.
+type Done = (usize, anyhow::Result<RunResult>, Duration);
+
+/// Runs `composed` on `jobs` threads, calling `done` for each scenario in index order as soon
+/// as it and every scenario before it have finished (so output keeps scenario order whatever
+/// the completion order). `redraw` is called between completions with the trials done so far.
+///
+/// The longest scenarios (by simulated time: trials × trial length) start first, so one long
+/// scenario picked up last does not leave the other threads idle at the end.
+fn run_all(
+    composed: &[Composed],
+    jobs: usize,
+    stop: &AtomicBool,
+    redraw: &mut dyn FnMut(usize, usize),
+    done: &mut dyn FnMut(usize, &anyhow::Result<RunResult>, Duration),
+) -> Vec<(anyhow::Result<RunResult>, Duration)> {
+    let mut order: Vec<usize> = (0..composed.len()).collect();
+    let cost = |c: &Composed| c.total_trials() as u128 * u128::from(c.scenario.duration.as_nanos());
+    order.sort_by_key(|&i| std::cmp::Reverse(cost(&composed[i])));
+    let order = &order;
+    let next = AtomicUsize::new(0);
+    let trials_done = AtomicUsize::new(0);
+    let (tx, rx) = mpsc::channel::<Done>();
+    let mut slots: Vec<Option<(anyhow::Result<RunResult>, Duration)>> =
+        composed.iter().map(|_| None).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.min(composed.len()) {
+            let tx = tx.clone();
+            let (next, trials_done) = (&next, &trials_done);
+            scope.spawn(move || {
+                while let Some(&i) = order.get(next.fetch_add(1, Ordering::SeqCst)) {
+                    if stop.load(Ordering::SeqCst) {
+                        break;
+                    }
+                    let c = &composed[i];
+                    let t0 = Instant::now();
+                    let mut progress = |_: usize, _: usize| {
+                        trials_done.fetch_add(1, Ordering::Relaxed);
+                    };
+                    let r = c
+                        .run_recorded(false, &mut progress, &mut (), stop)
+                        .map(|out| out.result)
+                        .map_err(anyhow::Error::from);
+                    if tx.send((i, r, t0.elapsed())).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(tx);
+        let mut shown = 0;
+        loop {
+            match rx.recv_timeout(Duration::from_millis(100)) {
+                Ok((i, r, wall)) => slots[i] = Some((r, wall)),
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+            while let Some(Some((r, wall))) = slots.get(shown) {
+                done(shown, r, *wall);
+                shown += 1;
+            }
+            let finished = slots.iter().filter(|s| s.is_some()).count();
+            redraw(trials_done.load(Ordering::Relaxed), finished);
+        }
+        // Stopped early (Ctrl-C): scenarios after one that never started are still shown.
+        for (i, slot) in slots.iter().enumerate().skip(shown) {
+            if let Some((r, wall)) = slot {
+                done(i, r, *wall);
+            }
+        }
+    });
+    slots.into_iter().flatten().collect()
+}
+
+/// Runs the suite; exit 3 on a failing case (without a baseline) or a regression (with one).
+pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
+    if let Some(t) = args.trials {
+        if !(1..=100_000).contains(&t) {
+            anyhow::bail!("--trials {t}: allowed 1..=100000");
+        }
+    }
+    let mut files = Vec::new();
+    for p in &args.paths {
+        collect(p, &mut files).with_context(|| format!("{}: cannot read", p.display()))?;
+    }
+    files.sort();
+    files.dedup();
+    if files.is_empty() {
+        let paths: Vec<String> = args.paths.iter().map(|p| p.display().to_string()).collect();
+        anyhow::bail!("no *.toml scenario files in {}", paths.join(", "));
+    }
+    if let Some((k, n)) = args.shard {
+        let k = k as usize - 1;
+        files = files
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| i % n as usize == k)
+            .map(|(_, f)| f)
+            .collect();
+    }
+    // Every file is checked before anything runs.
+    let mut composed = Vec::with_capacity(files.len());
+    let mut invalid = 0;
+    for f in &files {
+        let loaded = Scenario::load(f)
+            .map_err(anyhow::Error::from)
+            .and_then(|mut s| {
+                if let Some(t) = args.trials {
+                    s.trials = t;
+                }
+                compose(s).map_err(anyhow::Error::from)
+            });
+        match loaded {
+            Ok(c) => composed.push(c),
+            Err(e) => {
+                invalid += 1;
+                eprintln!("invalid {e:#}");
+            }
+        }
+    }
+    if invalid > 0 {
+        anyhow::bail!("{invalid} of {} scenario file(s) invalid", files.len());
+    }
+    for (i, a) in composed.iter().enumerate() {
+        if let Some(b) = composed[..i]
+            .iter()
+            .find(|b| b.scenario.name == a.scenario.name)
+        {
+            anyhow::bail!(
+                "{} and {} are both named `{}`: scenario names identify runs in baselines and merged results",
+                b.scenario.file,
+                a.scenario.file,
+                a.scenario.name
+            );
+        }
+    }
+    // Check the baseline before spending time on the runs.
+    load_baseline(&args.report)?;
+
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        // If a handler cannot be installed (another is), Ctrl-C simply kills the process.
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
+    }
+    let show_progress = !args.quiet && std::io::stderr().is_terminal();
+    let total_trials: usize = composed.iter().map(Composed::total_trials).sum();
+    let width = composed
+        .iter()
+        .map(|c| c.scenario.name.chars().count())
+        .max()
+        .unwrap_or(0);
+    let n = composed.len();
+    let clear = || {
+        if show_progress {
+            eprint!("\r\x1b[K");
+            let _ = std::io::stderr().flush();
+        }
+    };
+    let mut redraw = |trials: usize, scenarios: usize| {
+        if show_progress {
+            eprint!("\r\x1b[Ksuite: {scenarios}/{n} scenario(s), {trials}/{total_trials} trial(s)");
+            let _ = std::io::stderr().flush();
+        }
+    };
+    let mut errors = 0;
+    let mut done = |i: usize, r: &anyhow::Result<RunResult>, wall: Duration| {
+        clear();
+        match r {
+            Ok(run) => println!("{}", scenario_line(run, width, Some(wall))),
+            Err(e) => {
+                errors += 1;
+                println!(
+                    "ERROR {:<width$}  {e:#}",
+                    composed[i].scenario.name,
+                    width = width + 1
+                );
+            }
+        }
+        let _ = std::io::stdout().flush();
+    };
+    let t0 = Instant::now();
+    let jobs = args.jobs as usize;
+    let results = run_all(&composed, jobs, &stop, &mut redraw, &mut done);
+    let elapsed = t0.elapsed();
+    clear();
+    let not_started = n - results.len();
+    let runs: Vec<RunResult> = results.into_iter().filter_map(|(r, _)| r.ok()).collect();
+
+    let suite = SuiteResult {
+        hilbench_version: env!("CARGO_PKG_VERSION").into(),
+        shard: args.shard,
+        runs,
+    };
+    if let Some(path) = &args.json {
+        write_file(path, "suite JSON", &suite_json(&suite)?)?;
+    }
+    if stop.load(Ordering::SeqCst) {
+        println!("\nINTERRUPTED: stopped by the user; {not_started} scenario(s) not started");
+        if let Some(path) = &args.report.junit {
+            write_file(path, "JUnit XML", &junit::render_suite(&suite.runs))?;
+        }
+        return Ok(Outcome::Interrupted);
+    }
+    report(&suite, &args.report, Some(elapsed), errors)
+}

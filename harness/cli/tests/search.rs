@@ -1,0 +1,180 @@
+//! `hilbench search` as a user meets it: the deliberately broken controller of
+//! scenarios/servo/broken_no_clamp.toml is caught and written as a reproducer that `hilbench run`
+//! fails; the same seed writes the same file byte for byte; the same PI with its anti-windup on
+//! survives the same search.
+//!
+//! The scenarios run at their full 15 s: the broken PI returns slowly from its overshoot, so a
+//! shorter trial would fail it unperturbed. One 15 s trial takes about 35 ms in a debug build.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BROKEN: &str = "scenarios/servo/broken_no_clamp.toml";
+
+fn hilbench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hilbench"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("the hilbench binary runs")
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hilbench-search-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn report(o: &Output) -> String {
+    format!(
+        "stdout:\n{}\nstderr:\n{}",
+        stdout(o),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// The broken scenario with its anti-windup switched back on: the reference configuration.
+fn reference_copy(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(repo().join(BROKEN)).expect("read the broken scenario");
+    assert_eq!(text.matches("\nanti_windup = false\n").count(), 1);
+    let path = dir.join("clamped.toml");
+    std::fs::write(
+        &path,
+        text.replace("\nanti_windup = false\n", "\nanti_windup = true\n"),
+    )
+    .expect("write the reference copy");
+    path
+}
+
+#[test]
+fn the_broken_controller_is_caught_and_its_reproducer_fails() {
+    // As written, the broken scenario passes.
+    let o = hilbench(&["run", "-q", BROKEN]);
+    assert_eq!(o.status.code(), Some(0), "{}", report(&o));
+
+    let out = scratch("caught");
+    let o = hilbench(&["search", BROKEN, "--seed", "1", "--out", s(&out)]);
+    assert_eq!(o.status.code(), Some(3), "{}", report(&o));
+    let text = stdout(&o);
+    assert!(text.contains("VIOLATION: case "), "{text}");
+    assert!(text.contains("minimal perturbation:"), "{text}");
+    let repro = out.join("servo-broken-no-clamp-repro-1.toml");
+    assert!(text.contains(s(&repro)), "{text}");
+
+    let file = std::fs::read_to_string(&repro).expect("the reproducer was written");
+    for needle in [
+        "# Reproducer written by `hilbench search`",
+        "# What failed:",
+        "(must be <= ",
+        "# Minimal perturbation (shrunk)",
+        "--seed 1 --cases 64",
+        "\ntrials = 1\n",
+        "\nseed = 2014\n",
+        "\nanti_windup = false\n",
+    ] {
+        assert!(
+            file.contains(needle),
+            "reproducer lacks `{needle}`:\n{file}"
+        );
+    }
+    assert_eq!(file.matches("[[dut.gains]]").count(), 1, "{file}");
+
+    let o = hilbench(&["run", "-q", s(&repro)]);
+    assert_eq!(o.status.code(), Some(3), "{}", report(&o));
+}
+
+#[test]
+fn the_same_seed_writes_the_same_reproducer_byte_for_byte() {
+    let (a, b) = (scratch("same-a"), scratch("same-b"));
+    for dir in [&a, &b] {
+        let o = hilbench(&[
+            "search",
+            BROKEN,
+            "--seed",
+            "42",
+            "--cases",
+            "16",
+            "--out",
+            s(dir),
+        ]);
+        assert_eq!(o.status.code(), Some(3), "{}", report(&o));
+    }
+    let name = "servo-broken-no-clamp-repro-42.toml";
+    let first = std::fs::read(a.join(name)).expect("first reproducer");
+    let second = std::fs::read(b.join(name)).expect("second reproducer");
+    assert!(!first.is_empty());
+    assert!(first == second, "the two searches wrote different files");
+}
+
+#[test]
+fn with_the_delay_held_to_5_ms_only_the_broken_controller_fails() {
+    // Any PI of this loop overshoots past 5 % with about 20 ms of actuation delay, so the
+    // delay is held to 5 ms; every other dimension keeps its default range.
+    let dir = scratch("isolated");
+    let flags = ["--seed", "1", "--cases", "64", "--max-delay-s", "0.005"];
+
+    let mut args = vec!["search", BROKEN, "--out", s(&dir)];
+    args.extend(flags);
+    let o = hilbench(&args);
+    assert_eq!(o.status.code(), Some(3), "{}", report(&o));
+    let text = stdout(&o);
+    // Shrunk to the one dimension that matters: a start far from 0 winds the integrator up.
+    let minimal = text
+        .split("minimal perturbation:\n")
+        .nth(1)
+        .and_then(|rest| rest.split("what failed:").next())
+        .expect("a minimal perturbation");
+    assert_eq!(
+        minimal.trim(),
+        "plant_params.initial_angle_deg: 0 -> 151 deg",
+        "{text}"
+    );
+    assert!(text.contains("settling_time_s = "), "{text}");
+    let repro = dir.join("servo-broken-no-clamp-repro-1.toml");
+    let file = std::fs::read_to_string(&repro).expect("reproducer");
+    assert!(
+        file.contains("[plant_params]\ninitial_angle_deg = 151.0\n"),
+        "{file}"
+    );
+
+    let reference = reference_copy(&dir);
+    let mut args = vec!["search", s(&reference), "--out", s(&dir)];
+    args.extend(flags);
+    let o = hilbench(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", report(&o));
+    assert!(
+        stdout(&o).contains("PASS: 64 case(s) ran, no violation"),
+        "{}",
+        report(&o)
+    );
+}
+
+#[test]
+fn bad_options_are_refused_with_what_is_allowed() {
+    let o = hilbench(&["search", BROKEN, "--case", "Kp=9 Ki=9"]);
+    assert_eq!(o.status.code(), Some(1), "{}", report(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("\"Kp=1 Ki=0.2\""), "{err}");
+
+    let o = hilbench(&["search", BROKEN, "--max-delay-s", "5"]);
+    assert_eq!(o.status.code(), Some(1), "{}", report(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--max-delay-s 5: allowed 0..=2"), "{err}");
+
+    let o = hilbench(&["search", BROKEN, "--cases", "0"]);
+    assert_eq!(o.status.code(), Some(1), "{}", report(&o));
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));
+}

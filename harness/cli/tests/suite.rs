@@ -1,0 +1,338 @@
+//! `hilbench suite` and `hilbench merge` as CI uses them: the committed baseline holds on the
+//! unchanged tree and catches a changed controller; `--jobs` and `--shard` + `merge` give the
+//! same JSON byte for byte as one serial run; overlapping shards are refused.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn hilbench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hilbench"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("the hilbench binary runs")
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hilbench-suite-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("create copy");
+    for e in std::fs::read_dir(from).expect("read dir") {
+        let e = e.expect("entry");
+        let target = to.join(e.file_name());
+        if e.path().is_dir() {
+            copy_dir(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), &target).expect("copy file");
+        }
+    }
+}
+
+/// Every `*.toml` under `scenarios/`, as the suite names them, in path order.
+fn scenario_files() -> Vec<String> {
+    fn walk(dir: &Path, rel: &str, out: &mut Vec<String>) {
+        let mut entries: Vec<_> = std::fs::read_dir(dir)
+            .expect("read dir")
+            .map(|e| e.expect("entry").path())
+            .collect();
+        entries.sort();
+        for p in entries {
+            let name = p.file_name().expect("name").to_string_lossy().into_owned();
+            if p.is_dir() {
+                walk(&p, &format!("{rel}/{name}"), out);
+            } else if name.ends_with(".toml") {
+                out.push(format!("{rel}/{name}"));
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(&repo().join("scenarios"), "scenarios", &mut out);
+    out
+}
+
+fn read(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn the_unchanged_tree_matches_the_committed_baseline() {
+    let o = hilbench(&[
+        "suite",
+        "scenarios",
+        "--baseline",
+        "scenarios/baseline.json",
+        "--jobs",
+        "2",
+        "-q",
+    ]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(0), "{out}\n{}", stderr(&o));
+    assert!(
+        out.contains("baseline scenarios/baseline.json: no changes"),
+        "{out}"
+    );
+    assert!(out.contains("PASS: no regressions"), "{out}");
+    // The scenarios that fail their thresholds by design are still shown failing.
+    assert!(out.contains("FAIL  servo-unstable-kp6"), "{out}");
+    for word in ["WORSE", "BETTER", "CHANGED", "MISSING", "NEW"] {
+        assert!(!out.contains(word), "{word} in {out}");
+    }
+}
+
+#[test]
+fn a_changed_controller_parameter_regresses_and_names_what_moved() {
+    let dir = scratch("changed");
+    let copy = dir.join("scenarios");
+    copy_dir(&repo().join("scenarios"), &copy);
+    // The PI's output offset, not a gain, so the case labels stay those of the baseline.
+    let step = copy.join("servo/step.toml");
+    let mut text = std::fs::read_to_string(&step).expect("step.toml");
+    assert!(!text.contains("[dut.params]"));
+    text.push_str("\n[dut.params]\nnull_offset = -7.0\n");
+    std::fs::write(&step, text).expect("write step.toml");
+
+    let md = dir.join("summary.md");
+    let o = hilbench(&[
+        "suite",
+        s(&copy),
+        "--baseline",
+        "scenarios/baseline.json",
+        "--markdown",
+        s(&md),
+        "--jobs",
+        "2",
+        "-q",
+    ]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(3), "{out}\n{}", stderr(&o));
+    assert!(out.contains("REGRESSION:"), "{out}");
+    let changes: Vec<&str> = out
+        .lines()
+        .filter(|l| l.ends_with(" WORSE") || l.ends_with(" BETTER"))
+        .collect();
+    assert!(
+        changes.iter().any(|l| l.ends_with(" WORSE")),
+        "no WORSE line: {out}"
+    );
+    for l in &changes {
+        // `servo-step / Kp=2 Ki=0.5 / overshoot_pct: 6.076 -> 6.400 (+0.324, tolerance ...) WORSE`
+        assert!(l.trim_start().starts_with("servo-step / Kp="), "{l}");
+        assert!(l.contains(" -> ") && l.contains("tolerance"), "{l}");
+    }
+    // Only the changed scenario moved.
+    assert!(
+        !out.contains("servo-muscle /") && !out.contains("servo-triangle /"),
+        "{out}"
+    );
+    let md = std::fs::read_to_string(&md).expect("markdown");
+    assert!(
+        md.contains("| servo-step | Kp=") && md.contains("WORSE"),
+        "{md}"
+    );
+}
+
+#[test]
+fn jobs_2_writes_the_same_json_as_jobs_1() {
+    let dir = scratch("jobs");
+    let (one, two) = (dir.join("one.json"), dir.join("two.json"));
+    let junit = dir.join("suite.xml");
+    let a = hilbench(&["suite", "--trials", "1", "--json", s(&one), "-q"]);
+    let b = hilbench(&[
+        "suite",
+        "--trials",
+        "1",
+        "--jobs",
+        "2",
+        "--json",
+        s(&two),
+        "--junit",
+        s(&junit),
+        "-q",
+    ]);
+    // unstable_kp6 and the step fail their thresholds: exit 3 without a baseline.
+    assert_eq!(a.status.code(), Some(3), "{}", stderr(&a));
+    assert_eq!(b.status.code(), Some(3), "{}", stderr(&b));
+    assert!(
+        read(&one) == read(&two),
+        "--jobs 2 JSON differs from --jobs 1"
+    );
+    assert_eq!(stdout(&a).lines().count(), stdout(&b).lines().count());
+    let json: serde_json::Value = serde_json::from_slice(&read(&one)).expect("JSON");
+    let runs = json["runs"].as_array().expect("runs");
+    let files: Vec<&str> = runs.iter().filter_map(|r| r["file"].as_str()).collect();
+    let expected = scenario_files();
+    assert!(expected.len() >= 5, "{expected:?}");
+    assert_eq!(files, expected);
+    assert!(json["shard"].is_null());
+    // No wall-clock figure can sneak into the JSON.
+    assert!(!String::from_utf8_lossy(&read(&one)).contains("wall"));
+    let xml = std::fs::read_to_string(&junit).expect("junit");
+    assert_eq!(xml.matches("<testsuite ").count(), expected.len(), "{xml}");
+}
+
+#[test]
+fn shards_merged_equal_the_unsharded_run_and_overlaps_are_refused() {
+    let dir = scratch("shards");
+    let all = dir.join("all.json");
+    let (s1, s2, merged) = (dir.join("1.json"), dir.join("2.json"), dir.join("m.json"));
+    hilbench(&["suite", "--trials", "1", "--json", s(&all), "-q"]);
+    let o1 = hilbench(&[
+        "suite",
+        "--trials",
+        "1",
+        "--shard",
+        "1/2",
+        "--json",
+        s(&s1),
+        "-q",
+    ]);
+    let o2 = hilbench(&[
+        "suite",
+        "--trials",
+        "1",
+        "--shard",
+        "2/2",
+        "--json",
+        s(&s2),
+        "-q",
+    ]);
+    // Shard 1/2 holds the even indices of the sorted scenarios, shard 2/2 the odd ones.
+    let json: serde_json::Value = serde_json::from_slice(&read(&all)).expect("JSON");
+    let names: Vec<&str> = json["runs"]
+        .as_array()
+        .expect("runs")
+        .iter()
+        .filter_map(|r| r["scenario"].as_str())
+        .collect();
+    assert_eq!(names.len(), scenario_files().len());
+    for (o, k) in [(&o1, 0), (&o2, 1)] {
+        let out = stdout(o);
+        let ran: Vec<&str> = out
+            .lines()
+            .filter(|l| l.starts_with("PASS  ") || l.starts_with("FAIL  "))
+            .filter_map(|l| l.split_whitespace().nth(1))
+            .collect();
+        let expected: Vec<&str> = names.iter().copied().skip(k).step_by(2).collect();
+        assert_eq!(ran, expected, "{out}");
+    }
+    let m = hilbench(&["merge", s(&merged), s(&s2), s(&s1)]);
+    assert_eq!(m.status.code(), Some(3), "{}", stderr(&m));
+    assert!(
+        read(&merged) == read(&all),
+        "merged shards differ from the unsharded run"
+    );
+
+    // The same shard twice, or a shard with the whole suite, overlaps.
+    let bad = dir.join("bad.json");
+    for inputs in [[&s1, &s1], [&s2, &all]] {
+        let o = hilbench(&["merge", s(&bad), s(inputs[0]), s(inputs[1])]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains("overlap"), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(!bad.exists(), "nothing is written on an overlap");
+    }
+    let o = hilbench(&["merge", s(&s1), s(&s1), s(&s2)]);
+    assert_eq!(o.status.code(), Some(1), "OUT is an input: {}", stderr(&o));
+}
+
+#[test]
+fn without_a_baseline_a_failing_case_exits_3_and_update_keeps_the_tolerances() {
+    let o = hilbench(&["suite", "scenarios/servo/unstable_kp6.toml", "-q"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stdout(&o));
+    assert!(stdout(&o).contains("stability"), "{}", stdout(&o));
+
+    let dir = scratch("update");
+    let base = dir.join("baseline.json");
+    std::fs::write(
+        &base,
+        r#"{ "tolerance": { "default": { "abs": 1e-9 }, "max_abs_error_deg": { "abs": 0.5 } }, "scenarios": {} }"#,
+    )
+    .expect("write baseline");
+    let muscle = "scenarios/servo/muscle.toml";
+    let args = [
+        "suite",
+        muscle,
+        "--trials",
+        "1",
+        "--baseline",
+        s(&base),
+        "-q",
+    ];
+    // A case the baseline lacks is new; it passes its thresholds, so no failure.
+    let o = hilbench(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    assert!(stdout(&o).contains("new case NEW"), "{}", stdout(&o));
+    let mut update = args.to_vec();
+    update.push("--update-baseline");
+    let o = hilbench(&update);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let written: serde_json::Value = serde_json::from_slice(&read(&base)).expect("baseline");
+    assert_eq!(written["tolerance"]["max_abs_error_deg"]["abs"], 0.5);
+    assert!(written["scenarios"]["servo-muscle"]["Kp=1.2 Ki=0.2"]["mean_abs_error_deg"].is_f64());
+    let o = hilbench(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    assert!(stdout(&o).contains("no changes"), "{}", stdout(&o));
+    // Three trials move the means: a regression (exit 3) against the one-trial baseline.
+    let o = hilbench(&["suite", muscle, "--baseline", s(&base), "-q"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stdout(&o));
+    // The metric's own tolerance applies, the default to the others.
+    assert!(stdout(&o).contains("max_abs_error_deg: "), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("tolerance 0.5) WORSE"),
+        "{}",
+        stdout(&o)
+    );
+    assert!(
+        stdout(&o).contains("tolerance 1e-9) WORSE"),
+        "{}",
+        stdout(&o)
+    );
+}
+
+#[test]
+fn bad_flags_are_usage_errors() {
+    for args in [
+        &["suite", "--shard", "3/2"][..],
+        &["suite", "--shard", "0/2"],
+        &["suite", "--shard", "two"],
+        &["suite", "--jobs", "0"],
+        &["suite", "--update-baseline"],
+        &[
+            "suite",
+            "--shard",
+            "1/2",
+            "--baseline",
+            "b.json",
+            "--update-baseline",
+        ],
+        &["merge", "out.json"],
+    ] {
+        let o = hilbench(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+    }
+    let o = hilbench(&["suite", "no/such/dir"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no/such/dir"), "{}", stderr(&o));
+}
