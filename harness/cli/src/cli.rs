@@ -57,6 +57,9 @@ pub struct RunArgs {
     /// Write the report as Markdown to this file.
     #[arg(long, value_name = "FILE")]
     pub markdown: Option<PathBuf>,
+    /// Write the result as JUnit XML (one test case per gain set and trial) to this file.
+    #[arg(long, value_name = "FILE")]
+    pub junit: Option<PathBuf>,
     /// Write each trial's time series (reference, ground truth, sensor reading, command) as CSV
     /// files into this directory.
     #[arg(long, value_name = "DIR")]

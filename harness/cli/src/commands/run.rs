@@ -119,6 +119,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     if let Some(path) = &args.markdown {
         write_file(path, "Markdown report", &markdown::render(result))?;
     }
+    if let Some(path) = &args.junit {
+        write_file(path, "JUnit XML", &hilbench_reports::junit::render(result))?;
+    }
     if let Some(dir) = &args.trace {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create the trace directory {}", dir.display()))?;
