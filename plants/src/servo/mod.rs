@@ -122,7 +122,9 @@ pub struct Servo {
     command: f64,
     measured_deg: f64,
     // Actuator chain.
-    delay: DelayLine,
+    /// The transport delay, absent when zero (it is the default, and a zero delay line would
+    /// still cost a queue push and pop every step).
+    delay: Option<DelayLine>,
     frame: Option<SampleHold>,
     write_range: Saturation,
     null: Deadband,
@@ -173,7 +175,11 @@ impl Servo {
             duty: 0.0,
             command: p.null_offset,
             measured_deg: p.initial_angle_deg,
-            delay: DelayLine::new(delay, p.null_offset)?,
+            delay: if delay > SimTime::ZERO {
+                Some(DelayLine::new(delay, p.null_offset)?)
+            } else {
+                None
+            },
             frame,
             write_range: Saturation::new(-90.0, 90.0)?,
             null: Deadband::new(p.null_offset, p.deadband_half_us / p.us_per_unit)?,
@@ -289,7 +295,10 @@ impl Plant for Servo {
 
     #[inline]
     fn step(&mut self, now: SimTime) {
-        let delayed = self.delay.step(now, self.command);
+        let delayed = match &mut self.delay {
+            Some(line) => line.step(now, self.command),
+            None => self.command,
+        };
         let write = match &mut self.frame {
             Some(frame) => frame.step(now, delayed),
             None => delayed,
@@ -339,6 +348,7 @@ impl Plant for Servo {
         self.command = self.null.center;
     }
 
+    #[inline]
     fn drain_events(&mut self, out: &mut Vec<PlantEvent>) {
         out.append(&mut self.events);
     }

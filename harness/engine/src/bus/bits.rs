@@ -189,7 +189,12 @@ pub const fn bits_to_time(bits: u64, bitrate_bps: u32) -> SimTime {
     if rate == 0 {
         return SimTime::MAX;
     }
-    // bits <= 2^32 * 10^9 / ... : u128 keeps even absurd inputs exact.
+    // The same rounding in u64 whenever it cannot overflow (every real frame: the division by a
+    // run-time u128 is a slow library call, and this runs twice per frame); u128 keeps even
+    // absurd inputs exact.
+    if bits <= (u64::MAX - u32::MAX as u64) / 1_000_000_000 {
+        return SimTime::from_nanos((bits * 1_000_000_000 + rate / 2) / rate);
+    }
     let ns = (bits as u128 * 1_000_000_000 + rate as u128 / 2) / rate as u128;
     SimTime::from_nanos(if ns > u64::MAX as u128 {
         u64::MAX
@@ -474,6 +479,83 @@ mod tests {
             prop_assert_eq!(raw.len(), data_end + 15);
             prop_assert_eq!(field(data_end, 15) as u16, crc15(&raw[..data_end]));
             prop_assert!(wire.as_slice()[region.len()..].iter().all(|&b| b));
+        }
+    }
+}
+
+/// A small direct-mapped cache of [`stuffed_bit_count`], keyed by everything that determines it
+/// (id, id format, remote flag, DLC, data). Rig traffic repeats itself (a constant setpoint, a
+/// settled sensor code, cycling heartbeat counters), so most lookups hit; a hit returns exactly
+/// what the computation would, so the cache changes speed only, never a result.
+#[derive(Clone, Debug)]
+pub struct BitCountCache {
+    entries: Box<[(u128, u32); BitCountCache::SIZE]>,
+}
+
+impl Default for BitCountCache {
+    fn default() -> Self {
+        // u128::MAX is no frame's key (bits 104.. of a key are always zero).
+        BitCountCache {
+            entries: Box::new([(u128::MAX, 0); BitCountCache::SIZE]),
+        }
+    }
+}
+
+impl BitCountCache {
+    const SIZE: usize = 64;
+
+    /// The key of `frame`: raw id (29 bits), extended flag, remote flag, DLC, data bytes.
+    #[inline]
+    fn key(frame: &CanFrame) -> u128 {
+        let mut data = [0u8; 8];
+        data[..frame.data().len()].copy_from_slice(frame.data());
+        u128::from(frame.raw_id())
+            | u128::from(frame.is_extended()) << 29
+            | u128::from(frame.is_remote_frame()) << 30
+            | (frame.dlc() as u128) << 32
+            | u128::from(u64::from_le_bytes(data)) << 40
+    }
+
+    /// [`stuffed_bit_count`] of `frame`, from the cache when it holds it.
+    #[inline]
+    pub fn get(&mut self, frame: &CanFrame) -> u32 {
+        let key = Self::key(frame);
+        let h = ((key as u64) ^ ((key >> 64) as u64)).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        let slot = &mut self.entries[(h >> 58) as usize];
+        if slot.0 != key {
+            *slot = (key, stuffed_bit_count(frame));
+        }
+        slot.1
+    }
+}
+
+#[cfg(test)]
+mod cache_tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The cache returns exactly the computed count, for repeated and colliding frames.
+        #[test]
+        fn cache_equals_the_computation(frames in proptest::collection::vec((0u16..0x800, proptest::collection::vec(any::<u8>(), 0..=8)), 1..200)) {
+            let mut cache = BitCountCache::default();
+            for _ in 0..2 {
+                for (id, data) in &frames {
+                    let f = CanFrame::standard(*id, data).expect("valid frame");
+                    prop_assert_eq!(cache.get(&f), stuffed_bit_count(&f));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn remote_and_extended_frames_do_not_collide_with_data_frames() {
+        let mut cache = BitCountCache::default();
+        let data = CanFrame::standard(0x123, &[]).expect("frame");
+        let remote = <CanFrame as Frame>::new_remote(hilbench_core::StandardId::new(0x123).expect("id"), 0).expect("frame");
+        let ext = CanFrame::new(hilbench_core::ExtendedId::new(0x123).expect("id"), &[]).expect("frame");
+        for f in [data, remote, ext, data, remote, ext] {
+            assert_eq!(cache.get(&f), stuffed_bit_count(&f));
         }
     }
 }

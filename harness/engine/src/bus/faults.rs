@@ -262,6 +262,7 @@ impl SimBus {
     }
 
     /// Moves the fault log (every fault applied, in the order applied) to the end of `out`.
+    #[inline]
     pub fn drain_fault_events(&mut self, out: &mut Vec<FaultEvent>) {
         if let Some(f) = &mut self.faults {
             out.append(&mut f.events);

@@ -37,7 +37,7 @@
 //! a bus without faults too (it is then `complete`). Without faults every method behaves as
 //! before, at the cost of one `is_none` check.
 
-use super::bits::{bits_to_time, stuffed_bit_count, INTERFRAME_BITS};
+use super::bits::{bits_to_time, BitCountCache, INTERFRAME_BITS};
 use super::faults::Faults;
 use hilbench_core::{CanFrame, Frame, Id, SimTime};
 
@@ -175,6 +175,8 @@ pub struct SimBus {
     pub(super) stats: BusStats,
     /// `None` without faults: the fast path.
     pub(super) faults: Option<Box<Faults>>,
+    /// Stuffed lengths of recently seen frames.
+    bit_counts: BitCountCache,
 }
 
 /// Arbitration key, ordered exactly like `Id`'s `Ord`: (base id, IDE, id extension).
@@ -228,6 +230,7 @@ impl SimBus {
                 ..BusStats::default()
             },
             faults: None,
+            bit_counts: BitCountCache::default(),
         })
     }
 
@@ -433,7 +436,7 @@ impl SimBus {
             }
         };
         self.pending -= 1;
-        let bits = stuffed_bit_count(&q.frame);
+        let bits = self.bit_counts.get(&q.frame);
         let t_start = now.max(self.free_at);
         let t_end = t_start + bits_to_time(u64::from(bits), self.bitrate);
         let t_free = t_start + bits_to_time(u64::from(bits + INTERFRAME_BITS), self.bitrate);
