@@ -552,8 +552,11 @@ mod cache_tests {
     fn remote_and_extended_frames_do_not_collide_with_data_frames() {
         let mut cache = BitCountCache::default();
         let data = CanFrame::standard(0x123, &[]).expect("frame");
-        let remote = <CanFrame as Frame>::new_remote(hilbench_core::StandardId::new(0x123).expect("id"), 0).expect("frame");
-        let ext = CanFrame::new(hilbench_core::ExtendedId::new(0x123).expect("id"), &[]).expect("frame");
+        let remote =
+            <CanFrame as Frame>::new_remote(hilbench_core::StandardId::new(0x123).expect("id"), 0)
+                .expect("frame");
+        let ext =
+            CanFrame::new(hilbench_core::ExtendedId::new(0x123).expect("id"), &[]).expect("frame");
         for f in [data, remote, ext, data, remote, ext] {
             assert_eq!(cache.get(&f), stuffed_bit_count(&f));
         }
