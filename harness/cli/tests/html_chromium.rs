@@ -5,22 +5,14 @@
 //! the test fails and says so, unless `HILBENCH_SKIP_BROWSER=1`, which skips the browser step
 //! (the page is still written and checked).
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::*;
+
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 const CHROMIUM: &str = "/usr/bin/chromium";
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hilbench-html-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
 
 /// Runs `cmd` to its end, killing it after `limit`; returns whether it exited successfully.
 fn run_with_timeout(cmd: &mut Command, limit: Duration) -> bool {

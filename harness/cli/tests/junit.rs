@@ -1,12 +1,11 @@
 //! The JUnit XML is read correctly by an outside JUnit parser (Python junitparser): the counts
 //! of test cases and failures it finds equal the run's own, and failures carry their reasons.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+use common::*;
 
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use std::path::Path;
+use std::process::Command;
 
 #[test]
 fn junitparser_reads_what_the_suite_graded() {

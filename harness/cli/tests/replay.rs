@@ -2,31 +2,11 @@
 //! against the same controller (identical), against changed gains (a divergence at the step),
 //! on the wrong wake-up schedule (a divergence), and against files that are not recordings.
 
+mod common;
+use common::*;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn hilbench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hilbench"))
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("the hilbench binary runs")
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hilbench-replay-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
+use std::process::Output;
 
 fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()

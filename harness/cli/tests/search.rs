@@ -6,37 +6,13 @@
 //! The scenarios run at their full 15 s: the broken PI returns slowly from its overshoot, so a
 //! shorter trial would fail it unperturbed. One 15 s trial takes about 35 ms in a debug build.
 
+mod common;
+use common::*;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 const BROKEN: &str = "scenarios/servo/broken_no_clamp.toml";
-
-fn hilbench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hilbench"))
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("the hilbench binary runs")
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hilbench-search-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
 
 fn report(o: &Output) -> String {
     format!(

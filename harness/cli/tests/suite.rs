@@ -2,35 +2,11 @@
 //! unchanged tree and catches a changed controller; `--jobs` and `--shard` + `merge` give the
 //! same JSON byte for byte as one serial run; overlapping shards are refused.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::*;
 
-fn hilbench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hilbench"))
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("the hilbench binary runs")
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hilbench-suite-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
+use std::path::Path;
+use std::process::Output;
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
