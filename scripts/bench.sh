@@ -5,6 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo bench -p hilbench-plants -p hilbench-engine -- "$@" >&2
+cargo build --release -q --bin hilbench >&2
 python3 - <<'PY'
 import json, pathlib
 
@@ -31,6 +32,16 @@ for d, what, n, unit, sim_s in rows:
     else:
         rate = f"{sim_s / m:,.0f}× real time"
     print(f"| {what} | {m * 1e3:.3f} ms | {rate} |")
+# Command latency through each bus backend: the controller's send to the frame's delivery to the
+# plant, from a real run's result (the in-process simulated bus is the only backend so far).
+import subprocess
+run = subprocess.run(
+    ["target/release/hilbench", "run", "-q", "scenarios/servo/step.toml", "--trials", "1", "--json", "-"],
+    capture_output=True, text=True)
+result = json.loads(run.stdout)
+lat = result["cases"][0]["trials"][0]["bus"]["command_latency"]
+print(f"| command latency, in-process bus (servo step, {lat['n']} frames): p50 / p95 / p99 | "
+      f"{lat['p50_us']:.0f} / {lat['p95_us']:.0f} / {lat['p99_us']:.0f} µs | max {lat['max_us']:.0f} µs |")
 a = medians.get("scenario_servo_step/trial_15s")
 b = medians.get("scenario_servo_step/trial_recorded_mcap_candump_15s")
 if a and b:

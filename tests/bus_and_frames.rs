@@ -372,3 +372,27 @@ fn junk_from_the_controller_fails_the_trial_by_name() {
         "{verdict}"
     );
 }
+
+/// Command latency through the in-process bus, in closed form: a controller sending one
+/// constant command per wake-up onto an idle bus sees exactly that frame's wire time (its
+/// stuffed bits at 2 µs each), every time.
+#[test]
+fn command_latency_on_an_idle_bus_is_the_frames_wire_time() {
+    let (dbc, mut plant, bindings, cfg) = one_second_servo();
+    let mut dut = Scripted::new(&dbc, SimTime::MAX, false, -7.2);
+    let out = constant_trial(&mut plant, &mut dut, &dbc, &bindings, &cfg, 0.0);
+    let command = dbc
+        .message("ServoCommand")
+        .expect("message")
+        .encode(&[-7.2])
+        .expect("in range");
+    let wire_us =
+        hilbench_engine::bus::frame_duration(&command, 500_000).as_nanos() as f64 / 1000.0;
+    let l = out.bus.command_latency.expect("commands were sent");
+    assert_eq!(l.n, 200);
+    assert_eq!(
+        (l.p50_us, l.p99_us, l.max_us),
+        (wire_us, wire_us, wire_us),
+        "{l:?}"
+    );
+}

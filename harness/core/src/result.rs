@@ -148,6 +148,48 @@ pub struct BusSummary {
     /// Frames refused because their node was bus-off.
     #[serde(default)]
     pub refused_bus_off: u64,
+    /// Command latency through the bus: from the controller's send to the frame's delivery to
+    /// the plant (queueing, arbitration and wire time). The plant's own actuation latency (the
+    /// servo's 20 ms PWM frame, a transport delay) comes after it and shows in the traces.
+    #[serde(default)]
+    pub command_latency: Option<Latency>,
+}
+
+/// Percentiles of a latency distribution, µs (nearest rank).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Latency {
+    /// Samples.
+    pub n: u64,
+    /// Median, µs.
+    pub p50_us: f64,
+    /// 95th percentile, µs.
+    pub p95_us: f64,
+    /// 99th percentile, µs.
+    pub p99_us: f64,
+    /// Largest, µs.
+    pub max_us: f64,
+}
+
+impl Latency {
+    /// The percentiles of `samples_ns` (sorted in place); `None` when empty.
+    pub fn of(samples_ns: &mut [u64]) -> Option<Latency> {
+        if samples_ns.is_empty() {
+            return None;
+        }
+        samples_ns.sort_unstable();
+        let n = samples_ns.len();
+        let rank = |p: f64| {
+            let k = ((p / 100.0) * n as f64).ceil() as usize;
+            samples_ns[k.clamp(1, n) - 1] as f64 / 1000.0
+        };
+        Some(Latency {
+            n: n as u64,
+            p50_us: rank(50.0),
+            p95_us: rank(95.0),
+            p99_us: rank(99.0),
+            max_us: samples_ns[n - 1] as f64 / 1000.0,
+        })
+    }
 }
 
 /// One trial of one case.
@@ -352,6 +394,19 @@ mod tests {
             )
             .is_none());
         assert!(c.find(&p, "rise_time_s").is_none());
+    }
+
+    #[test]
+    fn latency_percentiles_are_nearest_rank() {
+        let mut v: Vec<u64> = (1..=100).rev().map(|k| k * 1000).collect();
+        let l = Latency::of(&mut v).expect("samples");
+        assert_eq!(
+            (l.n, l.p50_us, l.p95_us, l.p99_us, l.max_us),
+            (100, 50.0, 95.0, 99.0, 100.0)
+        );
+        let l = Latency::of(&mut [7_000]).expect("one sample");
+        assert_eq!((l.p50_us, l.p99_us), (7.0, 7.0));
+        assert!(Latency::of(&mut []).is_none());
     }
 
     #[test]

@@ -45,13 +45,16 @@ impl Calendar {
     /// The earliest pending event (lowest slot on ties), without removing it.
     #[inline]
     pub fn peek(&self) -> Option<(usize, SimTime)> {
-        let mut best: Option<(usize, SimTime)> = None;
+        // A plain min-scan: strictly earlier wins, so ties keep the lowest slot; SimTime::MAX
+        // (no event) never wins.
+        let (mut best, mut best_t) = (usize::MAX, SimTime::MAX);
         for (slot, &t) in self.next.iter().enumerate() {
-            if t != SimTime::MAX && best.is_none_or(|(_, bt)| t < bt) {
-                best = Some((slot, t));
+            if t < best_t {
+                best = slot;
+                best_t = t;
             }
         }
-        best
+        (best != usize::MAX).then_some((best, best_t))
     }
 }
 

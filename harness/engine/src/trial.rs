@@ -23,7 +23,7 @@ use crate::trace::Trace;
 use hilbench_core::dbc::{Dbc, EncodeError};
 use hilbench_core::record::{RecordError, RecordSink};
 use hilbench_core::reference::Reference;
-use hilbench_core::result::{BusSummary, EndReason};
+use hilbench_core::result::{BusSummary, EndReason, Latency};
 use hilbench_core::scenario::Jitter;
 use hilbench_core::{CanFrame, Controller, Frame, Plant, PlantEvent, SimTime, TimedFrame};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -147,12 +147,18 @@ where
     }
     let mut last_command = None;
     let mut lapses = 0u64;
+    // Controller frames accepted by the bus and not yet delivered, with their send time: the
+    // command latency through the bus is each one's delivery minus its send. A handful at most.
+    let mut in_transit: Vec<(u32, SimTime)> = Vec::with_capacity(8);
+    let wakeups_expected = cfg.duration.as_nanos() / cfg.loop_period.as_nanos().max(1) + 1;
+    let mut latencies_ns: Vec<u64> = Vec::with_capacity(wakeups_expected as usize * 2);
 
     let mut bus = SimBus::with_faults(cfg.bitrate, NODES, cfg.faults.clone(), cfg.seed)?;
     let mut delivered: Vec<Delivered> = Vec::new();
     let mut fault_events: Vec<FaultEvent> = Vec::new();
     let dt = plant.step_period();
-    let mut plant_t = SimTime::ZERO;
+    // The end of the next physics step.
+    let mut next_step = dt;
     let n_probes = plant.probes().len();
     let expected = (cfg.duration.as_nanos() / cfg.trace_period.as_nanos().max(1)) as usize + 2;
     let mut trace = Trace::with_capacity(n_probes, expected);
@@ -178,15 +184,22 @@ where
             break;
         }
         // Physics up to the last step boundary at or before `now`.
-        while plant_t + dt <= now {
-            plant_t += dt;
-            plant.step(plant_t);
+        while next_step <= now {
+            plant.step(next_step);
+            next_step += dt;
         }
         match slot {
             SLOT_BUS => {
                 bus.advance(now, &mut delivered);
                 schedule_bus(&bus, &mut cal);
                 for done in delivered.drain(..) {
+                    if done.from == NODE_DUT && !done.duplicate {
+                        let id = done.frame.raw_id();
+                        if let Some(k) = in_transit.iter().position(|(i, _)| *i == id) {
+                            let (_, sent) = in_transit.remove(k);
+                            latencies_ns.push((done.t_end - sent).as_nanos());
+                        }
+                    }
                     // On the wire either way; a dropped frame never reaches the receivers.
                     rec.frame(done.t_end, NODE_NAMES[done.from], &done.frame)?;
                     if done.dropped {
@@ -271,7 +284,11 @@ where
                     break;
                 }
                 batch.extend(outbox.iter().map(|f| (NODE_DUT, *f)));
-                submit(&mut bus, &mut cal, now, &mut batch, &mut summary)?;
+                let before = in_transit.len();
+                in_transit.extend(outbox.iter().map(|f| (f.raw_id(), now)));
+                if !submit(&mut bus, &mut cal, now, &mut batch, &mut summary)? {
+                    in_transit.truncate(before);
+                }
                 cal.set(slot_dut, loop_period.next_wake());
             }
             s if s == slot_trace => {
@@ -324,6 +341,9 @@ where
         plant.drain_events(&mut events);
         bus.drain_fault_events(&mut fault_events);
         for f in fault_events.drain(..) {
+            if f.kind == "bus_off" && f.node == NODE_DUT {
+                in_transit.clear(); // flushed: never delivered
+            }
             let node = NODE_NAMES.get(f.node).copied().unwrap_or("?");
             events.push(PlantEvent {
                 t: f.t,
@@ -340,6 +360,7 @@ where
     summary.duplicates = stats.duplicates;
     summary.delayed = stats.delayed;
     summary.bus_off = stats.bus_off;
+    summary.command_latency = Latency::of(&mut latencies_ns);
     events.sort_by_key(|e| e.t);
     for e in &events {
         rec.event(e.t, e.kind, &e.detail)?;
@@ -358,28 +379,37 @@ where
 /// Queues `batch` on the bus at `now` and reschedules the bus. Frames of a node that is bus-off
 /// are refused and counted, as are frames that find their node's queue full (a controller's
 /// full mailbox): both are bus conditions the trial survives, never harness faults.
+///
+/// Returns whether every frame of the batch was queued.
 fn submit(
     bus: &mut SimBus,
     cal: &mut Calendar,
     now: SimTime,
     batch: &mut Vec<(NodeId, CanFrame)>,
     summary: &mut BusSummary,
-) -> Result<(), TrialError> {
+) -> Result<bool, TrialError> {
     let before = batch.len();
     batch.retain(|(node, _)| !bus.is_bus_off(*node));
     summary.refused_bus_off += (before - batch.len()) as u64;
+    let mut all = batch.len() == before;
     if batch.is_empty() {
-        return Ok(());
+        return Ok(all);
     }
     match bus.submit_batch(now, batch) {
         Ok(_) => {}
-        Err(BusError::QueueFull { .. }) => summary.queue_overflows += batch.len() as u64,
-        Err(BusError::BusOff { .. }) => summary.refused_bus_off += batch.len() as u64,
+        Err(BusError::QueueFull { .. }) => {
+            summary.queue_overflows += batch.len() as u64;
+            all = false;
+        }
+        Err(BusError::BusOff { .. }) => {
+            summary.refused_bus_off += batch.len() as u64;
+            all = false;
+        }
         Err(e) => return Err(e.into()),
     }
     batch.clear();
     schedule_bus(bus, cal);
-    Ok(())
+    Ok(all)
 }
 
 /// Points the bus's calendar slot at the next time the bus needs attention.
