@@ -507,13 +507,13 @@ impl BitCountCache {
     /// The key of `frame`: raw id (29 bits), extended flag, remote flag, DLC, data bytes.
     #[inline]
     fn key(frame: &CanFrame) -> u128 {
-        let mut data = [0u8; 8];
-        data[..frame.data().len()].copy_from_slice(frame.data());
+        // The full 8-byte buffer is zero past the DLC (and for remote frames), so it keys the
+        // data without a copy.
         u128::from(frame.raw_id())
             | u128::from(frame.is_extended()) << 29
             | u128::from(frame.is_remote_frame()) << 30
             | (frame.dlc() as u128) << 32
-            | u128::from(u64::from_le_bytes(data)) << 40
+            | u128::from(u64::from_le_bytes(*frame.raw_data())) << 40
     }
 
     /// [`stuffed_bit_count`] of `frame`, from the cache when it holds it.
