@@ -1,8 +1,18 @@
 #!/usr/bin/env bash
-# Runs every test of the workspace. Installs first the Python packages the interop tests check
-# our formats against (tests/requirements.txt: cantools), so it works on a fresh machine.
+# Runs every test of the workspace, on a fresh machine too. Installs first what the interop tests
+# check our formats against: the Python packages of tests/requirements.txt (cantools, mcap,
+# junitparser), and Chromium for the HTML report's render test when it can (root with apt-get);
+# without Chromium that one test is skipped, and says so.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PIP_DISABLE_PIP_VERSION_CHECK=1
 python3 -m pip install --quiet --root-user-action=ignore -r tests/requirements.txt
+if [ ! -x /usr/bin/chromium ]; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+        apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium
+    else
+        echo "note: /usr/bin/chromium is missing and cannot be installed here; the HTML render test is skipped (apt-get install chromium)" >&2
+        export HILBENCH_SKIP_BROWSER=1
+    fi
+fi
 cargo test --workspace --locked
