@@ -2,8 +2,8 @@
 //! `<testsuite>` per run, one `<testcase>` per case and trial, and a `<failure>` that names
 //! every failed check with its value and threshold, or why the trial ended early.
 
-use crate::text::stability_phrase;
-use hilbench_core::result::{EndReason, RunResult, TrialResult};
+use crate::text::{end_phrase, stability_phrase};
+use hilbench_core::result::{RunResult, TrialResult};
 use std::fmt::Write;
 
 /// Escapes text for XML attributes and content.
@@ -27,19 +27,7 @@ fn esc(s: &str) -> String {
 /// Why a trial failed, one line per reason.
 fn failure_lines(t: &TrialResult) -> Vec<String> {
     let mut lines = Vec::new();
-    match &t.end {
-        EndReason::Finished => {}
-        EndReason::Interrupted => lines.push("interrupted before its end".into()),
-        EndReason::ControllerFailed { message } => {
-            lines.push(format!("controller failed: {message}"))
-        }
-        EndReason::WatchdogExpired {
-            last_command_s,
-            timeout_s,
-        } => lines.push(format!(
-            "watchdog: no valid command for {timeout_s} s after {last_command_s:.3} s"
-        )),
-    }
+    lines.extend(end_phrase(&t.end));
     for c in t.checks.iter().filter(|c| !c.passed) {
         lines.push(match (c.metric.as_str(), c.value) {
             ("stability", _) => format!("stability: {}", stability_phrase(&t.stability)),

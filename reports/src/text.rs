@@ -1,7 +1,7 @@
 //! The terminal rendering: a heading, the tables in blocks of four cases, and the verdict.
 
 use crate::table::{is_sweep, rows, Rows};
-use hilbench_core::result::{Check, RunResult, Stability};
+use hilbench_core::result::{CaseResult, Check, EndReason, RunResult, Stability};
 use std::fmt::Write;
 
 /// Cases per table block (003 Table 8 prints four gain sets per block).
@@ -148,48 +148,17 @@ pub fn verdict(run: &RunResult) -> String {
         let mut lines: Vec<String> = Vec::new();
         let mut ended: Vec<String> = Vec::new();
         for t in &c.trials {
-            let why = match &t.end {
-                hilbench_core::result::EndReason::ControllerFailed { message } => {
-                    Some(format!("controller failed: {message}"))
-                }
-                hilbench_core::result::EndReason::WatchdogExpired { last_command_s, timeout_s } => {
-                    Some(format!(
-                        "watchdog: no valid command for {timeout_s:.3} s after {last_command_s:.3} s; the harness stopped the actuators"
-                    ))
-                }
-                hilbench_core::result::EndReason::Interrupted => {
-                    Some("interrupted (Ctrl-C) before the trial's end".into())
-                }
-                hilbench_core::result::EndReason::Finished => None,
-            };
-            if let Some(line) = why {
+            if let Some(line) = end_phrase(&t.end) {
                 if !ended.contains(&line) {
                     ended.push(line.clone());
                     lines.push(line);
                 }
             }
         }
-        // Checks in the order the trials report them; each summarised over the trials.
-        let names: Vec<&str> = c
-            .trials
-            .first()
-            .map(|t| t.checks.iter().map(|ch| ch.metric.as_str()).collect())
-            .unwrap_or_default();
-        for name in names {
-            let failing: Vec<(&Check, &Stability)> = c
-                .trials
-                .iter()
-                .filter_map(|t| {
-                    t.checks
-                        .iter()
-                        .find(|ch| ch.metric == name && !ch.passed)
-                        .map(|ch| (ch, &t.stability))
-                })
-                .collect();
-            if let Some(&(first, stability)) = failing.first() {
-                let n = format!("{}/{}", failing.len(), c.trials.len());
-                lines.push(describe(first, stability, &failing, &n));
-            }
+        for (_, failing) in failing_checks(c) {
+            let (first, stability) = failing[0];
+            let n = format!("{}/{}", failing.len(), c.trials.len());
+            lines.push(describe(first, stability, &failing, &n));
         }
         for ch in c.case_checks.iter().filter(|ch| !ch.passed) {
             lines.push(describe(
@@ -204,6 +173,48 @@ pub fn verdict(run: &RunResult) -> String {
         }
     }
     s
+}
+
+/// Why a trial ended before its end, in words; `None` for a trial that finished.
+pub fn end_phrase(end: &EndReason) -> Option<String> {
+    match end {
+        EndReason::Finished => None,
+        EndReason::ControllerFailed { message } => Some(format!("controller failed: {message}")),
+        EndReason::WatchdogExpired {
+            last_command_s,
+            timeout_s,
+        } => Some(format!(
+            "watchdog: no valid command for {timeout_s:.3} s after {last_command_s:.3} s; the harness stopped the actuators"
+        )),
+        EndReason::Interrupted => Some("interrupted (Ctrl-C) before the trial's end".into()),
+    }
+}
+
+/// A case's failed checks, grouped by check across its trials, in the order the trials report
+/// them: each with every (failed check, that trial's stability). Only checks that failed in at
+/// least one trial appear, so each group is non-empty.
+fn failing_checks(c: &CaseResult) -> Vec<(&str, Vec<(&Check, &Stability)>)> {
+    let names = c
+        .trials
+        .first()
+        .map(|t| t.checks.iter().map(|ch| ch.metric.as_str()))
+        .into_iter()
+        .flatten();
+    names
+        .filter_map(|name| {
+            let failing: Vec<(&Check, &Stability)> = c
+                .trials
+                .iter()
+                .filter_map(|t| {
+                    t.checks
+                        .iter()
+                        .find(|ch| ch.metric == name && !ch.passed)
+                        .map(|ch| (ch, &t.stability))
+                })
+                .collect();
+            (!failing.is_empty()).then_some((name, failing))
+        })
+        .collect()
 }
 
 /// A stability verdict in words, e.g. `sustained oscillation of ±5.8° at 12.4 Hz`.
@@ -263,7 +274,7 @@ pub fn worst_failure(run: &RunResult) -> Option<String> {
         let ended = c
             .trials
             .iter()
-            .filter(|t| t.end != hilbench_core::result::EndReason::Finished)
+            .filter(|t| t.end != EndReason::Finished)
             .count();
         if ended > 0 {
             offer(
@@ -271,25 +282,8 @@ pub fn worst_failure(run: &RunResult) -> Option<String> {
                 format!("{ended}/{n} trial(s) ended early ({})", c.label),
             );
         }
-        let names: Vec<&str> = c
-            .trials
-            .first()
-            .map(|t| t.checks.iter().map(|ch| ch.metric.as_str()).collect())
-            .unwrap_or_default();
-        for name in names {
-            let failing: Vec<(&Check, &Stability)> = c
-                .trials
-                .iter()
-                .filter_map(|t| {
-                    t.checks
-                        .iter()
-                        .find(|ch| ch.metric == name && !ch.passed)
-                        .map(|ch| (ch, &t.stability))
-                })
-                .collect();
-            let Some(&(first, stability)) = failing.first() else {
-                continue;
-            };
+        for (name, failing) in failing_checks(c) {
+            let (first, stability) = failing[0];
             let count = format!("{}, {}/{n} trials", c.label, failing.len());
             if name == "stability" {
                 offer(
