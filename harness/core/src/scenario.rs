@@ -462,7 +462,7 @@ impl Scenario {
             message: e.to_string().trim_end().to_string(),
         })?;
         let v = Validator { file, files };
-        let trials = v.int_in("trials", raw.trials, 1..=100_000)? as u32;
+        let trials = v.in_range("trials", raw.trials, 1..=100_000)? as u32;
         let reference = v.reference(raw.reference)?;
         let duration_s = match (&reference, raw.duration_s) {
             (ReferencePlan::Sweep { .. }, d) => d.unwrap_or(1.0),
@@ -526,19 +526,19 @@ impl Scenario {
         };
         let grading = Grading {
             signal,
-            band_frac: v.num_in("grading.band_pct", g.band_pct.unwrap_or(5.0), 0.01..=100.0)?
+            band_frac: v.in_range("grading.band_pct", g.band_pct.unwrap_or(5.0), 0.01..=100.0)?
                 / 100.0,
-            steady_window_s: v.num_in(
+            steady_window_s: v.in_range(
                 "grading.steady_window_s",
                 g.steady_window_s.unwrap_or(1.0),
                 0.001..=86_400.0,
             )?,
-            stability_window_s: v.num_in(
+            stability_window_s: v.in_range(
                 "grading.stability_window_s",
                 g.stability_window_s.unwrap_or(3.0),
                 0.01..=86_400.0,
             )?,
-            oscillation_threshold: v.num_in(
+            oscillation_threshold: v.in_range(
                 "grading.oscillation_threshold",
                 g.oscillation_threshold.unwrap_or(2.0),
                 0.0..=1e6,
@@ -567,7 +567,7 @@ impl Scenario {
                 Some(cmp)
             }
         };
-        let watchdog_s = v.num_in(
+        let watchdog_s = v.in_range(
             "watchdog.timeout_s",
             raw.watchdog.timeout_s.unwrap_or(0.1),
             0.0..=3600.0,
@@ -624,25 +624,13 @@ impl Validator<'_> {
         }
     }
 
-    fn num_in(
+    /// `Ok(x)` when `r` contains `x` (so NaN fails), else the error naming `field` and `r`.
+    fn in_range<T: PartialOrd + std::fmt::Display + Copy>(
         &self,
         field: &str,
-        x: f64,
-        r: std::ops::RangeInclusive<f64>,
-    ) -> Result<f64, ScenarioError> {
-        if r.contains(&x) {
-            Ok(x)
-        } else {
-            Err(self.invalid(field, x, &format!("{}..={}", r.start(), r.end())))
-        }
-    }
-
-    fn int_in(
-        &self,
-        field: &str,
-        x: i64,
-        r: std::ops::RangeInclusive<i64>,
-    ) -> Result<i64, ScenarioError> {
+        x: T,
+        r: std::ops::RangeInclusive<T>,
+    ) -> Result<T, ScenarioError> {
         if r.contains(&x) {
             Ok(x)
         } else {
@@ -656,7 +644,7 @@ impl Validator<'_> {
         x: f64,
         r: std::ops::RangeInclusive<f64>,
     ) -> Result<SimTime, ScenarioError> {
-        let s = self.num_in(field, x, r.clone())?;
+        let s = self.in_range(field, x, r.clone())?;
         SimTime::from_secs_f64(s)
             .ok_or_else(|| self.invalid(field, x, &format!("{}..={} s", r.start(), r.end())))
     }
@@ -731,18 +719,18 @@ impl Validator<'_> {
                     ));
                 }
                 for f in &frequencies_hz {
-                    self.num_in("reference.frequencies_hz", *f, 0.001..=1000.0)?;
+                    self.in_range("reference.frequencies_hz", *f, 0.001..=1000.0)?;
                 }
                 frequencies_hz.sort_by(f64::total_cmp);
-                self.num_in("reference.amplitude", amplitude, 1e-6..=1e6)?;
-                self.num_in("reference.offset", offset, -1e6..=1e6)?;
-                self.num_in("reference.t0_s", t0_s, 0.0..=3600.0)?;
-                self.int_in(
+                self.in_range("reference.amplitude", amplitude, 1e-6..=1e6)?;
+                self.in_range("reference.offset", offset, -1e6..=1e6)?;
+                self.in_range("reference.t0_s", t0_s, 0.0..=3600.0)?;
+                self.in_range(
                     "reference.measure_cycles",
                     i64::from(measure_cycles),
                     1..=10_000,
                 )?;
-                self.int_in(
+                self.in_range(
                     "reference.settle_cycles",
                     i64::from(settle_cycles),
                     0..=10_000,
@@ -780,7 +768,7 @@ impl Validator<'_> {
         ];
         for (name, value) in fields {
             if let Some(x) = value {
-                self.num_in(name, x, 0.0..=1e9)?;
+                self.in_range(name, x, 0.0..=1e9)?;
             }
         }
         Ok(t)
