@@ -399,3 +399,53 @@ fn command_latency_on_an_idle_bus_is_the_frames_wire_time() {
         "{l:?}"
     );
 }
+
+/// Command-to-motion latency in closed form, through the servo's actuator chain. The scripted
+/// controller sends at 1, 6, 11, 16 ms (mod 20); each frame is delivered 0.13 ms later (its
+/// wire time), and the 0.5 ms physics grid first acts on it in the step ending at 1.5, 6.5, …
+/// - with no PWM frame and no delay: every command acts 0.5 ms after its send;
+/// - with a 70 ms transport delay: 70.5 ms;
+/// - with the 20 ms PWM frame: the value current at each boundary 20k is latched, so the four
+///   commands of a frame act at its end, 19, 14, 9 and 4 ms after their sends (the three
+///   superseded ones count as acting with the one latched).
+#[test]
+fn command_to_motion_latency_through_the_servo_chain_in_closed_form() {
+    let (dbc, _, bindings, cfg) = one_second_servo();
+    let run_with = |frame_s: f64, delay_s: f64| {
+        let params = ServoParams {
+            pwm_frame_s: frame_s,
+            actuation_delay_s: delay_s,
+            ..ServoParams::default()
+        };
+        let mut plant = Servo::new(&params, 1).expect("plant");
+        let mut dut = Scripted::new(&dbc, SimTime::MAX, false, -7.2);
+        let out = constant_trial(&mut plant, &mut dut, &dbc, &bindings, &cfg, 0.0);
+        let bus = out.bus.command_latency.expect("commands were sent");
+        let motion = out.bus.command_to_motion.expect("commands acted");
+        (bus, motion)
+    };
+    let (bus, direct) = run_with(0.0, 0.0);
+    assert!(bus.max_us < 500.0, "{bus:?}");
+    // The last command, sent at 996 ms, would act at 996.5 ms: inside the trial.
+    assert_eq!(direct.n, 200, "{direct:?}");
+    assert_eq!((direct.p50_us, direct.max_us), (500.0, 500.0), "{direct:?}");
+
+    let (_, delayed) = run_with(0.0, 0.070);
+    // Commands sent after 929.5 ms act after the end of the 1 s trial: 186 acted.
+    assert_eq!(delayed.n, 186, "{delayed:?}");
+    assert_eq!(
+        (delayed.p50_us, delayed.max_us),
+        (70_500.0, 70_500.0),
+        "{delayed:?}"
+    );
+
+    let (_, framed) = run_with(0.020, 0.0);
+    // The boundary at 1000 ms is still simulated (the last trace sample is there).
+    assert_eq!(framed.n, 200, "{framed:?}");
+    // Sorted: 50 each of 4, 9, 14 and 19 ms; nearest ranks 100, 190 and 198 of 200.
+    assert_eq!(
+        (framed.p50_us, framed.p95_us, framed.p99_us, framed.max_us),
+        (9_000.0, 19_000.0, 19_000.0, 19_000.0),
+        "{framed:?}"
+    );
+}

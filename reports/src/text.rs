@@ -1,7 +1,7 @@
 //! The terminal rendering: a heading, the tables in blocks of four cases, and the verdict.
 
 use crate::table::{is_sweep, rows, Rows};
-use hilbench_core::result::{CaseResult, Check, EndReason, RunResult, Stability};
+use hilbench_core::result::{CaseResult, Check, EndReason, Latency, RunResult, Stability};
 use std::fmt::Write;
 
 /// Cases per table block (003 Table 8 prints four gain sets per block).
@@ -19,6 +19,10 @@ pub fn render(run: &RunResult) -> String {
         let _ = writeln!(s);
         s.push_str(&sweep_table(run));
     }
+    if let Some(line) = latency_line(run) {
+        let _ = writeln!(s);
+        let _ = writeln!(s, "{line}");
+    }
     if let Some(line) = realtime_line(run) {
         let _ = writeln!(s);
         let _ = writeln!(s, "{line}");
@@ -26,6 +30,43 @@ pub fn render(run: &RunResult) -> String {
     let _ = writeln!(s);
     s.push_str(&verdict(run));
     s
+}
+
+/// Command latency through the bus and command-to-motion latency through the bus and the
+/// plant's actuator chain, as the worst trial's percentiles.
+pub fn latency_line(run: &RunResult) -> Option<String> {
+    let trials: Vec<_> = run.cases.iter().flat_map(|c| &c.trials).collect();
+    let worst = |pick: fn(&hilbench_core::result::BusSummary) -> Option<&Latency>| {
+        let all: Vec<&Latency> = trials.iter().filter_map(|t| pick(&t.bus)).collect();
+        let first = all.first()?;
+        let w = |f: fn(&Latency) -> f64| all.iter().map(|l| f(l)).fold(f(first), f64::max);
+        Some((
+            w(|l| l.p50_us),
+            w(|l| l.p95_us),
+            w(|l| l.p99_us),
+            w(|l| l.max_us),
+        ))
+    };
+    let motion = worst(|b| b.command_to_motion.as_ref());
+    let bus = worst(|b| b.command_latency.as_ref());
+    let ms = |us: f64| us / 1000.0;
+    match (bus, motion) {
+        (Some(b), Some(m)) => Some(format!(
+            "latency (worst trial): command over the bus p50 {:.0} µs, p99 {:.0} µs; command to \
+             motion p50 {:.2} ms, p95 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+            b.0,
+            b.2,
+            ms(m.0),
+            ms(m.1),
+            ms(m.2),
+            ms(m.3)
+        )),
+        (Some(b), None) => Some(format!(
+            "latency (worst trial): command over the bus p50 {:.0} µs, p99 {:.0} µs",
+            b.0, b.2
+        )),
+        _ => None,
+    }
 }
 
 /// For a run in real time: how late the controller's wake-ups came, over every trial.

@@ -29,5 +29,5 @@ pub mod time;
 
 pub use can::{CanFrame, ExtendedId, Frame, Id, StandardId, TimedFrame};
 pub use controller::{Capabilities, Controller, ControllerError, DutInfo};
-pub use plant::{Plant, PlantEvent, SignalSpec};
+pub use plant::{Actuation, Plant, PlantEvent, SignalSpec};
 pub use time::SimTime;

@@ -15,7 +15,10 @@
 //!    publication.
 //! 4. [`Plant::safe_stop`] puts the actuators in their safe state for good (the harness's
 //!    command watchdog calls it when the controller falls silent).
-//! 5. [`Plant::probe`] reads ground truth and diagnostics for grading and traces; it never
+//! 5. [`Plant::drain_actuations`] reports when each command took physical effect (left the
+//!    actuator chain's delays and holds and acted on the physics), stamped with the time the
+//!    command was handed over, so the engine can measure command-to-motion latency.
+//! 6. [`Plant::probe`] reads ground truth and diagnostics for grading and traces; it never
 //!    consumes randomness and the controller under test never sees it.
 //!
 //! Signals are addressed by index into the plant's static signal tables, looked up once by name
@@ -50,6 +53,21 @@ pub struct PlantEvent {
     pub detail: String,
 }
 
+/// A command that took physical effect: the command handed to [`Plant::command`] at `received`
+/// first acted on the physics in the step that ended at `applied`.
+///
+/// When an actuator chain latches only some commands (a servo takes the value current at each
+/// 20 ms PWM frame), the ones it skipped are superseded: they never act. The engine counts a
+/// superseded command as taking effect with the first later command that does, which is when
+/// the rig first moved on information at least as new as it.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct Actuation {
+    /// The time the command was handed to the plant (its frame came off the bus).
+    pub received: SimTime,
+    /// The end of the first physics step it acted in (resolution: one step).
+    pub applied: SimTime,
+}
+
 /// A rig and its specimen: physics, sensor chains and actuator chains.
 pub trait Plant {
     /// Short name, as scenarios spell it (`servo`, `cpm`, `elbow`).
@@ -78,4 +96,7 @@ pub trait Plant {
     fn safe_stop(&mut self, now: SimTime);
     /// Safety events since the last call, oldest first. The default reports none.
     fn drain_events(&mut self, _out: &mut Vec<PlantEvent>) {}
+    /// Commands that took physical effect since the last call, oldest first. The default
+    /// reports none (the engine then reports no command-to-motion latency).
+    fn drain_actuations(&mut self, _out: &mut Vec<Actuation>) {}
 }

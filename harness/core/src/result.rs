@@ -169,6 +169,14 @@ pub struct BusSummary {
     /// servo's 20 ms PWM frame, a transport delay) comes after it and shows in the traces.
     #[serde(default)]
     pub command_latency: Option<Latency>,
+    /// Command-to-motion latency: from the controller's send to the moment the command acted
+    /// on the physics, through the bus and the plant's actuator chain (a transport delay, the
+    /// servo's PWM frame, the elbow's 70 ms drive delay). A command the chain skipped (a newer
+    /// one was latched first) counts as acting with that newer one. For an external controller
+    /// in real time, "send" is its frame's arrival at the harness's end of the backend. `None`
+    /// when the plant does not report actuations or no command acted.
+    #[serde(default)]
+    pub command_to_motion: Option<Latency>,
 }
 
 /// Percentiles of a latency distribution, µs (nearest rank).

@@ -26,7 +26,7 @@ use hilbench_core::reference::Reference;
 use hilbench_core::result::{BusSummary, EndReason, Latency, RealtimeStats};
 use hilbench_core::scenario::Jitter;
 use hilbench_core::{
-    CanFrame, Controller, ControllerError, Frame, Plant, PlantEvent, SimTime, TimedFrame,
+    Actuation, CanFrame, Controller, ControllerError, Frame, Plant, PlantEvent, SimTime, TimedFrame,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -192,6 +192,12 @@ where
     let mut in_transit: Vec<(u32, SimTime)> = Vec::with_capacity(8);
     let wakeups_expected = cfg.duration.as_nanos() / cfg.loop_period.as_nanos().max(1) + 1;
     let mut latencies_ns: Vec<u64> = Vec::with_capacity(wakeups_expected as usize * 2);
+    // Commands handed to the plant and not yet acted on, as (handed over, sent): each one's
+    // command-to-motion latency is the first actuation at least as new as it minus its send.
+    let mut awaiting: std::collections::VecDeque<(SimTime, SimTime)> =
+        std::collections::VecDeque::with_capacity(64);
+    let mut actuations: Vec<Actuation> = Vec::new();
+    let mut motion_ns: Vec<u64> = Vec::with_capacity(wakeups_expected as usize * 2);
 
     let mut bus = SimBus::with_faults(cfg.bitrate, NODES, cfg.faults.clone(), cfg.seed)?;
     let mut delivered: Vec<Delivered> = Vec::new();
@@ -259,11 +265,13 @@ where
                 bus.advance(now, &mut delivered);
                 schedule_bus(&bus, &mut cal);
                 for done in delivered.drain(..) {
+                    let mut sent_at = None;
                     if done.from == NODE_DUT && !done.duplicate {
                         let id = done.frame.raw_id();
                         if let Some(k) = in_transit.iter().position(|(i, _)| *i == id) {
                             let (_, sent) = in_transit.remove(k);
                             latencies_ns.push((done.t_end - sent).as_nanos());
+                            sent_at = Some(sent);
                         }
                     }
                     // On the wire either way; a dropped frame never reaches the receivers.
@@ -292,6 +300,9 @@ where
                             )?;
                         }
                         if got.command {
+                            if let Some(sent) = sent_at {
+                                awaiting.push_back((now, sent));
+                            }
                             last_command = Some(now);
                             if let Some(timeout) = cfg.watchdog {
                                 cal.set(slot_watchdog, now + timeout);
@@ -436,6 +447,16 @@ where
             _ => break, // the end
         }
         plant.drain_events(&mut events);
+        plant.drain_actuations(&mut actuations);
+        for a in actuations.drain(..) {
+            while let Some(&(received, sent)) = awaiting.front() {
+                if received > a.received {
+                    break;
+                }
+                awaiting.pop_front();
+                motion_ns.push(a.applied.as_nanos().saturating_sub(sent.as_nanos()));
+            }
+        }
         bus.drain_fault_events(&mut fault_events);
         for f in fault_events.drain(..) {
             if f.kind == "bus_off" && f.node == NODE_DUT {
@@ -458,6 +479,7 @@ where
     summary.delayed = stats.delayed;
     summary.bus_off = stats.bus_off;
     summary.command_latency = Latency::of(&mut latencies_ns);
+    summary.command_to_motion = Latency::of(&mut motion_ns);
     events.sort_by_key(|e| e.t);
     for e in &events {
         rec.event(e.t, e.kind, &e.detail)?;

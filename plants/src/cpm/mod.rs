@@ -45,7 +45,7 @@ pub use params::{CpmParams, Loads, G, KG_PER_LB, M_PER_IN, NM_PER_OZ_IN};
 use crate::params::ParamError;
 use hilbench_core::blocks::{Adc, Block, GaussianNoise, MainsHum};
 use hilbench_core::rng::ComponentRng;
-use hilbench_core::{Plant, PlantEvent, SignalSpec, SimTime};
+use hilbench_core::{Actuation, Plant, PlantEvent, SignalSpec, SimTime};
 use std::f64::consts::TAU;
 
 /// Input index of `drive_command_v`.
@@ -245,6 +245,9 @@ pub struct Cpm {
     rev_pressed: bool,
     at_stop: bool,
     events: Vec<PlantEvent>,
+    /// When the last command was received, until the step that first acts on it.
+    unapplied: Option<SimTime>,
+    actuations: Vec<Actuation>,
     // Potentiometer chain.
     pot: PotChain,
 }
@@ -397,6 +400,8 @@ impl Cpm {
             rev_pressed: false,
             at_stop: false,
             events: Vec::new(),
+            unapplied: None,
+            actuations: Vec::new(),
             pot: PotChain::new(p, seed)?,
         };
         cpm.fwd_pressed = cpm.slider_in >= cpm.s_fwd_switch;
@@ -558,9 +563,14 @@ impl Plant for Cpm {
         ("knee_deg", "pot_sensor_deg")
     }
 
-    fn command(&mut self, _now: SimTime, input: usize, value: f64) {
+    fn command(&mut self, now: SimTime, input: usize, value: f64) {
         if self.halted {
             return;
+        }
+        if input == IN_DRIVE_COMMAND_V || input == IN_DRIVE_ENABLE {
+            // The drive's analog input and enable act in the next step (the current loop's
+            // lag is physics, modelled in `drive`).
+            self.unapplied = Some(now);
         }
         match input {
             // A non-finite command is no command: the drive sees 0 V.
@@ -578,6 +588,12 @@ impl Plant for Cpm {
 
     #[inline]
     fn step(&mut self, now: SimTime) {
+        if let Some(received) = self.unapplied.take() {
+            self.actuations.push(Actuation {
+                received,
+                applied: now,
+            });
+        }
         self.drive(now);
         let dt = self.dt_s;
         let tau_m = self.kt * self.current - self.visc_m * self.w_m;
@@ -684,6 +700,7 @@ impl Plant for Cpm {
     /// specimen, gravity lets the knee down toward extension against friction).
     fn safe_stop(&mut self, _now: SimTime) {
         self.halted = true;
+        self.unapplied = None;
         self.command_v = 0.0;
         self.current = 0.0;
     }
@@ -691,6 +708,11 @@ impl Plant for Cpm {
     #[inline]
     fn drain_events(&mut self, out: &mut Vec<PlantEvent>) {
         out.append(&mut self.events);
+    }
+
+    #[inline]
+    fn drain_actuations(&mut self, out: &mut Vec<Actuation>) {
+        out.append(&mut self.actuations);
     }
 }
 

@@ -437,3 +437,34 @@ proptest! {
         }
     }
 }
+
+/// The drive's analog input acts in the next physics step (the current loop's lag is physics,
+/// not a delay), and is reported with the time it was received; nothing acts after a safe stop.
+#[test]
+fn drive_commands_act_in_the_next_step_and_say_so() {
+    let mut p = Cpm::new(&quiet(1), 1).expect("cpm");
+    let t = run(&mut p, SimTime::ZERO, 0.1, 0.0);
+    let mut acts = Vec::new();
+    p.drain_actuations(&mut acts);
+    assert_eq!(acts.len(), 1, "the command at t = 0: {acts:?}");
+    let received = t + SimTime::from_micros(10);
+    p.command(received, IN_DRIVE_COMMAND_V, 1.0);
+    let next = t + p.step_period();
+    p.step(next);
+    p.step(next + p.step_period());
+    acts.clear();
+    p.drain_actuations(&mut acts);
+    assert_eq!(
+        acts,
+        vec![Actuation {
+            received,
+            applied: next
+        }]
+    );
+    p.safe_stop(next);
+    p.command(next, IN_DRIVE_COMMAND_V, 2.0);
+    p.step(next + p.step_period() + p.step_period());
+    acts.clear();
+    p.drain_actuations(&mut acts);
+    assert!(acts.is_empty(), "{acts:?}");
+}

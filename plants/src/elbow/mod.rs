@@ -40,7 +40,7 @@ use crate::params::ParamError;
 use anatomy::fits;
 use hilbench_core::blocks::{Block, GaussianNoise};
 use hilbench_core::rng::ComponentRng;
-use hilbench_core::{Plant, PlantEvent, SignalSpec, SimTime};
+use hilbench_core::{Actuation, Plant, PlantEvent, SignalSpec, SimTime};
 use std::collections::VecDeque;
 
 /// The four muscles, in axis order (000 Appendix A: X biceps, Y brachialis, Z pronator teres,
@@ -385,8 +385,10 @@ pub struct Elbow {
     step_count: u64,
     halted: bool,
     delay: SimTime,
-    pending: VecDeque<(SimTime, u8, f64)>,
+    pending: VecDeque<(SimTime, u8, f64, SimTime)>,
     events: Vec<PlantEvent>,
+    /// Commands applied since the last drain (for command-to-motion latency).
+    actuations: Vec<Actuation>,
     // Sensors.
     damage_frac: f64,
     incl_noise: GaussianNoise,
@@ -505,6 +507,7 @@ impl Elbow {
             delay: SimTime::from_secs_f64(p.actuation_delay_s).unwrap_or(SimTime::ZERO),
             pending: VecDeque::with_capacity(256),
             events: Vec::new(),
+            actuations: Vec::new(),
             damage_frac: p.damage_frac_fs,
             incl_noise: noise(p.inclinometer_noise_deg, "elbow.inclinometer.noise")?,
             incl_res: p.inclinometer_resolution_deg,
@@ -774,23 +777,29 @@ impl Plant for Elbow {
         }
         if input == input::PLC_RESET {
             // The reset procedure runs on the controller card itself: no drive delay.
+            // It moves nothing, so it is no actuation: the jog bits that share its frame
+            // time that frame's command-to-motion latency.
             self.apply(now, input, value);
         } else {
             // `input` is at most 12, so it fits a u8.
             self.pending
-                .push_back((now + self.delay, input as u8, value));
+                .push_back((now + self.delay, input as u8, value, now));
         }
     }
 
     #[inline]
     fn step(&mut self, now: SimTime) {
-        while let Some(&(due, input, value)) = self.pending.front() {
+        while let Some(&(due, input, value, received)) = self.pending.front() {
             // A command due at `due` acts from `due` on: first in the step that starts there.
             if due >= now {
                 break;
             }
             self.pending.pop_front();
             self.apply(now, usize::from(input), value);
+            self.actuations.push(Actuation {
+                received,
+                applied: now,
+            });
         }
         let dt = self.dt_s;
         // Forces from the current state: the cached tensions belong to it.
@@ -938,6 +947,11 @@ impl Plant for Elbow {
     #[inline]
     fn drain_events(&mut self, out: &mut Vec<PlantEvent>) {
         out.append(&mut self.events);
+    }
+
+    #[inline]
+    fn drain_actuations(&mut self, out: &mut Vec<Actuation>) {
+        out.append(&mut self.actuations);
     }
 }
 

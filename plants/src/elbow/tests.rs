@@ -525,3 +525,38 @@ fn same_seed_same_run_bit_for_bit() {
     assert_eq!(a, trace(7));
     assert_ne!(a, trace(8), "the seed reaches the sensor noise");
 }
+
+/// Each jog command acts after the 70 ms drive delay (000 section 4.4), in the first step that
+/// ends past it, and is reported with the time it was received; the PLC reset moves nothing and
+/// is not reported.
+#[test]
+fn jog_commands_act_after_the_drive_delay_and_say_so() {
+    let mut e = Elbow::new(&quiet(), 1).expect("elbow");
+    let mut t = run(&mut e, SimTime::ZERO, 0.5);
+    let mut acts = Vec::new();
+    e.drain_actuations(&mut acts);
+    assert!(acts.is_empty(), "{acts:?}");
+    let received = t + SimTime::from_micros(30); // between two 100 µs steps
+    jog(&mut e, received, 0, 0.5);
+    e.command(received, input::PLC_RESET, 0.0);
+    let mut first = None;
+    while t < received + SimTime::from_millis(80) {
+        t += e.step_period();
+        e.step(t);
+        e.drain_actuations(&mut acts);
+        if first.is_none() && !acts.is_empty() {
+            first = Some(t);
+        }
+    }
+    // The three inputs of the jog, all at once, none for the reset.
+    assert_eq!(acts.len(), 3, "{acts:?}");
+    let due = received + SimTime::from_millis(70);
+    for a in &acts {
+        assert_eq!(a.received, received);
+        assert!(
+            a.applied > due && a.applied <= due + e.step_period(),
+            "{a:?}"
+        );
+    }
+    assert_eq!(first, Some(acts[0].applied));
+}

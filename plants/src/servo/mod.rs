@@ -31,7 +31,7 @@ use hilbench_core::blocks::{
     Adc, Backlash, Block, Deadband, DelayLine, GaussianNoise, SampleHold, Saturation, Spikes,
 };
 use hilbench_core::rng::ComponentRng;
-use hilbench_core::{Plant, PlantEvent, SignalSpec, SimTime};
+use hilbench_core::{Actuation, Plant, PlantEvent, SignalSpec, SimTime};
 
 /// Input index of `servo_write`.
 pub const IN_SERVO_WRITE: usize = 0;
@@ -126,6 +126,13 @@ pub struct Servo {
     /// still cost a queue push and pop every step).
     delay: Option<DelayLine>,
     frame: Option<SampleHold>,
+    /// The same chain carrying the time each command was received (ns, as `f64`: exact up to
+    /// 104 days; `NO_STAMP` for the initial null), so the plant can tell when a command acts.
+    command_stamp: f64,
+    delay_stamp: Option<DelayLine>,
+    frame_stamp: Option<SampleHold>,
+    applied_stamp: f64,
+    actuations: Vec<Actuation>,
     write_range: Saturation,
     null: Deadband,
     // Sensor chain.
@@ -157,6 +164,10 @@ impl Servo {
             _ => None,
         };
         let delay = SimTime::from_secs_f64(p.actuation_delay_s).unwrap_or(SimTime::ZERO);
+        let frame_stamp = match &frame {
+            Some(f) => Some(SampleHold::new(f.period, f.phase, NO_STAMP)?),
+            None => None,
+        };
         Ok(Servo {
             dt,
             dt_s,
@@ -181,6 +192,15 @@ impl Servo {
                 None
             },
             frame,
+            command_stamp: NO_STAMP,
+            delay_stamp: if delay > SimTime::ZERO {
+                Some(DelayLine::new(delay, NO_STAMP)?)
+            } else {
+                None
+            },
+            frame_stamp,
+            applied_stamp: NO_STAMP,
+            actuations: Vec::new(),
             write_range: Saturation::new(-90.0, 90.0)?,
             null: Deadband::new(p.null_offset, p.deadband_half_us / p.us_per_unit)?,
             backlash: Backlash::new(p.backlash_deg, p.initial_angle_deg)?,
@@ -282,8 +302,9 @@ impl Plant for Servo {
         ("shaft_angle_deg", "measured_angle_deg")
     }
 
-    fn command(&mut self, _now: SimTime, input: usize, value: f64) {
+    fn command(&mut self, now: SimTime, input: usize, value: f64) {
         if input == IN_SERVO_WRITE && !self.halted {
+            self.command_stamp = now.as_nanos() as f64;
             // A non-finite command reaches the servo as "no valid pulse": it holds the null.
             self.command = if value.is_finite() {
                 value
@@ -303,9 +324,24 @@ impl Plant for Servo {
             Some(frame) => frame.step(now, delayed),
             None => delayed,
         };
+        let stamp = match &mut self.delay_stamp {
+            Some(line) => line.step(now, self.command_stamp),
+            None => self.command_stamp,
+        };
+        let stamp = match &mut self.frame_stamp {
+            Some(frame) => frame.step(now, stamp),
+            None => stamp,
+        };
         self.duty = if self.halted {
             0.0
         } else {
+            if stamp != self.applied_stamp {
+                self.applied_stamp = stamp;
+                self.actuations.push(Actuation {
+                    received: SimTime::from_nanos(stamp as u64),
+                    applied: now,
+                });
+            }
             self.duty_for(now, write)
         };
         self.integrate();
@@ -352,7 +388,16 @@ impl Plant for Servo {
     fn drain_events(&mut self, out: &mut Vec<PlantEvent>) {
         out.append(&mut self.events);
     }
+
+    #[inline]
+    fn drain_actuations(&mut self, out: &mut Vec<Actuation>) {
+        out.append(&mut self.actuations);
+    }
 }
+
+/// The stamp of the initial null command, which no controller sent. It is never reported: the
+/// first stamp that differs from it is a real command's.
+const NO_STAMP: f64 = -1.0;
 
 #[cfg(test)]
 mod tests;
