@@ -38,17 +38,7 @@ for d, what, n, unit, sim_s in rows:
     else:
         rate = ""
     print(f"| {what} | {m * 1e3:.3f} ms | {rate} |")
-# Command latency through each bus backend: the controller's send to the frame's delivery to the
-# plant, from a real run's result (the in-process simulated bus is the only backend so far).
-import subprocess
-run = subprocess.run(
-    ["target/release/hilbench", "run", "-q", "scenarios/servo/step.toml", "--trials", "1", "--json", "-"],
-    capture_output=True, text=True)
-result = json.loads(run.stdout)
-lat = result["cases"][0]["trials"][0]["bus"]["command_latency"]
-print(f"| command latency, in-process bus (servo step, {lat['n']} frames): p50 / p95 / p99 | "
-      f"{lat['p50_us']:.0f} / {lat['p95_us']:.0f} / {lat['p99_us']:.0f} µs | max {lat['max_us']:.0f} µs |")
-import time
+import subprocess, time
 t0 = time.time()
 subprocess.run(["target/release/hilbench", "tables", "-q", "--out", "target/bench-tables"],
                capture_output=True, check=True)
@@ -57,4 +47,73 @@ a = medians.get("scenario_servo_step/trial_15s")
 b = medians.get("scenario_servo_step/trial_recorded_mcap_candump_15s")
 if a and b:
     print(f"\nRecording costs {b / a:.1f}× the unrecorded trial.")
+# Command-to-motion latency through each backend, from real runs' results: the controller's
+# send (for an external controller in real time, its frame's arrival at the harness) to the
+# moment the command acts on the physics, through the bus and the plant's actuator chain.
+import os, socket, subprocess, sys
+
+def run_json(args, client=None):
+    """hilbench run ... --json -, with an optional socketcand client started alongside."""
+    proc = None
+    if client:
+        proc = subprocess.Popen(
+            [sys.executable, "-c",
+             "import subprocess, sys, time\n"
+             "for _ in range(100):\n"
+             "    if subprocess.run([sys.executable] + sys.argv[1:]).returncode == 0: sys.exit(0)\n"
+             "    time.sleep(0.1)\n"
+             "sys.exit(1)"] + client,
+            stderr=subprocess.DEVNULL)
+    out = subprocess.run(["target/release/hilbench", "run", "-q", *args, "--json", "-"],
+                         capture_output=True, text=True)
+    if proc:
+        proc.wait()
+    return json.loads(out.stdout)["cases"][0]["trials"][0]["bus"]
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+def row(backend, chain, bus):
+    b, m = bus.get("command_latency"), bus.get("command_to_motion")
+    if not (b and m):
+        print(f"| {backend} | {chain} | (no figure) | |")
+        return
+    print(f"| {backend} | {chain} | {b['p50_us']:.0f} / {b['p99_us']:.0f} µs | "
+          f"{m['p50_us'] / 1e3:.2f} / {m['p95_us'] / 1e3:.2f} / {m['p99_us'] / 1e3:.2f} ms |")
+
+servo = ["scenarios/servo/step.toml", "--case", "8", "--trials", "1"]
+pi = ["dut-adapters/python/servo_pi_socketcand.py", "2.0", "0.2"]
+print("\n| backend | plant and actuator chain | command over the bus p50 / p99 | command to motion p50 / p95 / p99 |")
+print("|---|---|---|---|")
+row("in-process, virtual time", "servo: 20 ms PWM frame (003)", run_json(servo))
+row("in-process, virtual time", "elbow: 70 ms drive delay (000)",
+    run_json(["scenarios/elbow/table5_ps_m90.toml", "--trials", "1"]))
+row("in-process, virtual time", "CPM: NI drive, next 62.5 µs step (002)",
+    run_json(["scenarios/cpm/tuned_750.toml", "--case", "0", "--trials", "1"]))
+port = str(free_port())
+row("socketcand lockstep (python-can PI), virtual time", "servo",
+    run_json([*servo, "--dut", f"socketcand:127.0.0.1:{port}"], pi + ["--port", port]))
+port = str(free_port())
+row("socketcand real time (python-can PI, 250 µs poll)", "servo",
+    run_json([*servo, "--dut", f"socketcand:127.0.0.1:{port}", "--realtime"],
+             pi + ["--realtime", "--port", port]))
+# SocketCAN needs a kernel with vcan: scripts/vmcan-test.sh boots one in qemu (skip: NO_VM=1).
+if os.environ.get("NO_VM") != "1":
+    vm = subprocess.run(["scripts/vmcan-test.sh"], capture_output=True, text=True)
+    lines = {}
+    for line in vm.stdout.splitlines():
+        if line.startswith("latency: "):
+            what, _, rest = line[len("latency: "):].partition(": ")
+            w = rest.split()
+            lines[what] = {"n": int(w[1]), "p50_us": float(w[3]), "p95_us": float(w[5]),
+                           "p99_us": float(w[7]), "max_us": float(w[9])}
+    if "command to motion" in lines:
+        row("SocketCAN vcan0 in a VM, real time (Rust PI, 250 µs poll)", "servo",
+            {"command_latency": lines.get("command over the bus"),
+             "command_to_motion": lines["command to motion"]})
+    else:
+        print("| SocketCAN vcan0 in a VM | servo | (the VM test gave no figure) | |")
+print()
 PY

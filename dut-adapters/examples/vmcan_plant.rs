@@ -129,6 +129,22 @@ fn main() -> ExitCode {
             out.realtime.as_ref().map_or(0, |r| r.overruns),
             s.written, s.read, s.echoes_dropped, s.error_frames, s.deferred_writes
         );
+        // The figures scripts/bench.sh puts in the README's latency table (µs).
+        for (what, l) in [
+            ("command over the bus", &out.bus.command_latency),
+            ("command to motion", &out.bus.command_to_motion),
+            (
+                "in-process command to motion",
+                &virtual_out.bus.command_to_motion,
+            ),
+        ] {
+            if let Some(l) = l {
+                println!(
+                    "latency: {what}: n {} p50 {:.0} p95 {:.0} p99 {:.0} max {:.0} us",
+                    l.n, l.p50_us, l.p95_us, l.p99_us, l.max_us
+                );
+            }
+        }
         let finished = out.end == hilbench_core::result::EndReason::Finished;
         let settled = last.is_some_and(|a| (a - 90.0).abs() < 5.0);
         Ok(finished && s.read > 0 && settled)

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The 003 servo PI as an external controller over socketcand, in lockstep.
+"""The 003 servo PI as an external controller over socketcand, in lockstep or in real time.
 
 The same law and defaults as dut-adapters/src/reference/servo_pi.rs (Accarino 2014, sections
 3.2 and 4.2), computed in the same order of floating-point operations, so a lockstep run gives
@@ -8,7 +8,12 @@ to the harness (`hilbench serve`), which sends each tick's frames and then Harne
 controller answers with ServoCommand (and DutHeartbeat when due) and then DutSyncAck.
 Protocol: docs/dut-protocols.md.
 
-    python3 servo_pi_socketcand.py KP KI [--host 127.0.0.1] [--port 29536] [--channel vcan0]
+With --realtime (for `hilbench run --dut socketcand --realtime`) there is no HarnessSync: the
+controller runs on its own clock, as firmware does, and answers each ServoFeedback frame at once
+with a ServoCommand, sending DutHeartbeat every 100 ms of the wall clock.
+
+    python3 servo_pi_socketcand.py KP KI [--realtime] [--host 127.0.0.1] [--port 29536]
+                                         [--channel vcan0]
 
 Frame layouts are those of scenarios/servo/servo.dbc (Intel little-endian), hand-packed.
 """
@@ -18,6 +23,7 @@ import math
 import socket
 import struct
 import sys
+import time
 
 import can
 
@@ -82,6 +88,8 @@ def main():
     ap.add_argument("--host", default="127.0.0.1")
     ap.add_argument("--port", type=int, default=29536)
     ap.add_argument("--channel", default="vcan0")
+    ap.add_argument("--realtime", action="store_true",
+                    help="no lockstep: answer each feedback frame at once")
     args = ap.parse_args()
 
     bus = can.Bus(interface="socketcand", host=args.host, port=args.port, channel=args.channel)
@@ -103,6 +111,19 @@ def main():
             if msg.is_error_frame:
                 continue
             i, data = msg.arbitration_id, bytes(msg.data)
+            if args.realtime:
+                if i == SERVO_SETPOINT and len(data) >= 2:
+                    setpoint = struct.unpack_from("<h", data)[0] * 0.01 + 0.0
+                elif i == SERVO_FEEDBACK and len(data) >= 2:
+                    counts = struct.unpack_from("<H", data)[0] * 1.0 + 0.0
+                    write = NULL_OFFSET if setpoint is None else pi.update(counts, setpoint)
+                    bus.send(message(SERVO_COMMAND, struct.pack("<h", round(write / 0.01))))
+                    now_us = time.monotonic_ns() // 1000
+                    if now_us >= hb_next_us:
+                        bus.send(message(DUT_HEARTBEAT, bytes([hb_count % 256])))
+                        hb_count += 1
+                        hb_next_us = now_us + HEARTBEAT_PERIOD_US
+                continue
             if i == SERVO_FEEDBACK and len(data) >= 2:
                 new_counts = struct.unpack_from("<H", data)[0] * 1.0 + 0.0
             elif i == SERVO_SETPOINT and len(data) >= 2:

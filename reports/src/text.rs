@@ -83,9 +83,17 @@ pub fn realtime_line(run: &RunResult) -> Option<String> {
     };
     let overruns: u64 = stats.iter().map(|s| s.overruns).sum();
     let wakeups: u64 = stats.iter().map(|s| s.period_error.n).sum();
+    let (what, period, wakes) = match first.poll_us {
+        Some(us) => (
+            format!("link poll (every {us:.0} µs)"),
+            "poll period",
+            "polls",
+        ),
+        None => ("controller wake-up".to_string(), "loop period", "wake-ups"),
+    };
     Some(format!(
-        "real time ({}): controller wake-up lateness p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs \
-         (worst trial); {overruns} overrun(s) of a loop period in {wakeups} wake-ups",
+        "real time ({}): {what} lateness p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs \
+         (worst trial); {overruns} overrun(s) of a {period} in {wakeups} {wakes}",
         first.pacer,
         worst(|s| s.period_error.p50_us),
         worst(|s| s.period_error.p99_us),

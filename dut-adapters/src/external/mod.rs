@@ -42,7 +42,13 @@ pub use server::{Mode, ServerConfig, ServerStats, SocketcandDut, SocketcandServe
 pub use stdio::StdioDut;
 
 use hilbench_core::dbc::Dbc;
-use hilbench_core::{CanFrame, Id, StandardId};
+use hilbench_core::{CanFrame, Id, SimTime, StandardId};
+
+/// How often the harness collects what a controller on its own clock (socketcand or SocketCAN,
+/// in real time) has sent: a frame waits at most this long before it goes on the simulated bus.
+/// A quarter of a 1 ms control period, about one frame's wire time at 500 kbit/s; shorter polls
+/// keep the pacer spinning for good on a small machine.
+pub const REALTIME_POLL: SimTime = SimTime::from_micros(250);
 
 /// `HarnessSync` flag: the first tick of a trial; the controller resets its state.
 pub const FLAG_FIRST_TICK: u8 = 1;

@@ -193,7 +193,8 @@ impl OutQueue {
 /// What the DUT's reader thread hands the engine.
 #[derive(Debug)]
 enum DutEvent {
-    Frame(CanFrame),
+    /// A frame, with the moment its line was read off the socket.
+    Frame(CanFrame, Instant),
     Bad(String),
 }
 
@@ -331,6 +332,7 @@ impl SocketcandServer {
             last_now: SimTime::ZERO,
             to_dut: Vec::new(),
             from_dut: Vec::new(),
+            tx_ages: Vec::new(),
         }
     }
 
@@ -666,7 +668,7 @@ fn handle_raw(shared: &Shared, role: &Role, queue: &OutQueue, chunk: Chunk) -> b
             Err(err) => Some(error(format!("{err} in `{}`", truncate(&e, 60)))),
             Ok(Command::Send(frame)) => match role {
                 Role::Dut { events, .. } => {
-                    return events.send(DutEvent::Frame(frame)).is_ok();
+                    return events.send(DutEvent::Frame(frame, Instant::now())).is_ok();
                 }
                 Role::Observer => {
                     error(
@@ -745,6 +747,8 @@ pub struct SocketcandDut {
     last_now: SimTime,
     to_dut: Vec<Out>,
     from_dut: Vec<Out>,
+    /// Real time: how long before the last step each of its frames was read off the socket.
+    tx_ages: Vec<SimTime>,
 }
 
 fn no_dut() -> ControllerError {
@@ -781,7 +785,7 @@ impl SocketcandDut {
             // Whatever the DUT sent after the previous trial's last ack belongs to no tick.
             loop {
                 match link.events.try_recv() {
-                    Ok(DutEvent::Frame(_)) => {}
+                    Ok(DutEvent::Frame(..)) => {}
                     Ok(DutEvent::Bad(m)) => return Err(ControllerError::Protocol(m)),
                     Err(TryRecvError::Empty) => break,
                     Err(TryRecvError::Disconnected) => {
@@ -814,7 +818,7 @@ impl SocketcandDut {
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
             match link.events.recv_timeout(left) {
-                Ok(DutEvent::Frame(f)) if f.id() == self.sync.ack => match ack_tick(&f) {
+                Ok(DutEvent::Frame(f, _)) if f.id() == self.sync.ack => match ack_tick(&f) {
                     Some(t) if t == k => break,
                     // A stale ack (or one for another tick) is ignored.
                     Some(t) => other_ack = Some(t),
@@ -826,7 +830,7 @@ impl SocketcandDut {
                         )))
                     }
                 },
-                Ok(DutEvent::Frame(f)) => tx.push(f),
+                Ok(DutEvent::Frame(f, _)) => tx.push(f),
                 Ok(DutEvent::Bad(m)) => return Err(ControllerError::Protocol(m)),
                 Err(RecvTimeoutError::Timeout) => {
                     let seen = other_ack
@@ -880,9 +884,17 @@ impl SocketcandDut {
                 .fetch_add(dropped, Ordering::Relaxed);
         }
         let start = tx.len();
+        let called = Instant::now();
+        self.tx_ages.clear();
         loop {
             match link.events.try_recv() {
-                Ok(DutEvent::Frame(f)) => tx.push(f),
+                Ok(DutEvent::Frame(f, read)) => {
+                    tx.push(f);
+                    let age = called.saturating_duration_since(read);
+                    self.tx_ages.push(SimTime::from_nanos(
+                        u64::try_from(age.as_nanos()).unwrap_or(0),
+                    ));
+                }
                 Ok(DutEvent::Bad(m)) => return Err(ControllerError::Protocol(m)),
                 Err(TryRecvError::Empty) => break,
                 Err(TryRecvError::Disconnected) => {
@@ -937,6 +949,17 @@ impl Controller for SocketcandDut {
             lockstep: true,
             realtime: true,
             bus_faults: true,
+        }
+    }
+
+    fn tx_age(&self, k: usize) -> SimTime {
+        self.tx_ages.get(k).copied().unwrap_or(SimTime::ZERO)
+    }
+
+    fn poll_period(&self) -> Option<SimTime> {
+        match self.mode {
+            Mode::Lockstep { .. } => None,
+            Mode::Realtime => Some(super::REALTIME_POLL),
         }
     }
 }

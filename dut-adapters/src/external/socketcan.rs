@@ -295,6 +295,10 @@ impl Controller for SocketCanDut {
             bus_faults: false,
         }
     }
+
+    fn poll_period(&self) -> Option<SimTime> {
+        Some(super::REALTIME_POLL)
+    }
 }
 
 /// What [`run_controller_on_socketcan`] did.

@@ -115,6 +115,78 @@ fn a_python_can_controller_over_serve_gets_the_same_grade_to_the_bit_twice_and_a
     assert_eq!(a, graded(&reference), "the Python PI differs from ServoPi");
 }
 
+/// A python-can controller on its own clock: `--dut socketcand --realtime`, no lockstep. The
+/// harness polls the link every 250 µs and stamps each command with its arrival, so both
+/// latencies are measured from there; the servo's 20 ms PWM frame dominates command to motion.
+/// (Wall-clock figures vary with the machine; the bounds here are what the chain allows.)
+#[test]
+fn a_python_can_controller_in_real_time_gets_its_command_to_motion_latency_measured() {
+    if !python_can_available() {
+        eprintln!("SKIPPED: python-can is not installed (pip install -r tests/requirements.txt)");
+        return;
+    }
+    let dir = scratch("realtime");
+    let json = dir.join("rt.json");
+    let port = free_port().to_string();
+    let addr = format!("socketcand:127.0.0.1:{port}");
+    let mut client = Command::new("python3")
+        .args([
+            "-c",
+            // Retry until the server listens, then run the controller in real time.
+            "import subprocess, sys, time\n\
+             for _ in range(100):\n\
+             \x20   r = subprocess.run([sys.executable] + sys.argv[1:])\n\
+             \x20   if r.returncode == 0: sys.exit(0)\n\
+             \x20   time.sleep(0.1)\n\
+             sys.exit(1)",
+            "dut-adapters/python/servo_pi_socketcand.py",
+            "2.0",
+            "0.2",
+            "--realtime",
+            "--port",
+            &port,
+        ])
+        .current_dir(repo())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("python3 runs");
+    let out = hilbench(&[
+        "run",
+        "scenarios/servo/step.toml",
+        "--case",
+        CASE,
+        "--trials",
+        "1",
+        "--dut",
+        &addr,
+        "--realtime",
+        "--connect-timeout-s",
+        "60",
+        "--json",
+        s(&json),
+    ]);
+    let _ = client.wait();
+    let text = std::fs::read_to_string(&json).unwrap_or_else(|e| panic!("{e}: {}", stdout(&out)));
+    let v: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+    let trial = &v["cases"][0]["trials"][0];
+    assert_eq!(trial["realtime"]["poll_us"], 250.0, "{trial}");
+    let bus = &trial["bus"]["command_latency"];
+    let motion = &trial["bus"]["command_to_motion"];
+    let f = |l: &serde_json::Value, k: &str| l[k].as_f64().unwrap_or(f64::NAN);
+    // At least the command frame's wire time at 500 kbit/s (about 130 µs).
+    assert!(f(bus, "p50_us") >= 100.0, "{bus}");
+    assert!(f(motion, "n") >= 100.0, "{motion}");
+    // Responses to feedback every 5 ms, latched at 20 ms boundaries: the median command waits
+    // a few ms for its frame, never less than the bus, never a whole frame on average.
+    let p50 = f(motion, "p50_us");
+    assert!((2_000.0..18_000.0).contains(&p50), "{motion}");
+    assert!(
+        stdout(&out).contains("link poll (every 250 µs)"),
+        "{}",
+        stdout(&out)
+    );
+}
+
 #[test]
 fn a_python_child_over_stdio_matches_the_reference() {
     let dir = scratch("stdio");

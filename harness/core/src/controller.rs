@@ -90,4 +90,19 @@ pub trait Controller {
     fn overrun(&self) -> SimTime {
         SimTime::ZERO
     }
+    /// `Some(p)` for a controller that runs on its own clock across a link (a socketcand
+    /// client or a SocketCAN node in real time): the scenario's loop period, jitter and
+    /// overruns are its own business, and the engine collects what it sent every `p` of the
+    /// wall clock instead, so a frame waits at most `p` for the harness to put it on the
+    /// simulated bus. Default `None`: the engine wakes the controller on its loop period.
+    fn poll_period(&self) -> Option<SimTime> {
+        None
+    }
+    /// For a polled controller: how long before the last [`Controller::step`] was called the
+    /// `k`-th frame it pushed into `tx` reached the harness's end of the link. The engine counts
+    /// the frame as sent then, so its latencies include the wait for the poll. Default zero
+    /// (the frame was sent at the step).
+    fn tx_age(&self, _k: usize) -> SimTime {
+        SimTime::ZERO
+    }
 }

@@ -250,12 +250,16 @@ pub struct TrialResult {
 /// the wake-ups that came a whole loop period or more late (overruns).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RealtimeStats {
-    /// Lateness of the controller's wake-ups, µs.
+    /// Lateness of the controller's wake-ups (or of the link polls, see `poll_us`), µs.
     pub period_error: Latency,
-    /// Wake-ups late by at least one loop period.
+    /// Wake-ups late by at least one loop period (or one poll period).
     pub overruns: u64,
     /// The pacer: `sleep` or `sleep+spin` (sleeps to within a margin, then spins).
     pub pacer: String,
+    /// For a controller on its own clock across a link: how often the harness collected its
+    /// frames, µs (`None`: the harness woke the controller on its loop period).
+    #[serde(default)]
+    pub poll_us: Option<f64>,
 }
 
 /// Mean and sample SD of one metric over a case's trials.

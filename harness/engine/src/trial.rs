@@ -175,7 +175,19 @@ where
     }
     let mut counters = vec![0u32; n_pub];
     let mut loop_period = LoopPeriod::new(cfg.loop_period, cfg.loop_phase, cfg.jitter, cfg.seed);
-    cal.set(slot_dut, loop_period.next_wake());
+    // A controller on its own clock across a link is polled, in real time only.
+    let poll = match cfg.pacing {
+        Pacing::WallClock { .. } => dut.poll_period().filter(|p| *p > SimTime::ZERO),
+        Pacing::Virtual => None,
+    };
+    cal.set(
+        slot_dut,
+        match poll {
+            Some(_) => SimTime::ZERO,
+            None => loop_period.next_wake(),
+        },
+    );
+    let wake_period = poll.unwrap_or(cfg.loop_period);
     cal.set(slot_trace, SimTime::ZERO);
     cal.set(slot_end, cfg.duration);
     // The controller has one timeout's grace from the start to send its first command.
@@ -249,7 +261,7 @@ where
             if slot == slot_dut {
                 let late = std::time::Instant::now().saturating_duration_since(deadline);
                 let late_ns = u64::try_from(late.as_nanos()).unwrap_or(u64::MAX);
-                if late_ns >= cfg.loop_period.as_nanos() {
+                if late_ns >= wake_period.as_nanos() {
                     overruns += 1;
                 }
                 lateness_ns.push(late_ns);
@@ -381,13 +393,24 @@ where
                 }
                 batch.extend(outbox.iter().map(|f| (NODE_DUT, *f)));
                 let before = in_transit.len();
-                in_transit.extend(outbox.iter().map(|f| (f.raw_id(), now)));
+                in_transit.extend(outbox.iter().enumerate().map(|(k, f)| {
+                    let age = dut.tx_age(k).as_nanos();
+                    (
+                        f.raw_id(),
+                        SimTime::from_nanos(now.as_nanos().saturating_sub(age)),
+                    )
+                }));
                 if !submit(&mut bus, &mut cal, now, &mut batch, &mut summary)? {
                     in_transit.truncate(before);
                 }
-                // A slow code path pushes the next wake-ups out (000 Figure 46).
-                loop_period.delay(dut.overrun());
-                cal.set(slot_dut, loop_period.next_wake());
+                match poll {
+                    Some(p) => cal.set(slot_dut, now + p),
+                    None => {
+                        // A slow code path pushes the next wake-ups out (000 Figure 46).
+                        loop_period.delay(dut.overrun());
+                        cal.set(slot_dut, loop_period.next_wake());
+                    }
+                }
             }
             s if s == slot_trace => {
                 for (i, v) in probes.iter_mut().enumerate() {
@@ -494,6 +517,7 @@ where
             } else {
                 format!("sleep+spin ({} µs)", spin.as_micros())
             },
+            poll_us: poll.map(|p| p.as_nanos() as f64 / 1000.0),
         }),
     };
     Ok(TrialOutput {
