@@ -541,15 +541,28 @@ fn bus_summary(s: &mut String, c: &CaseResult, tr: &TrialResult) {
             )
         }
     };
+    let latency = |what: &str, l: &Option<hilbench_core::result::Latency>| match l {
+        Some(l) => format!(
+            "<br>{what}: p50 {:.2} ms, p95 {:.2} ms, p99 {:.2} ms, max {:.2} ms ({} commands)",
+            l.p50_us / 1e3,
+            l.p95_us / 1e3,
+            l.p99_us / 1e3,
+            l.max_us / 1e3,
+            l.n
+        ),
+        None => String::new(),
+    };
     let _ = writeln!(
         s,
         "<div class=\"box\"><h4>Bus</h4>\n<p><b>Trial {}:</b> load {:.2} %, {} frames, {} \
-         controller wake-ups.<br>Fault counters: {}.</p>",
+         controller wake-ups.<br>Fault counters: {}.{}{}</p>",
         tr.trial,
         tr.bus.load * 100.0,
         tr.bus.frames,
         tr.dut_wakeups,
-        faults(&|f| f(&tr.bus))
+        faults(&|f| f(&tr.bus)),
+        latency("Command over the bus", &tr.bus.command_latency),
+        latency("Command to motion", &tr.bus.command_to_motion),
     );
     let n = c.trials.len();
     if n > 1 {
