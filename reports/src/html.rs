@@ -151,6 +151,59 @@ pub fn render(run: &RunResult, plots: &[TrialPlot]) -> String {
     s
 }
 
+/// One run's part of a suite's page: its header, tables and plots, without the document around
+/// them.
+pub fn section(run: &RunResult, plots: &[TrialPlot]) -> String {
+    let mut s = String::new();
+    let (badge_class, badge) = badge(run);
+    header(&mut s, run, badge_class, badge);
+    tables(&mut s, run);
+    plots_section(&mut s, run, plots);
+    s
+}
+
+/// A suite's page: a summary of every run, linked to its section (from [`section`], in the
+/// same order as `runs`).
+pub fn render_suite(runs: &[&RunResult], sections: &[String]) -> String {
+    let mut s = String::new();
+    let failed = runs.iter().filter(|r| !r.passed).count();
+    let (class, word) = if failed == 0 {
+        ("pass", "PASS")
+    } else {
+        ("fail", "FAIL")
+    };
+    let _ = writeln!(
+        s,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
+         <title>suite — {word} — hilbench</title>\n<style>{CSS}</style>\n</head>\n<body>\n<main>\n\
+         <header>\n<h1>Suite <span class=\"badge {class}\">{word}</span></h1>\n\
+         <p>{} scenario(s), {failed} with a failing case.</p>\n</header>\n<ul>",
+        runs.len()
+    );
+    for (i, run) in runs.iter().enumerate() {
+        let (c, w) = badge(run);
+        let _ = writeln!(
+            s,
+            "<li><a href=\"#run{i}\">{}</a> <span class=\"badge {c}\">{w}</span> ({})</li>",
+            escape(&run.scenario),
+            escape(&run.file)
+        );
+    }
+    s.push_str("</ul>\n");
+    for (i, body) in sections.iter().enumerate() {
+        let _ = writeln!(s, "<section id=\"run{i}\">\n{body}</section>");
+    }
+    let version = runs.first().map_or("", |r| r.hilbench_version.as_str());
+    let _ = writeln!(
+        s,
+        "<footer>Written by hilbench {}. The runs are in virtual time: the same scenarios and \
+         seeds give the same figures.</footer>\n</main>\n</body>\n</html>",
+        escape(version)
+    );
+    s
+}
+
 /// The run's overall state: CSS class and word.
 fn badge(run: &RunResult) -> (&'static str, &'static str) {
     if run.interrupted {

@@ -202,6 +202,10 @@ pub struct SuiteArgs {
     /// Write every run's full result as JSON to this file (what `hilbench merge` reads).
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+    /// Write one self-contained HTML page for the whole suite: each scenario's tables and the
+    /// plots of each case's first trial.
+    #[arg(long, value_name = "FILE.html")]
+    pub html: Option<PathBuf>,
     /// Reports and the baseline.
     #[command(flatten)]
     pub report: SuiteReportArgs,

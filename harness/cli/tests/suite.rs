@@ -312,3 +312,42 @@ fn bad_flags_are_usage_errors() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("no/such/dir"), "{}", stderr(&o));
 }
+
+/// `suite --html` writes one page for the whole suite: a linked summary line per scenario with
+/// its verdict, then each scenario's section with its tables and an SVG plot per case.
+#[test]
+fn the_suite_html_page_has_every_scenario_with_its_verdict_and_plots() {
+    let dir = scratch("suite-html");
+    let page = dir.join("suite.html");
+    let o = hilbench(&[
+        "suite",
+        "scenarios/servo/step.toml",
+        "scenarios/servo/triangle.toml",
+        "--trials",
+        "1",
+        "--html",
+        s(&page),
+        "-q",
+    ]);
+    // The step test fails 003's thresholds as modelled (see README): exit 3.
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let html = std::fs::read_to_string(&page).expect("page");
+    assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"));
+    assert_eq!(html.matches("<!DOCTYPE html>").count(), 1, "one document");
+    assert!(
+        html.contains("2 scenario(s), 1 with a failing case."),
+        "summary"
+    );
+    for (i, name) in ["servo-step", "servo-triangle"].iter().enumerate() {
+        assert!(
+            html.contains(&format!("<a href=\"#run{i}\">{name}</a>")),
+            "{name} linked"
+        );
+        assert!(
+            html.contains(&format!("<section id=\"run{i}\">")),
+            "{name} section"
+        );
+    }
+    // One plot per case at least: the step has 12 cases, the triangle its own.
+    assert!(html.matches("<svg").count() >= 13, "plots");
+}

@@ -178,6 +178,15 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
 /// columns are looked up by the plant's probe names: its graded pair (measured, ground truth)
 /// and, when present, the command and the motor drive.
 fn html_report(out: &hilbench_engine::run::RunOutput, composed: &Composed) -> String {
+    html_page_or_section(out, composed, false)
+}
+
+/// The HTML of one run: a whole page, or (`section`) its part of a suite's page.
+pub(super) fn html_page_or_section(
+    out: &hilbench_engine::run::RunOutput,
+    composed: &Composed,
+    section: bool,
+) -> String {
     use hilbench_reports::html::{Series, TrialPlot};
     let (truth, measured) = composed.graded_probes();
     let column = |name: &str| out.probe_names.iter().position(|n| *n == name);
@@ -211,5 +220,9 @@ fn html_report(out: &hilbench_engine::run::RunOutput, composed: &Composed) -> St
                 .collect(),
         });
     }
-    hilbench_reports::html::render(&out.result, &plots)
+    if section {
+        hilbench_reports::html::section(&out.result, &plots)
+    } else {
+        hilbench_reports::html::render(&out.result, &plots)
+    }
 }

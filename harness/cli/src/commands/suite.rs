@@ -254,8 +254,11 @@ pub(super) fn report(
     }
 }
 
-/// What a worker sends back: the scenario's index, its result or error, its wall time.
-type Done = (usize, anyhow::Result<RunResult>, Duration);
+/// What a worker sends back: the scenario's index, its result or error, its wall time and its
+/// HTML section (when a page is wanted).
+type Done = (usize, anyhow::Result<RunResult>, Duration, Option<String>);
+/// One scenario's outcome: result or error, wall time, HTML section.
+pub(super) type Ran = (anyhow::Result<RunResult>, Duration, Option<String>);
 
 /// Runs `composed` on `jobs` threads, calling `done` for each scenario in index order as soon
 /// as it and every scenario before it have finished (so output keeps scenario order whatever
@@ -266,10 +269,11 @@ type Done = (usize, anyhow::Result<RunResult>, Duration);
 pub(super) fn run_all(
     composed: &[Composed],
     jobs: usize,
+    html: bool,
     stop: &AtomicBool,
     redraw: &mut dyn FnMut(usize, usize),
     done: &mut dyn FnMut(usize, &anyhow::Result<RunResult>, Duration),
-) -> Vec<(anyhow::Result<RunResult>, Duration)> {
+) -> Vec<Ran> {
     let mut order: Vec<usize> = (0..composed.len()).collect();
     let cost = |c: &Composed| c.total_trials() as u128 * u128::from(c.scenario.duration.as_nanos());
     order.sort_by_key(|&i| std::cmp::Reverse(cost(&composed[i])));
@@ -277,8 +281,7 @@ pub(super) fn run_all(
     let next = AtomicUsize::new(0);
     let trials_done = AtomicUsize::new(0);
     let (tx, rx) = mpsc::channel::<Done>();
-    let mut slots: Vec<Option<(anyhow::Result<RunResult>, Duration)>> =
-        composed.iter().map(|_| None).collect();
+    let mut slots: Vec<Option<Ran>> = composed.iter().map(|_| None).collect();
     std::thread::scope(|scope| {
         for _ in 0..jobs.min(composed.len()) {
             let tx = tx.clone();
@@ -293,11 +296,18 @@ pub(super) fn run_all(
                     let mut progress = |_: usize, _: usize| {
                         trials_done.fetch_add(1, Ordering::Relaxed);
                     };
+                    // With an HTML page the traces are kept just long enough to plot.
+                    let mut page = None;
                     let r = c
-                        .run_recorded(false, &mut progress, &mut (), stop)
-                        .map(|out| out.result)
+                        .run_recorded(html, &mut progress, &mut (), stop)
+                        .map(|out| {
+                            if html {
+                                page = Some(super::run::html_page_or_section(&out, c, true));
+                            }
+                            out.result
+                        })
                         .map_err(anyhow::Error::from);
-                    if tx.send((i, r, t0.elapsed())).is_err() {
+                    if tx.send((i, r, t0.elapsed(), page)).is_err() {
                         break;
                     }
                 }
@@ -307,11 +317,11 @@ pub(super) fn run_all(
         let mut shown = 0;
         loop {
             match rx.recv_timeout(Duration::from_millis(100)) {
-                Ok((i, r, wall)) => slots[i] = Some((r, wall)),
+                Ok((i, r, wall, page)) => slots[i] = Some((r, wall, page)),
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             }
-            while let Some(Some((r, wall))) = slots.get(shown) {
+            while let Some(Some((r, wall, _))) = slots.get(shown) {
                 done(shown, r, *wall);
                 shown += 1;
             }
@@ -320,7 +330,7 @@ pub(super) fn run_all(
         }
         // Stopped early (Ctrl-C): scenarios after one that never started are still shown.
         for (i, slot) in slots.iter().enumerate().skip(shown) {
-            if let Some((r, wall)) = slot {
+            if let Some((r, wall, _)) = slot {
                 done(i, r, *wall);
             }
         }
@@ -437,11 +447,24 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
     };
     let t0 = Instant::now();
     let jobs = args.jobs as usize;
-    let results = run_all(&composed, jobs, &stop, &mut redraw, &mut done);
+    let html = args.html.is_some();
+    let results = run_all(&composed, jobs, html, &stop, &mut redraw, &mut done);
     let elapsed = t0.elapsed();
     clear();
     let not_started = n - results.len();
-    let runs: Vec<RunResult> = results.into_iter().filter_map(|(r, _)| r.ok()).collect();
+    let mut sections = Vec::new();
+    let mut runs: Vec<RunResult> = Vec::new();
+    for (r, _, page) in results {
+        if let Ok(run) = r {
+            runs.push(run);
+            sections.push(page.unwrap_or_default());
+        }
+    }
+    if let Some(path) = &args.html {
+        let refs: Vec<&RunResult> = runs.iter().collect();
+        let page = hilbench_reports::html::render_suite(&refs, &sections);
+        write_file(path, "HTML report", &page)?;
+    }
 
     let suite = SuiteResult {
         hilbench_version: env!("CARGO_PKG_VERSION").into(),

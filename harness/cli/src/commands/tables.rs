@@ -66,7 +66,14 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
     };
     let mut done = |_: usize, _: &anyhow::Result<_>, _: std::time::Duration| {};
     let t0 = std::time::Instant::now();
-    let results = run_all(&composed, args.jobs as usize, &stop, &mut redraw, &mut done);
+    let results = run_all(
+        &composed,
+        args.jobs as usize,
+        false,
+        &stop,
+        &mut redraw,
+        &mut done,
+    );
     if show {
         eprint!("\r\x1b[K");
     }
@@ -78,7 +85,7 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
     let mut seen_published: Vec<String> = Vec::new();
     let mut titles: Vec<(String, String)> = Vec::new();
     let mut source = String::new();
-    for (c, (r, _)) in composed.iter().zip(results) {
+    for (c, (r, _, _)) in composed.iter().zip(results) {
         let result = r?;
         let Some(spec) = &c.scenario.table else {
             continue;
