@@ -294,6 +294,11 @@ impl fmt::Display for Change {
         let Some(metric) = &self.metric else {
             return match self.kind {
                 ChangeKind::New => write!(f, ": new case {word}"),
+                ChangeKind::Changed => write!(
+                    f,
+                    ": its gains or parameters changed, and with them its label; compared \
+                     with the baseline's case (update the baseline if the change is meant) {word}"
+                ),
                 _ => write!(f, ": case missing from the run {word}"),
             };
         };
@@ -350,20 +355,47 @@ pub fn diff(baseline: &Baseline, runs: &[RunResult]) -> Vec<Change> {
     let mut out = Vec::new();
     for run in runs {
         let recorded = baseline.scenarios.get(&run.scenario);
-        for case in &run.cases {
+        // One case of the run not in the baseline and one of the baseline not in the run: the
+        // same case with a changed gain or parameter (its label is made of them). It is compared
+        // with the baseline's, so the regression names the metrics that moved.
+        let unmatched_base: Vec<&String> = recorded.map_or(Vec::new(), |rec| {
+            rec.keys()
+                .filter(|l| !run.cases.iter().any(|c| &c.label == *l))
+                .collect()
+        });
+        let unmatched_run: Vec<usize> = (0..run.cases.len())
+            .filter(|&i| recorded.is_some_and(|rec| !rec.contains_key(&run.cases[i].label)))
+            .collect();
+        let relabelled = match (unmatched_base.as_slice(), unmatched_run.as_slice()) {
+            ([old], [i]) => Some((*old, *i)),
+            _ => None,
+        };
+        for (i, case) in run.cases.iter().enumerate() {
+            let renamed = relabelled.filter(|(_, k)| *k == i).map(|(old, _)| old);
+            let label = match renamed {
+                Some(old) => format!("{old} → {}", case.label),
+                None => case.label.clone(),
+            };
             let change = |metric: Option<&str>, b, n, allowed, kind| Change {
                 scenario: run.scenario.clone(),
-                case: case.label.clone(),
+                case: label.clone(),
                 metric: metric.map(str::to_string),
                 baseline: b,
                 now: n,
                 allowed,
                 kind,
             };
-            let Some(base) = recorded.and_then(|s| s.get(&case.label)) else {
+            let base = match renamed {
+                Some(old) => recorded.and_then(|s| s.get(old)),
+                None => recorded.and_then(|s| s.get(&case.label)),
+            };
+            let Some(base) = base else {
                 out.push(change(None, None, None, 0.0, ChangeKind::New));
                 continue;
             };
+            if renamed.is_some() {
+                out.push(change(None, None, None, 0.0, ChangeKind::Changed));
+            }
             let figures = case_figures(case);
             for (name, now) in &figures {
                 let allowed_for =
@@ -386,7 +418,8 @@ pub fn diff(baseline: &Baseline, runs: &[RunResult]) -> Vec<Change> {
         }
         if let Some(rec) = recorded {
             for label in rec.keys() {
-                if !run.cases.iter().any(|c| &c.label == label) {
+                let compared = relabelled.is_some_and(|(old, _)| old == label);
+                if !compared && !run.cases.iter().any(|c| &c.label == label) {
                     out.push(Change {
                         scenario: run.scenario.clone(),
                         case: label.clone(),
@@ -612,6 +645,41 @@ pub(crate) mod tests {
         assert_eq!(direction("phase_deg"), Direction::Either);
     }
 
+    /// One gain changed: the case's label changes with it, and it is compared with the case it
+    /// replaced, so the regression names what moved, not just "missing" and "new".
+    #[test]
+    fn a_case_with_one_changed_gain_is_compared_with_the_one_it_replaced() {
+        let mut two = step(6.0, Some(1.2));
+        two.cases
+            .push(case("Kp=1 Ki=0.5", &[("overshoot_pct", Some(2.0))], true));
+        let b = Baseline::from_runs(&[two], None);
+        let mut r = step(6.0, Some(1.2));
+        r.cases
+            .push(case("Kp=1.1 Ki=0.5", &[("overshoot_pct", Some(2.5))], true));
+        let c = diff(&b, &[r]);
+        let kinds: Vec<_> = c
+            .iter()
+            .map(|c| (c.case.as_str(), c.metric.as_deref(), c.kind))
+            .collect();
+        assert_eq!(
+            kinds,
+            vec![
+                ("Kp=1 Ki=0.5 → Kp=1.1 Ki=0.5", None, ChangeKind::Changed),
+                (
+                    "Kp=1 Ki=0.5 → Kp=1.1 Ki=0.5",
+                    Some("overshoot_pct"),
+                    ChangeKind::Worse
+                ),
+            ]
+        );
+        assert!(c.iter().all(|c| c.kind.is_regression()));
+        assert!(
+            c[1].to_string().contains("overshoot_pct: 2.000 -> 2.500"),
+            "{}",
+            c[1]
+        );
+    }
+
     #[test]
     fn missing_cases_and_metrics_are_regressions_new_ones_are_not() {
         let mut two = step(6.0, Some(1.2));
@@ -629,6 +697,9 @@ pub(crate) mod tests {
         });
         r.cases
             .push(case("Kp=3 Ki=0.5", &[("overshoot_pct", Some(9.0))], false));
+        // Two new cases for one missing: no pairing.
+        r.cases
+            .push(case("Kp=4 Ki=0.5", &[("overshoot_pct", Some(12.0))], false));
         let c = diff(&b, &[r]);
         let kinds: Vec<_> = c
             .iter()
@@ -640,6 +711,7 @@ pub(crate) mod tests {
                 ("Kp=2 Ki=0.5", Some("rise_time_s"), ChangeKind::New),
                 ("Kp=2 Ki=0.5", Some("settling_time_s"), ChangeKind::Missing),
                 ("Kp=3 Ki=0.5", None, ChangeKind::New),
+                ("Kp=4 Ki=0.5", None, ChangeKind::New),
                 ("Kp=1 Ki=0.5", None, ChangeKind::Missing),
             ]
         );

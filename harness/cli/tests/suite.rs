@@ -351,3 +351,38 @@ fn the_suite_html_page_has_every_scenario_with_its_verdict_and_plots() {
     // One plot per case at least: the step has 12 cases, the triangle its own.
     assert!(html.matches("<svg").count() >= 13, "plots");
 }
+
+/// One gain of one case changed (Kp 2 → 2.2 in the step test's first case): the label changes
+/// with it, and the suite compares the case with the one it replaced, naming what moved.
+#[test]
+fn a_changed_gain_regresses_and_names_the_metrics_that_moved() {
+    let dir = scratch("changed-gain");
+    let copy = dir.join("scenarios");
+    copy_dir(&repo().join("scenarios"), &copy);
+    let step = copy.join("servo/step.toml");
+    let text = std::fs::read_to_string(&step).expect("step.toml");
+    let first = "[[dut.gains]]\nkp = 2.0\nki = 0.5\n";
+    assert!(text.contains(first), "the step test's first case moved");
+    let changed = text.replacen(first, "[[dut.gains]]\nkp = 2.2\nki = 0.5\n", 1);
+    std::fs::write(&step, changed).expect("write step.toml");
+    let o = hilbench(&[
+        "suite",
+        s(&copy.join("servo")),
+        "--baseline",
+        "scenarios/baseline.json",
+        "-q",
+    ]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(3), "{out}\n{}", stderr(&o));
+    let case = "servo-step / Kp=2 Ki=0.5 → Kp=2.2 Ki=0.5";
+    assert!(
+        out.contains(&format!("{case}: its gains or parameters changed")),
+        "{out}"
+    );
+    let moved: Vec<&str> = out
+        .lines()
+        .filter(|l| l.trim_start().starts_with(&format!("{case} / ")))
+        .collect();
+    assert!(moved.iter().any(|l| l.ends_with(" WORSE")), "{out}");
+    assert!(!out.contains("MISSING") && !out.contains("NEW"), "{out}");
+}
