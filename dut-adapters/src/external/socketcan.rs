@@ -198,6 +198,9 @@ pub struct SocketCanDut {
     /// Frames the kernel queue refused, retried first at the next step.
     pending: VecDeque<CanFrame>,
     stats: SocketCanStats,
+    /// How long before the last step each frame it read had reached the socket (the kernel's
+    /// `SO_TIMESTAMPNS` arrival stamp; zero when the kernel gave none).
+    tx_ages: Vec<SimTime>,
 }
 
 impl SocketCanDut {
@@ -210,12 +213,22 @@ impl SocketCanDut {
         match mode {
             Mode::RealTime => {}
         }
+        let sock = open_socket(iface, true)?;
+        // The kernel stamps each received frame, so a frame's wait for the harness's poll
+        // counts in its latency.
+        sock.set_recv_timestamp(true)
+            .map_err(|source| SocketCanError::Io {
+                iface: iface.into(),
+                op: "set SO_TIMESTAMPNS",
+                source,
+            })?;
         Ok(SocketCanDut {
             iface: iface.into(),
-            sock: open_socket(iface, true)?,
+            sock,
             echo: EchoFilter::default(),
             pending: VecDeque::new(),
             stats: SocketCanStats::default(),
+            tx_ages: Vec::new(),
         })
     }
 
@@ -269,12 +282,21 @@ impl Controller for SocketCanDut {
                 self.pending.len()
             )));
         }
+        let called = std::time::SystemTime::now();
+        self.tx_ages.clear();
         loop {
-            match self.sock.read_frame() {
-                Ok(f) => match from_socketcan(&f) {
+            match self.sock.read_frame_with_timestamps() {
+                Ok((f, stamps)) => match from_socketcan(&f) {
                     Some(frame) if self.echo.accept(&frame) => {
                         self.stats.read += 1;
                         tx.push(frame);
+                        let age = stamps
+                            .socket
+                            .and_then(|t| called.duration_since(t).ok())
+                            .unwrap_or_default();
+                        self.tx_ages.push(SimTime::from_nanos(
+                            u64::try_from(age.as_nanos()).unwrap_or(0),
+                        ));
                     }
                     Some(_) => {}
                     None => self.stats.error_frames += 1,
@@ -298,6 +320,10 @@ impl Controller for SocketCanDut {
 
     fn poll_period(&self) -> Option<SimTime> {
         Some(super::REALTIME_POLL)
+    }
+
+    fn tx_age(&self, k: usize) -> SimTime {
+        self.tx_ages.get(k).copied().unwrap_or(SimTime::ZERO)
     }
 }
 
