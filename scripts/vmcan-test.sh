@@ -3,7 +3,9 @@
 # from Debian's stock kernel, load can/can-raw/can-dev/vcan, create vcan0, and run the servo
 # plant (hilbench-dut example `vmcan_plant`: run_trial + SocketCanDut, paced to the wall clock)
 # on one side of vcan0 and the 003 reference PI (`vmcan_controller`:
-# run_controller_on_socketcan) on the other, as two processes.
+# run_controller_on_socketcan) on the other, as two processes. Then the same pair in lockstep
+# (HarnessSync/DutSyncAck over vcan0, virtual time): the plant's trace must equal its in-process
+# trial's bit for bit.
 #
 # Usage: scripts/vmcan-test.sh            (from anywhere; needs root for apt-get on first run)
 # Exit:  0 both sides passed, 1 a side failed, 2 the VM gave no result / set-up failed.
@@ -113,7 +115,15 @@ cpid=\$!
 prc=\$?
 wait \$cpid
 crc=\$?
-echo "VMCAN_RC=plant:\$prc,controller:\$crc"
+# Lockstep: the controller listens first; the plant's trial must match its in-process one.
+/controller vcan0 lockstep 2 0.5 &
+lpid=\$!
+sleep 1
+/plant vcan0 $TRIAL_S lockstep
+lprc=\$?
+wait \$lpid
+lcrc=\$?
+echo "VMCAN_RC=plant:\$prc,controller:\$crc,lockstep_plant:\$lprc,lockstep_controller:\$lcrc"
 poweroff -f
 EOF
 chmod +x "$ROOT/init"
@@ -136,6 +146,6 @@ awk -v s="$b0" -v e="$EPOCHREALTIME" -v q="$qrc" 'BEGIN { printf "vm wall time: 
 res=$(tr -d '\r' < "$RUN/vm.log" | sed -n 's/^VMCAN_RC=//p' | tail -1)
 log "done"
 if [ -z "$res" ]; then echo "RESULT: FAIL (no result from the VM: timeout or crash, qemu rc=$qrc)"; exit 2; fi
-if [ "$res" = "plant:0,controller:0" ]; then echo "RESULT: PASS ($res)"; exit 0; fi
+if [ "$res" = "plant:0,controller:0,lockstep_plant:0,lockstep_controller:0" ]; then echo "RESULT: PASS ($res)"; exit 0; fi
 echo "RESULT: FAIL ($res)"
 exit 1

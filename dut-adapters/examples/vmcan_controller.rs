@@ -4,12 +4,19 @@
 //!
 //! ```text
 //! vmcan_controller [IFACE [DURATION_S [KP [KI]]]]     defaults: vcan0 4 2 0.5
+//! vmcan_controller IFACE lockstep [KP [KI]]          one lockstep trial, until the harness ends it
 //! ```
+//!
+//! In lockstep it answers each `HarnessSync` (`run_controller_on_socketcan_lockstep`), stepping
+//! the PI at 1 ms + k·5 ms, the harness's wake-up times.
 //!
 //! Exits 0 when it stepped, received frames and sent frames; 1 otherwise.
 
 use hilbench_core::dbc::Dbc;
-use hilbench_dut::external::socketcan::run_controller_on_socketcan;
+use hilbench_dut::external::socketcan::{
+    run_controller_on_socketcan, run_controller_on_socketcan_lockstep,
+};
+use hilbench_dut::external::SyncIds;
 use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use std::process::ExitCode;
 use std::time::Duration;
@@ -27,6 +34,31 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().collect();
     let run = || -> Result<bool, String> {
         let iface = args.get(1).cloned().unwrap_or_else(|| "vcan0".into());
+        if args.get(2).map(String::as_str) == Some("lockstep") {
+            let kp: f64 = arg(&args, 3, 2.0)?;
+            let ki: f64 = arg(&args, 4, 0.5)?;
+            let dbc = Dbc::parse(include_str!("../../scenarios/servo/servo.dbc"))
+                .map_err(|e| e.to_string())?;
+            let mut pi = ServoPi::new(&dbc, Gains { kp, ki }, Params::default())
+                .map_err(|e| e.to_string())?;
+            let stats = run_controller_on_socketcan_lockstep(
+                &mut pi,
+                &iface,
+                Duration::from_millis(5),
+                Duration::from_millis(1),
+                SyncIds::from_dbc(&dbc),
+                Duration::from_secs(30),
+            )
+            .map_err(|e| e.to_string())?;
+            println!(
+                "controller (lockstep): {} ticks, {} frames in, {} frames out, integrator {:.4}",
+                stats.steps,
+                stats.frames_in,
+                stats.frames_out,
+                pi.pi().integral
+            );
+            return Ok(stats.steps > 0 && stats.frames_in > 0 && stats.frames_out > 0);
+        }
         let duration_s: f64 = arg(&args, 2, 4.0)?;
         let kp: f64 = arg(&args, 3, 2.0)?;
         let ki: f64 = arg(&args, 4, 0.5)?;

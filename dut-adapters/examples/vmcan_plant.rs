@@ -5,7 +5,11 @@
 //!
 //! ```text
 //! vmcan_plant [IFACE [DURATION_S]]     defaults: vcan0 3
+//! vmcan_plant IFACE DURATION_S lockstep
 //! ```
+//!
+//! With `lockstep` the trial over the interface runs in virtual time, in lockstep with
+//! `vmcan_controller IFACE lockstep`, and must give the in-process trial's trace bit for bit.
 //!
 //! A 0 → 90° step at 0.5 s. It also runs the same trial with the in-process ServoPi in virtual
 //! time and prints both step responses. Exits 0 when the trial finished (no watchdog), commands
@@ -107,6 +111,35 @@ fn main() -> ExitCode {
             .map_err(|e| e.to_string())?;
         let virtual_out = trial(&mut reference, duration_s, Pacing::Virtual)?;
         summary("in-process ServoPi, virtual time", &virtual_out);
+        if args.get(3).map(String::as_str) == Some("lockstep") {
+            let mut dut = SocketCanDut::open(
+                &iface,
+                Mode::Lockstep {
+                    timeout: Duration::from_secs(5),
+                },
+            )
+            .map_err(|e| e.to_string())?;
+            let wall = Instant::now();
+            let out = trial(&mut dut, duration_s, Pacing::Virtual)?;
+            let wall_s = wall.elapsed().as_secs_f64();
+            summary(&format!("ServoPi over SocketCAN {iface}, lockstep"), &out);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let same = bits(&out.trace.t_s) == bits(&virtual_out.trace.t_s)
+                && out.trace.probes.len() == virtual_out.trace.probes.len()
+                && out
+                    .trace
+                    .probes
+                    .iter()
+                    .zip(&virtual_out.trace.probes)
+                    .all(|(a, b)| bits(a) == bits(b))
+                && out.end == virtual_out.end;
+            println!(
+                "plant (lockstep): wall {wall_s:.3} s for {duration_s} s, {} ticks; trace {} the in-process trial's",
+                out.dut_wakeups,
+                if same { "identical to" } else { "DIFFERS from" }
+            );
+            return Ok(same);
+        }
         let mut dut = SocketCanDut::open(&iface, Mode::RealTime).map_err(|e| e.to_string())?;
         let wall = Instant::now();
         let pacing = Pacing::WallClock {

@@ -3,12 +3,18 @@
 //!
 //! - [`SocketCanDut`]: the harness side. At each wake-up it writes the frames the controller
 //!   received on the simulated bus to the interface, and returns as the controller's frames
-//!   every frame read from the interface since the previous wake-up. It never blocks (a
-//!   non-blocking socket). Real time only: the firmware on the other side runs on its own clock.
+//!   what it read from the interface:
+//!   - in [`Mode::RealTime`] every frame read since the previous wake-up, without blocking: the
+//!     firmware on the other side runs on its own clock;
+//!   - in [`Mode::Lockstep`] the frames sent before the controller's `DutSyncAck` for this tick:
+//!     after the tick's frames it writes `HarnessSync` (layout in [`super`]) and waits, up to a
+//!     timeout, for the answer, as over socketcand. The firmware then runs in virtual time.
 //! - [`run_controller_on_socketcan`]: the firmware side, for tests and for running a reference
 //!   controller against real hardware: reads frames as they arrive (stamped with their arrival
 //!   time), steps the controller every period on the wall clock, and writes its frames
 //!   (a `socketcan::tokio::CanSocket` on a current-thread tokio runtime).
+//!   [`run_controller_on_socketcan_lockstep`] is its lockstep counterpart: one step per
+//!   `HarnessSync`, then the controller's frames and `DutSyncAck`.
 //!
 //! Neither side receives its own frames: the sockets have `CAN_RAW_RECV_OWN_MSGS` off (the
 //! kernel default, set explicitly) and loopback on (so other programs on the same host, and the
@@ -17,21 +23,27 @@
 //! This machine's kernel may lack CAN (`CONFIG_CAN`): opening then fails with a clear
 //! [`SocketCanError::Open`]. `scripts/vmcan-test.sh` runs both sides in a throw-away VM with vcan.
 
+use super::{ack_frame, ack_tick, sync_frame, SyncIds, FLAG_FIRST_TICK, FLAG_TRIAL_OVER};
 use hilbench_core::{
     CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, SimTime, TimedFrame,
 };
 use socketcan::{EmbeddedFrame, Socket, SocketOptions};
 use std::collections::VecDeque;
 use std::io;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// How the adapter is paced.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum Mode {
     /// The harness runs paced by the wall clock and the controller on its own clock; frames are
-    /// exchanged as they come. (Lockstep over SocketCAN, with `HarnessSync`/`DutSyncAck`, is not
-    /// implemented yet.)
+    /// exchanged as they come.
     RealTime,
+    /// Each step writes the tick's frames and `HarnessSync`, then waits up to `timeout` (wall
+    /// clock) for `DutSyncAck` of that tick: deterministic in virtual time.
+    Lockstep {
+        /// The longest wait for one tick's answer.
+        timeout: Duration,
+    },
 }
 
 /// Why a SocketCAN interface could not be used.
@@ -201,6 +213,10 @@ pub struct SocketCanDut {
     /// How long before the last step each frame it read had reached the socket (the kernel's
     /// `SO_TIMESTAMPNS` arrival stamp; zero when the kernel gave none).
     tx_ages: Vec<SimTime>,
+    mode: Mode,
+    sync: SyncIds,
+    trial: u32,
+    tick: u32,
 }
 
 impl SocketCanDut {
@@ -208,11 +224,9 @@ impl SocketCanDut {
     /// not draining (no other node acknowledging, or bus-off).
     pub const MAX_PENDING: usize = 1024;
 
-    /// Opens `iface` (e.g. `vcan0`, `can0`).
+    /// Opens `iface` (e.g. `vcan0`, `can0`). In lockstep the sync frames use the shipped DBC's
+    /// ids and trial 0 unless [`SocketCanDut::with_sync`] says otherwise.
     pub fn open(iface: &str, mode: Mode) -> Result<Self, SocketCanError> {
-        match mode {
-            Mode::RealTime => {}
-        }
         let sock = open_socket(iface, true)?;
         // The kernel stamps each received frame, so a frame's wait for the harness's poll
         // counts in its latency.
@@ -229,7 +243,98 @@ impl SocketCanDut {
             pending: VecDeque::new(),
             stats: SocketCanStats::default(),
             tx_ages: Vec::new(),
+            mode,
+            sync: SyncIds::default(),
+            trial: 0,
+            tick: 0,
         })
+    }
+
+    /// The lockstep sync ids (from the scenario's DBC) and the trial number `HarnessSync` carries.
+    pub fn with_sync(mut self, sync: SyncIds, trial: u32) -> Self {
+        self.sync = sync;
+        self.trial = trial;
+        self
+    }
+
+    /// Writes one frame, retrying while the transmit queue is full, until `deadline`.
+    fn write_until(&mut self, f: &CanFrame, deadline: Instant) -> Result<bool, ControllerError> {
+        loop {
+            match self.sock.write_frame(&to_socketcan(f)) {
+                Ok(()) => {
+                    self.echo.sent(f);
+                    self.stats.written += 1;
+                    return Ok(true);
+                }
+                Err(e) if would_block(&e) => {
+                    if Instant::now() >= deadline {
+                        return Ok(false);
+                    }
+                    self.stats.deferred_writes += 1;
+                    std::thread::yield_now();
+                }
+                Err(e) => return Err(self.io_error("write", &e)),
+            }
+        }
+    }
+
+    /// One lockstep tick: the tick's frames, `HarnessSync`, then the controller's frames until
+    /// its `DutSyncAck` of this tick.
+    fn lockstep(
+        &mut self,
+        timeout: Duration,
+        rx: &[TimedFrame],
+        tx: &mut Vec<CanFrame>,
+    ) -> Result<(), ControllerError> {
+        let k = self.tick;
+        let deadline = Instant::now() + timeout;
+        let flags = if k == 0 { FLAG_FIRST_TICK } else { 0 };
+        let sync = sync_frame(self.sync.sync, k, self.trial, flags);
+        for f in rx.iter().map(|f| &f.frame).chain(std::iter::once(&sync)) {
+            if !self.write_until(f, deadline)? {
+                return Err(ControllerError::TimedOut(format!(
+                    "SocketCAN interface `{}`: transmit queue full for {} ms at tick {k} (is another node on the bus?)",
+                    self.iface,
+                    timeout.as_millis()
+                )));
+            }
+        }
+        loop {
+            match self.sock.read_frame() {
+                Ok(f) => match from_socketcan(&f) {
+                    Some(frame) if frame.id() == self.sync.ack => match ack_tick(&frame) {
+                        Some(t) if t == k => break,
+                        Some(_) => {} // a stale ack
+                        None => {
+                            return Err(ControllerError::Protocol(format!(
+                                "DutSyncAck with {} data bytes at tick {k}: it needs 4 (the \
+                                 tick, u32 little-endian)",
+                                frame.dlc()
+                            )))
+                        }
+                    },
+                    Some(frame) if self.echo.accept(&frame) => {
+                        self.stats.read += 1;
+                        tx.push(frame);
+                    }
+                    Some(_) => {}
+                    None => self.stats.error_frames += 1,
+                },
+                Err(e) if would_block(&e) => {
+                    if Instant::now() >= deadline {
+                        return Err(ControllerError::TimedOut(format!(
+                            "no DutSyncAck for tick {k} within {} ms on SocketCAN interface `{}`",
+                            timeout.as_millis(),
+                            self.iface
+                        )));
+                    }
+                    std::thread::yield_now();
+                }
+                Err(e) => return Err(self.io_error("read", &e)),
+            }
+        }
+        self.tick = self.tick.wrapping_add(1);
+        Ok(())
     }
 
     /// Counters so far.
@@ -260,6 +365,10 @@ impl Controller for SocketCanDut {
         rx: &[TimedFrame],
         tx: &mut Vec<CanFrame>,
     ) -> Result<(), ControllerError> {
+        if let Mode::Lockstep { timeout } = self.mode {
+            self.tx_ages.clear();
+            return self.lockstep(timeout, rx, tx);
+        }
         self.pending.extend(rx.iter().map(|f| f.frame));
         while let Some(f) = self.pending.front().copied() {
             match self.sock.write_frame(&to_socketcan(&f)) {
@@ -310,7 +419,7 @@ impl Controller for SocketCanDut {
 
     fn capabilities(&self) -> Capabilities {
         Capabilities {
-            lockstep: false,
+            lockstep: true,
             realtime: true,
             // Drops and delays act on the simulated leg before the adapter, but error frames,
             // retransmissions and bus-off cannot be put on a real wire from here.
@@ -319,7 +428,10 @@ impl Controller for SocketCanDut {
     }
 
     fn poll_period(&self) -> Option<SimTime> {
-        Some(super::REALTIME_POLL)
+        match self.mode {
+            Mode::RealTime => Some(super::REALTIME_POLL),
+            Mode::Lockstep { .. } => None,
+        }
     }
 
     fn tx_age(&self, k: usize) -> SimTime {
@@ -431,6 +543,96 @@ async fn run_async(
                 }
             }
         }
+    }
+    stats.echoes_dropped = echo.dropped();
+    Ok(stats)
+}
+
+impl Drop for SocketCanDut {
+    /// In lockstep, tells the controller the trial is over (not answered; best effort).
+    fn drop(&mut self) {
+        if matches!(self.mode, Mode::Lockstep { .. }) {
+            let end = sync_frame(self.sync.sync, self.tick, self.trial, FLAG_TRIAL_OVER);
+            let _ = self.write_until(&end, Instant::now() + Duration::from_millis(100));
+        }
+    }
+}
+
+/// Runs `ctrl` against `iface` in lockstep with a harness's [`SocketCanDut`] in
+/// [`Mode::Lockstep`], for one trial: the frames before each `HarnessSync` are that tick's
+/// inbox; at `HarnessSync` tick k the controller is stepped at `phase + k·period` (over a CAN
+/// interface the controller knows virtual time only by counting ticks, so the scenario's loop
+/// must have no jitter for it to match the harness's clock), and its frames go out followed by
+/// `DutSyncAck` k. Returns at `HarnessSync` with the trial-over flag; an error when nothing at
+/// all arrives for `idle`.
+pub fn run_controller_on_socketcan_lockstep(
+    ctrl: &mut dyn Controller,
+    iface: &str,
+    period: Duration,
+    phase: Duration,
+    sync: SyncIds,
+    idle: Duration,
+) -> Result<RunnerStats, SocketCanError> {
+    let sock = open_socket(iface, false)?;
+    let io_err = |op: &'static str| {
+        let iface = iface.to_string();
+        move |source| SocketCanError::Io { iface, op, source }
+    };
+    sock.set_read_timeout(idle)
+        .map_err(io_err("set the read timeout"))?;
+    let mut inbox: Vec<TimedFrame> = Vec::new();
+    let mut outbox: Vec<CanFrame> = Vec::new();
+    let mut echo = EchoFilter::default();
+    let mut stats = RunnerStats::default();
+    let mut now = SimTime::ZERO;
+    loop {
+        let f = match sock.read_frame() {
+            Ok(f) => f,
+            Err(e) if would_block(&e) || e.kind() == io::ErrorKind::TimedOut => {
+                return Err(SocketCanError::Io {
+                    iface: iface.into(),
+                    op: "wait for HarnessSync (nothing arrived)",
+                    source: e,
+                })
+            }
+            Err(e) => return Err(io_err("read")(e)),
+        };
+        let Some(frame) = from_socketcan(&f) else {
+            continue;
+        };
+        if frame.id() != sync.sync {
+            if echo.accept(&frame) {
+                inbox.push(TimedFrame { t: now, frame });
+            }
+            continue;
+        }
+        let (Some(k), Some(&flags)) = (ack_tick(&frame), frame.data().get(6)) else {
+            continue; // not a HarnessSync this side understands
+        };
+        if flags & FLAG_TRIAL_OVER != 0 {
+            break;
+        }
+        now = SimTime::from_nanos(
+            u64::try_from(phase.as_nanos() + u128::from(k) * period.as_nanos()).unwrap_or(u64::MAX),
+        );
+        outbox.clear();
+        ctrl.step(now, &inbox, &mut outbox)
+            .map_err(|source| SocketCanError::Controller {
+                iface: iface.into(),
+                source,
+            })?;
+        stats.steps += 1;
+        stats.frames_in += inbox.len() as u64;
+        inbox.clear();
+        for out in outbox
+            .iter()
+            .chain(std::iter::once(&ack_frame(sync.ack, k)))
+        {
+            sock.write_frame_insist(&to_socketcan(out))
+                .map_err(io_err("write"))?;
+            echo.sent(out);
+        }
+        stats.frames_out += outbox.len() as u64;
     }
     stats.echoes_dropped = echo.dropped();
     Ok(stats)

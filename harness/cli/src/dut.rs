@@ -88,9 +88,11 @@ impl DutSpec {
     /// Whether it can run in lockstep with virtual time, and paced by the wall clock.
     pub fn modes(&self) -> (bool, bool) {
         match self {
-            DutSpec::Reference | DutSpec::Cabi(_) | DutSpec::Socketcand(_) => (true, true),
+            DutSpec::Reference
+            | DutSpec::Cabi(_)
+            | DutSpec::Socketcand(_)
+            | DutSpec::SocketCan(_) => (true, true),
             DutSpec::Exec(_) => (true, false),
-            DutSpec::SocketCan(_) => (false, true),
         }
     }
 
@@ -129,7 +131,7 @@ pub fn install(
     }
     if !opts.realtime && !lockstep {
         anyhow::bail!(
-            "--dut {spec} cannot be stepped in virtual time (firmware on a CAN interface runs on its own clock): add --realtime"
+            "--dut {spec} cannot be stepped in virtual time (it runs on its own clock): add --realtime"
         );
     }
     if matches!(spec, DutSpec::SocketCan(_)) && !composed.scenario.faults.is_empty() {
@@ -224,12 +226,20 @@ pub fn install(
         #[cfg(feature = "socketcan")]
         DutSpec::SocketCan(iface) => {
             use hilbench_dut::external::socketcan::{Mode as CanMode, SocketCanDut};
+            let mode = if opts.realtime {
+                CanMode::RealTime
+            } else {
+                CanMode::Lockstep { timeout }
+            };
             // Fail now, naming the interface, rather than in the first trial.
             SocketCanDut::open(iface, CanMode::RealTime)
                 .map_err(|e| anyhow::anyhow!("--dut socketcan:{iface}: {e}"))?;
             let iface = iface.clone();
+            let sync = SyncIds::from_dbc(&composed.dbc);
             DutChoice::External(Box::new(move |_case, _seed| {
-                let d = SocketCanDut::open(&iface, CanMode::RealTime).map_err(|e| e.to_string())?;
+                let d = SocketCanDut::open(&iface, mode)
+                    .map_err(|e| e.to_string())?
+                    .with_sync(sync, next_trial());
                 Ok(Box::new(d) as Box<dyn Controller>)
             }))
         }
@@ -289,7 +299,7 @@ mod tests {
     #[test]
     fn each_kind_states_its_modes() {
         assert_eq!(DutSpec::Exec(vec!["x".into()]).modes(), (true, false));
-        assert_eq!(DutSpec::SocketCan("can0".into()).modes(), (false, true));
+        assert_eq!(DutSpec::SocketCan("can0".into()).modes(), (true, true));
         assert!(!DutSpec::Exec(vec!["x".into()]).takes_gains());
         assert!(DutSpec::Cabi("x.so".into()).takes_gains());
     }

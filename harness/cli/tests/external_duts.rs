@@ -310,10 +310,13 @@ fn a_controller_that_cannot_take_gains_needs_a_case_and_modes_are_checked() {
     let out = hilbench(&["run", "--case", "0", "--dut", "exec:true", "--realtime"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("cannot run in real time"), "{err}");
-    let out = hilbench(&["run", "--dut", "socketcan:vcan0"]);
+    // Lockstep and real time are both allowed over SocketCAN: what fails here is the interface
+    // (this machine has no CAN) or the build (without the `socketcan` feature), and it says so.
+    let out = hilbench(&["run", "--case", "0", "--dut", "socketcan:vcan0"]);
+    assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("--realtime") || err.contains("SocketCAN"),
+        err.contains("SocketCAN") && !err.contains("--realtime"),
         "{err}"
     );
     let out = hilbench(&["run", "--dut", "fpga:1"]);
