@@ -133,6 +133,10 @@ pub enum TrialError {
     Record(#[from] RecordError),
 }
 
+/// Commands awaiting their actuation, at most: far more than any actuator chain holds (the
+/// servo's 20 ms frame at a 1 kHz loop holds 20, the elbow's 70 ms delay a handful).
+const AWAITING_MAX: usize = 4096;
+
 const SLOT_BUS: usize = 0;
 const SLOT_PUB: usize = 1;
 
@@ -313,6 +317,11 @@ where
                         }
                         if got.command {
                             if let Some(sent) = sent_at {
+                                // Bounded: a plant that never reports actuations (or a stopped
+                                // one) must not grow it with the run.
+                                if awaiting.len() == AWAITING_MAX {
+                                    awaiting.pop_front();
+                                }
                                 awaiting.push_back((now, sent));
                             }
                             last_command = Some(now);
