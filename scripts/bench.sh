@@ -50,7 +50,7 @@ if a and b:
 # Command-to-motion latency through each backend, from real runs' results: the controller's
 # send (for an external controller in real time, its frame's arrival at the harness) to the
 # moment the command acts on the physics, through the bus and the plant's actuator chain.
-import os, socket, subprocess, sys
+import os, socket, sys
 
 def run_json(args, client=None):
     """hilbench run ... --json -, with an optional socketcand client started alongside."""
@@ -110,7 +110,8 @@ if os.environ.get("NO_VM") != "1":
             lines[what] = {"n": int(w[1]), "p50_us": float(w[3]), "p95_us": float(w[5]),
                            "p99_us": float(w[7]), "max_us": float(w[9])}
     if "command to motion" in lines:
-        row("SocketCAN vcan0 in a VM, real time (Rust PI, 250 µs poll)", "servo",
+        row("SocketCAN vcan0 in a VM, real time (Rust PI, 250 µs poll)",
+            "servo: the VM test's 3 s step, Kp = 2, Ki = 0.5",
             {"command_latency": lines.get("command over the bus"),
              "command_to_motion": lines["command to motion"]})
     else:
