@@ -34,44 +34,29 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().collect();
     let run = || -> Result<bool, String> {
         let iface = args.get(1).cloned().unwrap_or_else(|| "vcan0".into());
-        if args.get(2).map(String::as_str) == Some("lockstep") {
-            let kp: f64 = arg(&args, 3, 2.0)?;
-            let ki: f64 = arg(&args, 4, 0.5)?;
-            let dbc = Dbc::parse(include_str!("../../scenarios/servo/servo.dbc"))
-                .map_err(|e| e.to_string())?;
-            let mut pi = ServoPi::new(&dbc, Gains { kp, ki }, Params::default())
-                .map_err(|e| e.to_string())?;
-            let stats = run_controller_on_socketcan_lockstep(
-                &mut pi,
-                &iface,
-                Duration::from_millis(5),
-                Duration::from_millis(1),
-                SyncIds::from_dbc(&dbc),
-                Duration::from_secs(30),
-            )
-            .map_err(|e| e.to_string())?;
-            println!(
-                "controller (lockstep): {} ticks, {} frames in, {} frames out, integrator {:.4}",
-                stats.steps,
-                stats.frames_in,
-                stats.frames_out,
-                pi.pi().integral
-            );
-            return Ok(stats.steps > 0 && stats.frames_in > 0 && stats.frames_out > 0);
-        }
-        let duration_s: f64 = arg(&args, 2, 4.0)?;
+        let lockstep = args.get(2).map(String::as_str) == Some("lockstep");
         let kp: f64 = arg(&args, 3, 2.0)?;
         let ki: f64 = arg(&args, 4, 0.5)?;
         let dbc = Dbc::parse(include_str!("../../scenarios/servo/servo.dbc"))
             .map_err(|e| e.to_string())?;
         let mut pi =
             ServoPi::new(&dbc, Gains { kp, ki }, Params::default()).map_err(|e| e.to_string())?;
-        let duration = Duration::try_from_secs_f64(duration_s).map_err(|e| e.to_string())?;
-        let stats =
-            run_controller_on_socketcan(&mut pi, &iface, duration, Duration::from_millis(5))
-                .map_err(|e| e.to_string())?;
+        let period = Duration::from_millis(5);
+        let stats = if lockstep {
+            let phase = Duration::from_millis(1);
+            let sync = SyncIds::from_dbc(&dbc);
+            let idle = Duration::from_secs(30);
+            run_controller_on_socketcan_lockstep(&mut pi, &iface, period, phase, sync, idle)
+                .map_err(|e| e.to_string())?
+        } else {
+            let duration_s: f64 = arg(&args, 2, 4.0)?;
+            let duration = Duration::try_from_secs_f64(duration_s).map_err(|e| e.to_string())?;
+            run_controller_on_socketcan(&mut pi, &iface, duration, period)
+                .map_err(|e| e.to_string())?
+        };
         println!(
-            "controller: {} steps, {} frames in, {} frames out, {} echoes dropped, {} overruns, max lateness {:.3} ms, integrator {:.4}",
+            "controller{}: {} steps, {} frames in, {} frames out, {} echoes dropped, {} overruns, max lateness {:.3} ms, integrator {:.4}",
+            if lockstep { " (lockstep)" } else { "" },
             stats.steps,
             stats.frames_in,
             stats.frames_out,

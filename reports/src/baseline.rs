@@ -385,11 +385,7 @@ pub fn diff(baseline: &Baseline, runs: &[RunResult]) -> Vec<Change> {
                 allowed,
                 kind,
             };
-            let base = match renamed {
-                Some(old) => recorded.and_then(|s| s.get(old)),
-                None => recorded.and_then(|s| s.get(&case.label)),
-            };
-            let Some(base) = base else {
+            let Some(base) = recorded.and_then(|s| s.get(renamed.unwrap_or(&case.label))) else {
                 out.push(change(None, None, None, 0.0, ChangeKind::New));
                 continue;
             };
@@ -416,20 +412,18 @@ pub fn diff(baseline: &Baseline, runs: &[RunResult]) -> Vec<Change> {
                 }
             }
         }
-        if let Some(rec) = recorded {
-            for label in rec.keys() {
-                let compared = relabelled.is_some_and(|(old, _)| old == label);
-                if !compared && !run.cases.iter().any(|c| &c.label == label) {
-                    out.push(Change {
-                        scenario: run.scenario.clone(),
-                        case: label.clone(),
-                        metric: None,
-                        baseline: None,
-                        now: None,
-                        allowed: 0.0,
-                        kind: ChangeKind::Missing,
-                    });
-                }
+        // The baseline's cases the run lacks, except one compared under its new label.
+        for label in unmatched_base {
+            if relabelled.is_none_or(|(old, _)| old != label) {
+                out.push(Change {
+                    scenario: run.scenario.clone(),
+                    case: label.clone(),
+                    metric: None,
+                    baseline: None,
+                    now: None,
+                    allowed: 0.0,
+                    kind: ChangeKind::Missing,
+                });
             }
         }
     }

@@ -129,26 +129,16 @@ pub fn downsample(t: &[f64], v: &[f64], max_points: usize) -> Vec<(f64, f64)> {
 
 /// The whole page.
 pub fn render(run: &RunResult, plots: &[TrialPlot]) -> String {
-    let mut s = String::new();
-    let (badge_class, badge) = badge(run);
-    let _ = writeln!(
-        s,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
-         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
-         <title>{} — {} — hilbench</title>\n<style>{CSS}</style>\n</head>\n<body>\n<main>",
-        escape(&run.scenario),
-        badge
-    );
-    header(&mut s, run, badge_class, badge);
-    tables(&mut s, run);
-    plots_section(&mut s, run, plots);
-    let _ = writeln!(
-        s,
-        "<footer>Written by hilbench {}. The run is in virtual time: the same scenario and \
-         seed give the same figures.</footer>\n</main>\n</body>\n</html>",
-        escape(&run.hilbench_version)
-    );
-    s
+    let (_, word) = badge(run);
+    page(
+        &format!("{} — {word} — hilbench", escape(&run.scenario)),
+        &section(run, plots),
+        &format!(
+            "Written by hilbench {}. The run is in virtual time: the same scenario and seed give \
+             the same figures.",
+            escape(&run.hilbench_version)
+        ),
+    )
 }
 
 /// One run's part of a suite's page: its header, tables and plots, without the document around
@@ -174,10 +164,7 @@ pub fn render_suite(runs: &[&RunResult], sections: &[String]) -> String {
     };
     let _ = writeln!(
         s,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
-         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
-         <title>suite — {word} — hilbench</title>\n<style>{CSS}</style>\n</head>\n<body>\n<main>\n\
-         <header>\n<h1>Suite <span class=\"badge {class}\">{word}</span></h1>\n\
+        "<header>\n<h1>Suite <span class=\"badge {class}\">{word}</span></h1>\n\
          <p>{} scenario(s), {failed} with a failing case.</p>\n</header>\n<ul>",
         runs.len()
     );
@@ -195,12 +182,28 @@ pub fn render_suite(runs: &[&RunResult], sections: &[String]) -> String {
         let _ = writeln!(s, "<section id=\"run{i}\">\n{body}</section>");
     }
     let version = runs.first().map_or("", |r| r.hilbench_version.as_str());
+    page(
+        &format!("suite — {word} — hilbench"),
+        &s,
+        &format!(
+            "Written by hilbench {}. The runs are in virtual time: the same scenarios and seeds \
+             give the same figures.",
+            escape(version)
+        ),
+    )
+}
+
+/// The self-contained document around `body`: the style sheet, the title and the footer.
+fn page(title: &str, body: &str, footer: &str) -> String {
+    let mut s = String::new();
     let _ = writeln!(
         s,
-        "<footer>Written by hilbench {}. The runs are in virtual time: the same scenarios and \
-         seeds give the same figures.</footer>\n</main>\n</body>\n</html>",
-        escape(version)
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
+         <title>{title}</title>\n<style>{CSS}</style>\n</head>\n<body>\n<main>"
     );
+    s.push_str(body);
+    let _ = writeln!(s, "<footer>{footer}</footer>\n</main>\n</body>\n</html>");
     s
 }
 

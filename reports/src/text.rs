@@ -32,41 +32,48 @@ pub fn render(run: &RunResult) -> String {
     s
 }
 
+/// Each percentile's largest value over `all` (the worst trial, percentile by percentile);
+/// `None` when there is none.
+fn worst<'a>(all: impl IntoIterator<Item = &'a Latency>) -> Option<Latency> {
+    all.into_iter().fold(None, |w: Option<Latency>, l| {
+        Some(match w {
+            None => l.clone(),
+            Some(w) => Latency {
+                n: w.n.max(l.n),
+                p50_us: w.p50_us.max(l.p50_us),
+                p95_us: w.p95_us.max(l.p95_us),
+                p99_us: w.p99_us.max(l.p99_us),
+                max_us: w.max_us.max(l.max_us),
+            },
+        })
+    })
+}
+
 /// Command latency through the bus and command-to-motion latency through the bus and the
 /// plant's actuator chain, as the worst trial's percentiles.
 pub fn latency_line(run: &RunResult) -> Option<String> {
-    let trials: Vec<_> = run.cases.iter().flat_map(|c| &c.trials).collect();
-    let worst = |pick: fn(&hilbench_core::result::BusSummary) -> Option<&Latency>| {
-        let all: Vec<&Latency> = trials.iter().filter_map(|t| pick(&t.bus)).collect();
-        let first = all.first()?;
-        let w = |f: fn(&Latency) -> f64| all.iter().map(|l| f(l)).fold(f(first), f64::max);
-        Some((
-            w(|l| l.p50_us),
-            w(|l| l.p95_us),
-            w(|l| l.p99_us),
-            w(|l| l.max_us),
-        ))
-    };
-    let motion = worst(|b| b.command_to_motion.as_ref());
-    let bus = worst(|b| b.command_latency.as_ref());
-    let ms = |us: f64| us / 1000.0;
-    match (bus, motion) {
-        (Some(b), Some(m)) => Some(format!(
-            "latency (worst trial): command over the bus p50 {:.0} µs, p99 {:.0} µs; command to \
-             motion p50 {:.2} ms, p95 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
-            b.0,
-            b.2,
-            ms(m.0),
-            ms(m.1),
-            ms(m.2),
-            ms(m.3)
-        )),
-        (Some(b), None) => Some(format!(
-            "latency (worst trial): command over the bus p50 {:.0} µs, p99 {:.0} µs",
-            b.0, b.2
-        )),
-        _ => None,
+    let buses: Vec<_> = run
+        .cases
+        .iter()
+        .flat_map(|c| &c.trials)
+        .map(|t| &t.bus)
+        .collect();
+    let bus = worst(buses.iter().filter_map(|b| b.command_latency.as_ref()))?;
+    let mut line = format!(
+        "latency (worst trial): command over the bus p50 {:.0} µs, p99 {:.0} µs",
+        bus.p50_us, bus.p99_us
+    );
+    if let Some(m) = worst(buses.iter().filter_map(|b| b.command_to_motion.as_ref())) {
+        let _ = write!(
+            line,
+            "; command to motion p50 {:.2} ms, p95 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+            m.p50_us / 1e3,
+            m.p95_us / 1e3,
+            m.p99_us / 1e3,
+            m.max_us / 1e3
+        );
     }
+    Some(line)
 }
 
 /// For a run in real time: how late the controller's wake-ups came, over every trial.
@@ -78,9 +85,7 @@ pub fn realtime_line(run: &RunResult) -> Option<String> {
         .filter_map(|t| t.realtime.as_ref())
         .collect();
     let first = stats.first()?;
-    let worst = |f: fn(&hilbench_core::result::RealtimeStats) -> f64| {
-        stats.iter().map(|s| f(s)).fold(f64::NAN, f64::max)
-    };
+    let late = worst(stats.iter().map(|s| &s.period_error))?;
     let overruns: u64 = stats.iter().map(|s| s.overruns).sum();
     let wakeups: u64 = stats.iter().map(|s| s.period_error.n).sum();
     let (what, period, wakes) = match first.poll_us {
@@ -94,10 +99,7 @@ pub fn realtime_line(run: &RunResult) -> Option<String> {
     Some(format!(
         "real time ({}): {what} lateness p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs \
          (worst trial); {overruns} overrun(s) of a {period} in {wakeups} {wakes}",
-        first.pacer,
-        worst(|s| s.period_error.p50_us),
-        worst(|s| s.period_error.p99_us),
-        worst(|s| s.period_error.max_us),
+        first.pacer, late.p50_us, late.p99_us, late.max_us,
     ))
 }
 

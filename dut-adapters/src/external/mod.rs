@@ -42,7 +42,7 @@ pub use server::{Mode, ServerConfig, ServerStats, SocketcandDut, SocketcandServe
 pub use stdio::StdioDut;
 
 use hilbench_core::dbc::Dbc;
-use hilbench_core::{CanFrame, Id, SimTime, StandardId};
+use hilbench_core::{CanFrame, ControllerError, Frame, Id, SimTime, StandardId};
 
 /// How often the harness collects what a controller on its own clock (socketcand or SocketCAN,
 /// in real time) has sent: a frame waits at most this long before it goes on the simulated bus.
@@ -108,6 +108,17 @@ pub fn sync_frame(id: Id, tick: u32, trial: u32, flags: u8) -> CanFrame {
 pub fn ack_tick(frame: &CanFrame) -> Option<u32> {
     let b = frame.bytes();
     (b.len() >= 4).then(|| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+}
+
+/// The tick of a `DutSyncAck` the harness received while waiting for tick `k`'s: a protocol
+/// error, naming the tick, when the frame is too short to carry one.
+pub fn received_ack_tick(frame: &CanFrame, k: u32) -> Result<u32, ControllerError> {
+    ack_tick(frame).ok_or_else(|| {
+        ControllerError::Protocol(format!(
+            "DutSyncAck with {} data bytes at tick {k}: it needs 4 (the tick, u32 little-endian)",
+            frame.dlc()
+        ))
+    })
 }
 
 /// The `DutSyncAck` frame for `tick`.

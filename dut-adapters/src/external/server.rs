@@ -22,7 +22,7 @@ use super::socketcand::{
     error_element, format_frame, parse_command, truncate, Chunk, Command, Framer, Stamp,
     DEFAULT_PORT, ECHO, HI, OK,
 };
-use super::{ack_tick, sync_frame, SyncIds, FLAG_FIRST_TICK, FLAG_TRIAL_OVER};
+use super::{received_ack_tick, sync_frame, SyncIds, FLAG_FIRST_TICK, FLAG_TRIAL_OVER};
 use hilbench_core::{
     CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, SimTime, TimedFrame,
 };
@@ -818,18 +818,13 @@ impl SocketcandDut {
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
             match link.events.recv_timeout(left) {
-                Ok(DutEvent::Frame(f, _)) if f.id() == self.sync.ack => match ack_tick(&f) {
-                    Some(t) if t == k => break,
-                    // A stale ack (or one for another tick) is ignored.
-                    Some(t) => other_ack = Some(t),
-                    None => {
-                        return Err(ControllerError::Protocol(format!(
-                            "DutSyncAck with {} data bytes at tick {k}: it needs 4 (the tick, \
-                             u32 little-endian)",
-                            f.dlc()
-                        )))
+                Ok(DutEvent::Frame(f, _)) if f.id() == self.sync.ack => {
+                    match received_ack_tick(&f, k)? {
+                        t if t == k => break,
+                        // A stale ack (or one for another tick) is ignored.
+                        t => other_ack = Some(t),
                     }
-                },
+                }
                 Ok(DutEvent::Frame(f, _)) => tx.push(f),
                 Ok(DutEvent::Bad(m)) => return Err(ControllerError::Protocol(m)),
                 Err(RecvTimeoutError::Timeout) => {
@@ -890,9 +885,8 @@ impl SocketcandDut {
             match link.events.try_recv() {
                 Ok(DutEvent::Frame(f, read)) => {
                     tx.push(f);
-                    let age = called.saturating_duration_since(read);
-                    self.tx_ages.push(SimTime::from_nanos(
-                        u64::try_from(age.as_nanos()).unwrap_or(0),
+                    self.tx_ages.push(SimTime::from_duration(
+                        called.saturating_duration_since(read),
                     ));
                 }
                 Ok(DutEvent::Bad(m)) => return Err(ControllerError::Protocol(m)),

@@ -23,7 +23,9 @@
 //! This machine's kernel may lack CAN (`CONFIG_CAN`): opening then fails with a clear
 //! [`SocketCanError::Open`]. `scripts/vmcan-test.sh` runs both sides in a throw-away VM with vcan.
 
-use super::{ack_frame, ack_tick, sync_frame, SyncIds, FLAG_FIRST_TICK, FLAG_TRIAL_OVER};
+use super::{
+    ack_frame, ack_tick, received_ack_tick, sync_frame, SyncIds, FLAG_FIRST_TICK, FLAG_TRIAL_OVER,
+};
 use hilbench_core::{
     CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, SimTime, TimedFrame,
 };
@@ -302,17 +304,11 @@ impl SocketCanDut {
         loop {
             match self.sock.read_frame() {
                 Ok(f) => match from_socketcan(&f) {
-                    Some(frame) if frame.id() == self.sync.ack => match ack_tick(&frame) {
-                        Some(t) if t == k => break,
-                        Some(_) => {} // a stale ack
-                        None => {
-                            return Err(ControllerError::Protocol(format!(
-                                "DutSyncAck with {} data bytes at tick {k}: it needs 4 (the \
-                                 tick, u32 little-endian)",
-                                frame.dlc()
-                            )))
-                        }
-                    },
+                    Some(frame) if frame.id() == self.sync.ack => {
+                        if received_ack_tick(&frame, k)? == k {
+                            break;
+                        } // else a stale ack
+                    }
                     Some(frame) if self.echo.accept(&frame) => {
                         self.stats.read += 1;
                         tx.push(frame);
@@ -403,9 +399,7 @@ impl Controller for SocketCanDut {
                             .socket
                             .and_then(|t| called.duration_since(t).ok())
                             .unwrap_or_default();
-                        self.tx_ages.push(SimTime::from_nanos(
-                            u64::try_from(age.as_nanos()).unwrap_or(0),
-                        ));
+                        self.tx_ages.push(SimTime::from_duration(age));
                     }
                     Some(_) => {}
                     None => self.stats.error_frames += 1,
@@ -612,9 +606,8 @@ pub fn run_controller_on_socketcan_lockstep(
         if flags & FLAG_TRIAL_OVER != 0 {
             break;
         }
-        now = SimTime::from_nanos(
-            u64::try_from(phase.as_nanos() + u128::from(k) * period.as_nanos()).unwrap_or(u64::MAX),
-        );
+        now = SimTime::from_duration(phase)
+            + SimTime::from_duration(period).saturating_mul(u64::from(k));
         outbox.clear();
         ctrl.step(now, &inbox, &mut outbox)
             .map_err(|source| SocketCanError::Controller {

@@ -47,6 +47,10 @@ impl SimTime {
             None
         }
     }
+    /// A wall-clock span as virtual time, clamped at [`SimTime::MAX`].
+    pub fn from_duration(d: std::time::Duration) -> Self {
+        SimTime(u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+    }
     /// The nanosecond count.
     pub const fn as_nanos(self) -> u64 {
         self.0

@@ -402,13 +402,12 @@ where
                 }
                 batch.extend(outbox.iter().map(|f| (NODE_DUT, *f)));
                 let before = in_transit.len();
-                in_transit.extend(outbox.iter().enumerate().map(|(k, f)| {
-                    let age = dut.tx_age(k).as_nanos();
-                    (
-                        f.raw_id(),
-                        SimTime::from_nanos(now.as_nanos().saturating_sub(age)),
-                    )
-                }));
+                in_transit.extend(
+                    outbox
+                        .iter()
+                        .enumerate()
+                        .map(|(k, f)| (f.raw_id(), now.saturating_sub(dut.tx_age(k)))),
+                );
                 if !submit(&mut bus, &mut cal, now, &mut batch, &mut summary)? {
                     in_transit.truncate(before);
                 }
@@ -486,7 +485,7 @@ where
                     break;
                 }
                 awaiting.pop_front();
-                motion_ns.push(a.applied.as_nanos().saturating_sub(sent.as_nanos()));
+                motion_ns.push(a.applied.saturating_sub(sent).as_nanos());
             }
         }
         bus.drain_fault_events(&mut fault_events);

@@ -316,22 +316,16 @@ impl Plant for Servo {
 
     #[inline]
     fn step(&mut self, now: SimTime) {
-        let delayed = match &mut self.delay {
-            Some(line) => line.step(now, self.command),
-            None => self.command,
-        };
-        let write = match &mut self.frame {
-            Some(frame) => frame.step(now, delayed),
-            None => delayed,
-        };
-        let stamp = match &mut self.delay_stamp {
-            Some(line) => line.step(now, self.command_stamp),
-            None => self.command_stamp,
-        };
-        let stamp = match &mut self.frame_stamp {
-            Some(frame) => frame.step(now, stamp),
-            None => stamp,
-        };
+        let write = through(
+            &mut self.frame,
+            now,
+            through(&mut self.delay, now, self.command),
+        );
+        let stamp = through(
+            &mut self.frame_stamp,
+            now,
+            through(&mut self.delay_stamp, now, self.command_stamp),
+        );
         self.duty = if self.halted {
             0.0
         } else {
@@ -392,6 +386,15 @@ impl Plant for Servo {
     #[inline]
     fn drain_actuations(&mut self, out: &mut Vec<Actuation>) {
         out.append(&mut self.actuations);
+    }
+}
+
+/// `x` through `block`, or unchanged when the chain has no such block.
+#[inline]
+fn through<B: Block>(block: &mut Option<B>, now: SimTime, x: f64) -> f64 {
+    match block {
+        Some(b) => b.step(now, x),
+        None => x,
     }
 }
 

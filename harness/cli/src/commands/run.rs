@@ -178,15 +178,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
 /// columns are looked up by the plant's probe names: its graded pair (measured, ground truth)
 /// and, when present, the command and the motor drive.
 fn html_report(out: &hilbench_engine::run::RunOutput, composed: &Composed) -> String {
-    html_page_or_section(out, composed, false)
+    hilbench_reports::html::render(&out.result, &html_plots(out, composed))
 }
 
-/// The HTML of one run: a whole page, or (`section`) its part of a suite's page.
-pub(super) fn html_page_or_section(
-    out: &hilbench_engine::run::RunOutput,
-    composed: &Composed,
-    section: bool,
-) -> String {
+/// The plots of a run's HTML report (or of its section of a suite's page).
+pub(super) fn html_plots<'a>(
+    out: &'a hilbench_engine::run::RunOutput,
+    composed: &'a Composed,
+) -> Vec<hilbench_reports::html::TrialPlot<'a>> {
     use hilbench_reports::html::{Series, TrialPlot};
     let (truth, measured) = composed.graded_probes();
     let column = |name: &str| out.probe_names.iter().position(|n| *n == name);
@@ -220,9 +219,5 @@ pub(super) fn html_page_or_section(
                 .collect(),
         });
     }
-    if section {
-        hilbench_reports::html::section(&out.result, &plots)
-    } else {
-        hilbench_reports::html::render(&out.result, &plots)
-    }
+    plots
 }

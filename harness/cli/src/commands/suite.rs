@@ -302,7 +302,8 @@ pub(super) fn run_all(
                         .run_recorded(html, &mut progress, &mut (), stop)
                         .map(|out| {
                             if html {
-                                page = Some(super::run::html_page_or_section(&out, c, true));
+                                let plots = super::run::html_plots(&out, c);
+                                page = Some(hilbench_reports::html::section(&out.result, &plots));
                             }
                             out.result
                         })
