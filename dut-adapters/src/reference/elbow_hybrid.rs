@@ -43,10 +43,18 @@
 //! and its 499 samples (`While (SV0 < 500)`) fill the 650-sample arrays logged every 50 ms
 //! (`P6915 = 50`, 32.5 s).
 //!
-//! **References** come from the harness (`ElbowSetpoint`): the code's own reference generators
-//! (`SV1`, `SV28`, indexed by the sample counter) are the scenario's business. After `samples`
-//! iterations the controller does what the code does after its loop: every jog velocity zero and
-//! every direction bit cleared.
+//! **References** come from the harness (`ElbowSetpoint`) unless `[dut.params]` gives the code's
+//! own generators, `fe_sine` (`SV1 = 45*SIN(360*(SV0-100)/150)`) and `ps_sine` (`SV28 =
+//! 60*(COS(360*(SV0-100)/150-180)+1)`): sines indexed by the sample counter `SV0`, not by time.
+//! Those are what 000 measured against. With a variable loop length (Figure 46) the sample
+//! counter drifts from the clock differently in every trial, so a reference that follows it
+//! is time-warped trial by trial; section 4.4 names this as the limit on repeatability, and
+//! 000's precision (the spread across trials at each sample, section 4.1) sees it. A
+//! reference from the harness would follow the clock instead and hide it. Either way the
+//! controller reports the references its iteration used (`ElbowDutReference`, as Appendix A
+//! samples `SV1` on channel A), so a scenario can grade against what the controller tracked.
+//! After `samples` iterations the controller does what the code does after its loop: every jog
+//! velocity zero and every direction bit cleared.
 
 use super::{message, signal, Heartbeat};
 use crate::DutError;
@@ -123,6 +131,70 @@ pub struct HybridParams {
     /// Extra time of branches 2 and 3 (brachialis displacement, triceps load), s. Default
     /// 0.0067: design value, as `branch1_extra_s`.
     pub branch23_extra_s: f64,
+    /// The code's own F/E reference generator (`SV1`), indexed by the sample counter; `None`
+    /// (the default): `fe_setpoint_deg` from the bus.
+    pub fe_sine: Option<SampleSine>,
+    /// The code's own P/S reference generator (`SV28`); `None`: `ps_setpoint_deg`.
+    pub ps_sine: Option<SampleSine>,
+}
+
+/// A reference indexed by the loop's sample counter `SV0` (Appendix A's `SV1` and `SV28`):
+/// `offset + amplitude·sin(360°·(SV0 − start)/period + phase)` for `start < SV0 ≤ start +
+/// cycles·period`, and its value at the start before and after. Appendix A's F/E reference is
+/// `{ offset_deg = 90, amplitude_deg = 45, start_sample = 100, period_samples = 150, cycles = 2 }`
+/// in anatomical degrees (its `45*SIN(360*(SV0-100)/150)` about 90°); its P/S one, `-90 +
+/// 60*(1 - cos)`, is `{ offset_deg = -30, amplitude_deg = 60, phase_deg = -90, ... }`.
+#[derive(Copy, Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SampleSine {
+    /// Middle value, deg.
+    pub offset_deg: f64,
+    /// Amplitude, deg.
+    pub amplitude_deg: f64,
+    /// Phase at the start, deg (default 0).
+    #[serde(default)]
+    pub phase_deg: f64,
+    /// The value of `SV0` at which the sine starts.
+    pub start_sample: u32,
+    /// Samples per cycle.
+    pub period_samples: u32,
+    /// Whole cycles.
+    pub cycles: u32,
+}
+
+impl SampleSine {
+    /// The reference at sample counter `sv0`.
+    pub fn at(&self, sv0: u32) -> f64 {
+        let end =
+            u64::from(self.start_sample) + u64::from(self.period_samples) * u64::from(self.cycles);
+        let turns = if sv0 <= self.start_sample || u64::from(sv0) > end {
+            0.0
+        } else {
+            f64::from(sv0 - self.start_sample) / f64::from(self.period_samples)
+        };
+        self.offset_deg
+            + self.amplitude_deg
+                * (std::f64::consts::TAU * turns + self.phase_deg.to_radians()).sin()
+    }
+
+    /// Checks the fields; `names` are their full names under `dut.params` (offset, amplitude,
+    /// phase, period).
+    fn validate(&self, names: [&'static str; 4]) -> Result<(), DutError> {
+        check(names[0], self.offset_deg, -360.0..=360.0, "-360..=360 deg")?;
+        check(
+            names[1],
+            self.amplitude_deg,
+            -360.0..=360.0,
+            "-360..=360 deg",
+        )?;
+        check(names[2], self.phase_deg, -360.0..=360.0, "-360..=360 deg")?;
+        check(
+            names[3],
+            f64::from(self.period_samples),
+            1.0..=1e7,
+            "1..=10000000",
+        )
+    }
 }
 
 impl Default for HybridParams {
@@ -154,6 +226,8 @@ impl Default for HybridParams {
             dwell_s: 0.02,
             branch1_extra_s: 0.0067,
             branch23_extra_s: 0.0067,
+            fe_sine: None,
+            ps_sine: None,
         }
     }
 }
@@ -240,6 +314,22 @@ impl HybridParams {
             ("branch23_extra_s", self.branch23_extra_s),
         ] {
             check(f, v, 0.0..=10.0, "0..=10 s")?;
+        }
+        if let Some(g) = &self.fe_sine {
+            g.validate([
+                "fe_sine.offset_deg",
+                "fe_sine.amplitude_deg",
+                "fe_sine.phase_deg",
+                "fe_sine.period_samples",
+            ])?;
+        }
+        if let Some(g) = &self.ps_sine {
+            g.validate([
+                "ps_sine.offset_deg",
+                "ps_sine.amplitude_deg",
+                "ps_sine.phase_deg",
+                "ps_sine.period_samples",
+            ])?;
         }
         Ok(())
     }
@@ -377,6 +467,8 @@ pub(crate) struct Io {
     vel: [usize; 4],
     vel_max: [f64; 4],
     report: Option<Report>,
+    /// `ElbowDutReference` and its F/E and P/S signals, when the DBC has them.
+    reference_report: Option<(MessageDef, Option<usize>, Option<usize>)>,
     heartbeat: Option<Heartbeat>,
     scratch: Vec<f64>,
 }
@@ -459,6 +551,13 @@ impl Io {
                 })
             }
         };
+        let reference_report = dbc.message("ElbowDutReference").map(|m| {
+            (
+                m.clone(),
+                m.signal_index("report_fe_ref_deg"),
+                m.signal_index("report_ps_ref_deg"),
+            )
+        });
         let heartbeat = Heartbeat::from_dbc(dbc, who)?;
         let width = dbc
             .messages()
@@ -483,6 +582,7 @@ impl Io {
             bits,
             velocity,
             report,
+            reference_report,
             heartbeat,
             scratch: vec![0.0; width],
         })
@@ -523,6 +623,30 @@ impl Io {
                 r.ps_ref = Some(s[self.ps_ref]);
             }
         }
+    }
+
+    /// Encodes `ElbowDutReference` with the references `[fe, ps]` an iteration used (nothing when
+    /// the DBC lacks the message).
+    pub(crate) fn write_reference(
+        &mut self,
+        reference: [f64; 2],
+        tx: &mut Vec<CanFrame>,
+    ) -> Result<(), ControllerError> {
+        let Some((m, fe, ps)) = &self.reference_report else {
+            return Ok(());
+        };
+        let s = &mut self.scratch[..m.signals.len()];
+        s.iter_mut().for_each(|v| *v = 0.0);
+        for (i, v) in [(*fe, reference[0]), (*ps, reference[1])] {
+            if let Some(i) = i {
+                s[i] = if v.is_finite() { fit(m, i, v) } else { 0.0 };
+            }
+        }
+        let frame = m
+            .encode(s)
+            .map_err(|e| ControllerError::Protocol(format!("cannot encode `{}`: {e}", m.name)))?;
+        tx.push(frame);
+        Ok(())
     }
 
     /// Encodes the jog commands (bits, then velocities, as the code sets a bit before its
@@ -719,6 +843,8 @@ pub struct ElbowHybrid {
     done: u32,
     overrun: SimTime,
     last_error: f64,
+    /// The references `[fe, ps]` of the last iteration.
+    last_reference: Option<[f64; 2]>,
 }
 
 impl ElbowHybrid {
@@ -732,7 +858,31 @@ impl ElbowHybrid {
             done: 0,
             overrun: SimTime::ZERO,
             last_error: 0.0,
+            last_reference: None,
         })
+    }
+
+    /// Angles, loads and references for the next iteration, once all have arrived: each
+    /// reference from the code's generator at this iteration's `SV0` where it has one, else
+    /// from the bus.
+    fn inputs(&self) -> Option<([f64; 2], [f64; 4], [f64; 2])> {
+        let r = &self.readings;
+        let l = r.load;
+        let sv0 = self.done + 1;
+        let p = &self.law.params;
+        let fe_ref = match &p.fe_sine {
+            Some(g) => g.at(sv0),
+            None => r.fe_ref?,
+        };
+        let ps_ref = match &p.ps_sine {
+            Some(g) => g.at(sv0),
+            None => r.ps_ref?,
+        };
+        Some((
+            [r.fe?, r.ps?],
+            [l[0]?, l[1]?, l[2]?, l[3]?],
+            [fe_ref, ps_ref],
+        ))
     }
 
     /// The control law's state.
@@ -765,8 +915,9 @@ impl Controller for ElbowHybrid {
         self.overrun = SimTime::ZERO;
         if self.done >= self.law.params.samples {
             self.law.stop();
-        } else if let Some((angle, load, reference)) = self.readings.complete() {
+        } else if let Some((angle, load, reference)) = self.inputs() {
             self.law.iterate(angle, load, reference);
+            self.last_reference = Some(reference);
             self.done += 1;
             self.last_error = angle[0] - reference[0];
             let p = &self.law.params;
@@ -783,7 +934,11 @@ impl Controller for ElbowHybrid {
             biceps_ref: self.law.refs[0],
             pt_ref: self.law.refs[1],
         };
-        self.io.write(now, &self.law.jogs, report, tx)
+        self.io.write(now, &self.law.jogs, report, tx)?;
+        match self.last_reference {
+            Some(r) => self.io.write_reference(r, tx),
+            None => Ok(()),
+        }
     }
 
     fn overrun(&self) -> SimTime {
@@ -794,6 +949,7 @@ impl Controller for ElbowHybrid {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::TAU;
 
     #[test]
     fn velocity_pid_is_appendix_a_with_the_corrected_term() {
@@ -892,5 +1048,128 @@ mod tests {
         let t: toml::Table = toml::from_str("triceps_load_lbf = 16.0\nsamples = 20").expect("toml");
         let p = HybridParams::from_table(&t).expect("valid");
         assert_eq!((p.triceps_load_lbf, p.samples), (16.0, 20));
+    }
+
+    #[test]
+    fn sample_sines_are_appendix_a_generators() {
+        // SV1 = 45*SIN(360*(SV0-100)/150) about 90 deg, zero outside 100 < SV0 <= 400.
+        let fe = SampleSine {
+            offset_deg: 90.0,
+            amplitude_deg: 45.0,
+            phase_deg: 0.0,
+            start_sample: 100,
+            period_samples: 150,
+            cycles: 2,
+        };
+        // SV28 = 60*(COS(360*(SV0-100)/150-180)+1) above -90 deg.
+        let ps = SampleSine {
+            offset_deg: -30.0,
+            amplitude_deg: 60.0,
+            phase_deg: -90.0,
+            ..fe
+        };
+        for sv0 in 0..520_u32 {
+            let inside = sv0 > 100 && sv0 <= 400;
+            let th = 360.0 * (f64::from(sv0) - 100.0) / 150.0;
+            let sv1 = if inside {
+                45.0 * th.to_radians().sin()
+            } else {
+                0.0
+            };
+            let sv28 = if inside {
+                60.0 * ((th - 180.0).to_radians().cos() + 1.0)
+            } else {
+                0.0
+            };
+            assert!((fe.at(sv0) - (90.0 + sv1)).abs() < 1e-9, "SV0 {sv0}");
+            assert!((ps.at(sv0) - (-90.0 + sv28)).abs() < 1e-9, "SV0 {sv0}");
+        }
+        // A quarter period in: the peak.
+        assert!((fe.at(137) - (90.0 + 45.0 * (TAU * 37.0 / 150.0).sin())).abs() < 1e-12);
+        assert!((ps.at(175) - 30.0).abs() < 1e-9);
+        let t: toml::Table = toml::from_str(
+            "fe_sine = { offset_deg = 90.0, amplitude_deg = 45.0, start_sample = 100, \
+             period_samples = 0, cycles = 2 }",
+        )
+        .expect("toml");
+        let e = HybridParams::from_table(&t).expect_err("no period");
+        assert!(
+            e.to_string().contains("dut.params.fe_sine.period_samples"),
+            "{e}"
+        );
+        let t: toml::Table =
+            toml::from_str("ps_sine = { offset_deg = 0.0, amplitude_deg = 1.0 }").expect("toml");
+        let e = HybridParams::from_table(&t).expect_err("incomplete");
+        assert!(e.to_string().contains("start_sample"), "{e}");
+    }
+
+    /// One step of `c` with every input on the bus, the setpoint at `setpoint`; the reported
+    /// references, if sent.
+    fn step_reporting(
+        c: &mut ElbowHybrid,
+        dbc: &Dbc,
+        k: u64,
+        setpoint: [f64; 2],
+    ) -> Option<[f64; 2]> {
+        let frame = |name: &str, v: &[f64]| TimedFrame {
+            t: SimTime::from_millis(k),
+            frame: dbc.message(name).expect(name).encode(v).expect("encodes"),
+        };
+        let rx = [
+            frame("ElbowAngles", &[90.0, -90.0]),
+            frame("ElbowLoads", &[1.0, 5.0, 1.0, 8.0]),
+            frame("ElbowSetpoint", &setpoint),
+        ];
+        let mut tx = Vec::new();
+        c.step(SimTime::from_millis(67 * k), &rx, &mut tx)
+            .expect("steps");
+        let m = dbc.message("ElbowDutReference").expect("in the DBC");
+        tx.iter().find(|f| f.id() == m.id).map(|f| {
+            let mut out = [0.0; 2];
+            m.decode(f, &mut out).expect("decodes");
+            out
+        })
+    }
+
+    #[test]
+    fn the_reference_tracked_is_the_generators_or_the_bus_and_is_reported() {
+        let dbc = Dbc::parse(include_str!("../../../scenarios/elbow/elbow.dbc")).expect("dbc");
+        // From the bus: reported as received, from the first iteration on.
+        let mut bus = ElbowHybrid::new(&dbc, &HybridParams::default()).expect("controller");
+        let mut none_yet = Vec::new();
+        bus.step(SimTime::ZERO, &[], &mut none_yet).expect("steps");
+        let m = dbc.message("ElbowDutReference").expect("in the DBC");
+        assert!(
+            none_yet.iter().all(|f| f.id() != m.id),
+            "no iteration, no reference"
+        );
+        assert_eq!(
+            step_reporting(&mut bus, &dbc, 1, [100.0, -60.0]),
+            Some([100.0, -60.0])
+        );
+        // From the generator: the bus's F/E setpoint is ignored, the sample counter drives it.
+        let p = HybridParams {
+            fe_sine: Some(SampleSine {
+                offset_deg: 90.0,
+                amplitude_deg: 45.0,
+                phase_deg: 0.0,
+                start_sample: 2,
+                period_samples: 8,
+                cycles: 1,
+            }),
+            ..HybridParams::default()
+        };
+        let mut own = ElbowHybrid::new(&dbc, &p).expect("controller");
+        let got: Vec<f64> = (1..=12)
+            .map(|k| step_reporting(&mut own, &dbc, k, [10.0, -60.0]).expect("reported")[0])
+            .collect();
+        // SV0 = 1..12: 90 through SV0 = 2, one cycle of 8 samples, 90 after SV0 = 10.
+        let want = [
+            90.0, 90.0, 121.82, 135.0, 121.82, 90.0, 58.18, 45.0, 58.18, 90.0, 90.0, 90.0,
+        ];
+        for (g, w) in got.iter().zip(want) {
+            assert!((g - w).abs() <= 0.006, "{got:?}");
+        }
+        assert_eq!(own.iterations(), 12);
     }
 }
