@@ -533,3 +533,147 @@ fn points_the_plant_refuses_are_avoided_not_fatal_but_a_refused_start_is_an_erro
     let e = FitSpec::load(&bad).expect_err("refused at load");
     assert!(e.to_string().contains("spike_max_deg"), "{e}");
 }
+
+/// The F/E precision (000 section 4.1: the spread across trials) of `scenario` with the pass
+/// variation `max_s` and seed `seed`.
+fn elbow_precision(scenario: &Path, max_s: f64, seed: u64) -> f64 {
+    let mut sc = Scenario::load(scenario).expect("scenario");
+    sc.pass_variation = Some(hilbench_core::scenario::PassVariation::Uniform { max_s });
+    sc.seed = seed;
+    let out = compose(sc)
+        .expect("compose")
+        .run(false, &mut |_, _| {})
+        .expect("runs");
+    let case = &out.result.cases[0];
+    case.case_metrics
+        .iter()
+        .find(|m| m.name == "fe_displacement_deg.precision")
+        .and_then(|m| m.value)
+        .expect("a precision")
+}
+
+#[test]
+fn the_elbow_loop_s_pass_variation_is_recovered_from_the_precision_across_trials() {
+    // 000 Figure 46: the passes of a loop without a timer interrupt vary in length, and the
+    // reference follows the pass counter, so trials drift apart. Three trials simulated with a
+    // known variation give a "published" precision; the fit, with only that figure, must find
+    // the variation again. Same seed as the fit's (the scenario's), as the recordings above
+    // share the plant's draws: the precision of three random walks is itself a wide sample
+    // (seeds 1-8 at 12 ms: see the check below), so another seed would test the draws, not
+    // the fit.
+    let dir = scratch("pass-variation");
+    let scenario = repo().join("scenarios/elbow/table5_ps_m90.toml");
+    let truth = 0.012;
+    let seed = Scenario::load(&scenario).expect("scenario").seed;
+    let published = elbow_precision(&scenario, truth, seed);
+    // The figure moves with the variation (else the test could not fail).
+    let none = elbow_precision(&scenario, 0.0, seed);
+    assert!(published > 1.5 * none, "precision {none} -> {published}");
+    // And other draws scatter it: other seeds give other figures.
+    let other = elbow_precision(&scenario, truth, seed + 1);
+    assert!(other != published);
+    let table = dir.join("precision.csv");
+    std::fs::write(
+        &table,
+        format!("metric,mean,sd\nfe_displacement_deg.precision,{published},\n"),
+    )
+    .expect("write");
+    let path = dir.join("pv.fit.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "[fit]\nscenario = {:?}\noutput = \"c.toml\"\nmax_evaluations = 40\n\
+             [fit.free]\n\"loop_period.pass_variation_max_s\" = {{ min = 0.0, max = 0.03, start = 0.004 }}\n\
+             [fit.scale]\nprecision = 0.01\n[[fit.data]]\nfile = \"precision.csv\"\n",
+            scenario.display().to_string()
+        ),
+    )
+    .expect("write");
+    let spec = FitSpec::load(&path).expect("fit file");
+    let report = fit::fit(&spec, 2, &mut |_, _| {}).expect("fit");
+    let got = fitted(&spec, &report, "loop_period.pass_variation_max_s");
+    // Tolerance 5 %: one figure, no noise but the search's resolution.
+    assert!((got / truth - 1.0).abs() < 0.05, "pass variation {got} s");
+    // The calibration puts it under [loop_period], and a scenario naming it runs with it.
+    let cal = fit::overlay::calibration_file(&spec, &report, "test", "pv.fit.toml");
+    let doc: toml::Table = toml::from_str(&cal).expect("the calibration is TOML");
+    let pv = doc["loop_period"]["pass_variation"]["max_s"]
+        .as_float()
+        .expect("max_s");
+    assert_eq!(pv.to_bits(), got.to_bits());
+    assert!(doc["plant_params"].as_table().expect("table").is_empty());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn only_the_pass_variation_of_the_loop_can_be_freed_and_below_the_period() {
+    let dir = scratch("loop-free");
+    let sc = repo()
+        .join("scenarios/elbow/table5_ps_m90.toml")
+        .display()
+        .to_string();
+    let table = repo()
+        .join("scenarios/elbow/data/fit/table5_ps_m90.csv")
+        .display()
+        .to_string();
+    let head = format!("[fit]\nscenario = {sc:?}\noutput = \"c.toml\"\n[fit.free]\n");
+    let data = format!("\n[[fit.data]]\nfile = {table:?}\n");
+    let e = load_err(
+        &dir,
+        &format!("{head}\"loop_period.jitter_max_s\" = [0, 0.01]\n{data}"),
+    );
+    assert!(
+        e.contains("bad.toml")
+            && e.contains("fit.free.loop_period.jitter_max_s")
+            && e.contains("loop_period.pass_variation_max_s"),
+        "{e}"
+    );
+    // The scenario's loop period is 0.04 s: a pass cannot vary by that much.
+    let e = load_err(
+        &dir,
+        &format!("{head}\"loop_period.pass_variation_max_s\" = [0, 0.05]\n{data}"),
+    );
+    assert!(
+        e.contains("fit.free.loop_period.pass_variation_max_s") && e.contains("0.04"),
+        "{e}"
+    );
+    let e = load_err(
+        &dir,
+        &format!("{head}\"loop_period.pass_variation_max_s\" = [-0.01, 0.01]\n{data}"),
+    );
+    assert!(e.contains("0 s or more"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_fit_reads_its_own_output_as_empty_so_it_runs_before_that_file_exists() {
+    // The elbow's scenarios name the calibration their fit writes: the fit must not need it
+    // (nor depend on an earlier result), while any other missing calibration is an error.
+    let dir = scratch("own-output");
+    let scenario = |cal: &str| {
+        format!(
+            "name = \"t\"\nplant = \"servo\"\ncalibration = \"{cal}\"\nduration_s = 3.0\n\
+             trials = 2\n[reference]\nkind = \"step\"\nt_s = 0.5\nfrom = 0.0\nto = 90.0\n"
+        )
+    };
+    std::fs::write(dir.join("own.toml"), scenario("out.cal.toml")).expect("write");
+    std::fs::write(dir.join("other.toml"), scenario("missing.cal.toml")).expect("write");
+    std::fs::write(dir.join("t.csv"), "metric,mean,sd\nrise_time_s,0.1,0.01\n").expect("write");
+    let fit_file = |sc: &str| {
+        let path = dir.join(format!("{sc}.fit.toml"));
+        std::fs::write(
+            &path,
+            format!(
+                "[fit]\nscenario = \"{sc}.toml\"\noutput = \"out.cal.toml\"\n\
+                 [fit.free]\nspeed_factor = [1, 6]\n[[fit.data]]\nfile = \"t.csv\"\n"
+            ),
+        )
+        .expect("write");
+        path
+    };
+    assert!(!dir.join("out.cal.toml").exists());
+    FitSpec::load(&fit_file("own")).expect("its own output is not needed");
+    let e = FitSpec::load(&fit_file("other")).expect_err("another calibration is");
+    assert!(e.to_string().contains("missing.cal.toml"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

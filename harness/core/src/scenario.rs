@@ -721,17 +721,22 @@ impl Scenario {
             })?;
         }
         let mut plant_params = raw.plant_params;
+        let mut raw_loop = raw.loop_period;
         let calibration = match &raw.calibration {
             None => None,
             Some(rel) => {
                 let (path, text) = v.read(rel, "calibration")?;
                 let shown = format!("{} (calibration in {file})", path.display());
-                let fitted = calibration_params(&text).map_err(|message| ScenarioError::Parse {
-                    file: shown.clone(),
-                    message,
-                })?;
+                let (fitted, pass_variation) =
+                    calibration_params(&text).map_err(|message| ScenarioError::Parse {
+                        file: shown.clone(),
+                        message,
+                    })?;
                 for (k, x) in fitted {
                     plant_params.entry(k).or_insert(x);
+                }
+                if raw_loop.pass_variation.is_none() {
+                    raw_loop.pass_variation = pass_variation;
                 }
                 Some(path)
             }
@@ -745,15 +750,15 @@ impl Scenario {
         };
         let loop_period = v.secs_in(
             "loop_period.period_s",
-            raw.loop_period.period_s.unwrap_or(0.005),
+            raw_loop.period_s.unwrap_or(0.005),
             0.000_01..=10.0,
         )?;
         let loop_phase = v.secs_in(
             "loop_period.phase_s",
-            raw.loop_period.phase_s.unwrap_or(0.001),
+            raw_loop.phase_s.unwrap_or(0.001),
             0.0..=10.0,
         )?;
-        match raw.loop_period.jitter {
+        match raw_loop.jitter {
             Some(Jitter::Uniform { max_s }) if !(0.0..=1.0).contains(&max_s) => {
                 return Err(v.invalid("loop_period.jitter.max_s", max_s, "0..=1 s"))
             }
@@ -762,7 +767,7 @@ impl Scenario {
             }
             _ => {}
         }
-        if let Some(pv) = raw.loop_period.pass_variation {
+        if let Some(pv) = raw_loop.pass_variation {
             let (field, value) = match pv {
                 PassVariation::Uniform { max_s } => ("loop_period.pass_variation.max_s", max_s),
                 PassVariation::Normal { sd_s } => ("loop_period.pass_variation.sd_s", sd_s),
@@ -1013,8 +1018,8 @@ impl Scenario {
             dbc,
             loop_period,
             loop_phase,
-            jitter: raw.loop_period.jitter,
-            pass_variation: raw.loop_period.pass_variation,
+            jitter: raw_loop.jitter,
+            pass_variation: raw_loop.pass_variation,
             plant_params,
             calibration,
             grading,
@@ -1216,12 +1221,31 @@ impl Validator<'_> {
 
 /// The `[plant_params]` of a calibration file written by `hilbench fit`; its other tables
 /// (`[calibration]`, `[bounds]`, …) are provenance for readers and are not checked here.
-fn calibration_params(text: &str) -> Result<toml::Table, String> {
+fn calibration_params(text: &str) -> Result<(toml::Table, Option<PassVariation>), String> {
     let mut doc: toml::Table =
         toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
+    let pass_variation = match doc.remove("loop_period") {
+        None => None,
+        Some(v) => {
+            // Only what `hilbench fit` can free: the pass variation (000 Figure 46).
+            #[derive(Deserialize)]
+            #[serde(deny_unknown_fields)]
+            struct CalLoop {
+                pass_variation: PassVariation,
+            }
+            let l = CalLoop::deserialize(v).map_err(|e| {
+                format!(
+                    "[loop_period]: {} (a calibration sets only `pass_variation` there)",
+                    e.to_string().trim_end()
+                )
+            })?;
+            Some(l.pass_variation)
+        }
+    };
     match doc.remove("plant_params") {
-        Some(toml::Value::Table(t)) => Ok(t),
+        Some(toml::Value::Table(t)) => Ok((t, pass_variation)),
         Some(_) => Err("`plant_params` must be a table".into()),
+        None if pass_variation.is_some() => Ok((toml::Table::new(), pass_variation)),
         None => {
             Err("no [plant_params] table: a calibration file holds the fitted values there".into())
         }
@@ -1401,5 +1425,57 @@ measure_cycles = 4
             }
             other => panic!("expected a sweep, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn a_calibration_gives_plant_params_and_the_pass_variation_under_the_scenario_s_own() {
+        let cal = "[plant_params]\nspeed_factor = 2.5\n[loop_period]\n\
+                   pass_variation = { kind = \"uniform\", max_s = 0.0015 }\n";
+        let with = |text: &str, cal: &'static str| {
+            let read = move |rel: &str| {
+                let p = PathBuf::from(rel);
+                if rel == "c.cal.toml" {
+                    (p, Ok(cal.to_string()))
+                } else {
+                    (p, Err(std::io::Error::from(std::io::ErrorKind::NotFound)))
+                }
+            };
+            Scenario::from_toml_with(text, "t.toml", &read)
+        };
+        let base = format!("calibration = \"c.cal.toml\"\n{STEP}");
+        let s = with(&base, cal).expect("valid");
+        assert_eq!(s.plant_params["speed_factor"].as_float(), Some(2.5));
+        assert_eq!(
+            s.pass_variation,
+            Some(PassVariation::Uniform { max_s: 0.0015 })
+        );
+        // The scenario's own settings win over the calibration's.
+        let own = format!(
+            "{base}[plant_params]\nspeed_factor = 1.0\n[loop_period]\n\
+             pass_variation = {{ kind = \"normal\", sd_s = 0.0001 }}\n"
+        );
+        let s = with(&own, cal).expect("valid");
+        assert_eq!(s.plant_params["speed_factor"].as_float(), Some(1.0));
+        assert_eq!(
+            s.pass_variation,
+            Some(PassVariation::Normal { sd_s: 0.0001 })
+        );
+        // A calibration's [loop_period] holds the pass variation only, and is checked like the
+        // scenario's own (here: more than the 5 ms default period).
+        let e =
+            with(&base, "[plant_params]\n[loop_period]\nperiod_s = 0.01\n").expect_err("period");
+        assert!(
+            e.to_string().contains("c.cal.toml") && e.to_string().contains("pass_variation"),
+            "{e}"
+        );
+        let e = with(
+            &base,
+            "[loop_period]\npass_variation = { kind = \"uniform\", max_s = 0.006 }\n",
+        )
+        .expect_err("too long");
+        assert!(
+            e.to_string().contains("loop_period.pass_variation.max_s"),
+            "{e}"
+        );
     }
 }

@@ -156,12 +156,11 @@ impl Outcome {
     }
 }
 
-/// `sc` with `values` of `free` in its `[plant_params]`.
+/// `sc` with `values` of `free` in its `[plant_params]` (and its pass variation).
 fn with_params(sc: &Scenario, free: &[Free], values: &[f64]) -> Scenario {
     let mut sc = sc.clone();
     for (f, x) in free.iter().zip(values) {
-        sc.plant_params
-            .insert(f.name.clone(), toml::Value::Float(*x));
+        super::spec::apply(&mut sc, &f.name, *x);
     }
     sc
 }

@@ -2,7 +2,7 @@
 //! the report on the terminal.
 
 use super::objective::Outcome;
-use super::spec::FitSpec;
+use super::spec::{FitSpec, PASS_VARIATION};
 use super::{FitReport, SetReport, Verdict};
 use std::fmt::Write;
 
@@ -12,6 +12,18 @@ fn toml_float(x: f64) -> String {
 }
 
 /// A string as a TOML basic string.
+/// A TOML key: bare where it can be, else quoted (`"loop_period.pass_variation_max_s"`).
+fn toml_key(k: &str) -> String {
+    if !k.is_empty()
+        && k.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        k.to_string()
+    } else {
+        toml_str(k)
+    }
+}
+
 fn toml_str(s: &str) -> String {
     toml::Value::String(s.into()).to_string()
 }
@@ -74,14 +86,27 @@ pub fn calibration_file(
     }
     let _ = writeln!(out, "\n[plant_params]");
     for (f, x) in spec.free.iter().zip(&report.values) {
-        let _ = writeln!(out, "{} = {}", f.name, toml_float(*x));
+        if f.name != PASS_VARIATION {
+            let _ = writeln!(out, "{} = {}", f.name, toml_float(*x));
+        }
+    }
+    for (f, x) in spec.free.iter().zip(&report.values) {
+        if f.name == PASS_VARIATION {
+            let _ = writeln!(
+                out,
+                "\n# The controller's loop (000 Figure 46); a scenario's own [loop_period]\n\
+                 # pass_variation wins over it.\n[loop_period]\n\
+                 pass_variation = {{ kind = \"uniform\", max_s = {} }}",
+                toml_float(*x)
+            );
+        }
     }
     let _ = writeln!(out, "\n# The bounds searched, [min, max].\n[bounds]");
     for f in &spec.free {
         let _ = writeln!(
             out,
             "{} = [{}, {}]",
-            f.name,
+            toml_key(&f.name),
             toml_float(f.min),
             toml_float(f.max)
         );
@@ -95,10 +120,20 @@ pub fn calibration_file(
     let warnings = report.warnings(spec);
     for (f, s) in spec.free.iter().zip(&report.sensitivity) {
         let sd = s.sd_unit * (f.max - f.min);
-        let _ = writeln!(out, "{}_sd = {}", f.name, toml_float(sd));
+        let _ = writeln!(
+            out,
+            "{} = {}",
+            toml_key(&format!("{}_sd", f.name)),
+            toml_float(sd)
+        );
     }
     for (name, w) in &warnings {
-        let _ = writeln!(out, "{name}_warning = {}", toml_str(w));
+        let _ = writeln!(
+            out,
+            "{} = {}",
+            toml_key(&format!("{name}_warning")),
+            toml_str(w)
+        );
     }
     let (cb, ca) = report.fit_cost();
     let (vb, va) = report.validation_cost();
@@ -217,9 +252,16 @@ pub fn text_report(spec: &FitSpec, report: &FitReport, verbose: bool) -> String 
     if !spec.description.is_empty() {
         let _ = writeln!(out, "  {}", spec.description);
     }
+    let w = spec
+        .free
+        .iter()
+        .map(|f| f.name.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(22);
     let _ = writeln!(
         out,
-        "\n  {:<22} {:>22} {:>12} {:>12} {:>12}",
+        "\n  {:<w$} {:>14} {:>12} {:>12} {:>12}",
         "parameter", "bounds", "start", "fitted", "±1 SD"
     );
     for (f, (x, s)) in spec
@@ -230,7 +272,7 @@ pub fn text_report(spec: &FitSpec, report: &FitReport, verbose: bool) -> String 
         let sd = s.sd_unit * (f.max - f.min);
         let _ = writeln!(
             out,
-            "  {:<22} {:>22} {:>12.5} {:>12.5} {:>12}",
+            "  {:<w$} {:>14} {:>12.5} {:>12.5} {:>12}",
             f.name,
             format!("[{}, {}]", f.min, f.max),
             f.start,

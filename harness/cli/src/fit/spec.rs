@@ -116,6 +116,22 @@ struct RawData {
     scenario: Option<String>,
 }
 
+/// The one free parameter that is not a `[plant_params]` entry: the largest change of one
+/// pass of the controller's loop, `[loop_period] pass_variation = { kind = "uniform", max_s }`
+/// (000 Figure 46: a loop with no timer interrupt, whose passes vary in length). It is the
+/// rig's, not the plant's, but only the rig's data can give it.
+pub const PASS_VARIATION: &str = "loop_period.pass_variation_max_s";
+
+/// Sets the free parameter `name` to `x` in `sc`: the pass variation, or a plant parameter.
+pub fn apply(sc: &mut Scenario, name: &str, x: f64) {
+    if name == PASS_VARIATION {
+        sc.pass_variation = Some(hilbench_core::scenario::PassVariation::Uniform { max_s: x });
+    } else {
+        sc.plant_params
+            .insert(name.to_string(), toml::Value::Float(x));
+    }
+}
+
 /// A free parameter and its bounds.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Free {
@@ -177,6 +193,36 @@ pub struct FitSpec {
     pub max_evaluations: u32,
     /// Floors of each metric's cost scale.
     pub scale: BTreeMap<String, f64>,
+}
+
+/// Loads a scenario as the fit sees it: a calibration it names that is the fit's own output
+/// reads as empty (no fitted values), so a fit never depends on what it wrote last time, and
+/// runs where that file does not exist yet. The free parameters are set on top in any case.
+fn load_scenario(
+    path: &Path,
+    output: &Path,
+) -> Result<Scenario, hilbench_core::scenario::ScenarioError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| {
+        hilbench_core::scenario::ScenarioError::Read {
+            file: file.clone(),
+            source,
+        }
+    })?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    // The same file: same name in the same (existing) directory; the file itself may not exist.
+    let canon_dir = |p: &Path| p.parent().and_then(|d| d.canonicalize().ok());
+    let same = |p: &Path| p.file_name() == output.file_name() && canon_dir(p) == canon_dir(output);
+    let read = |rel: &str| {
+        let p = dir.join(rel);
+        if same(&p) {
+            (p, Ok("[plant_params]\n".to_string()))
+        } else {
+            let text = std::fs::read_to_string(&p);
+            (p, text)
+        }
+    };
+    Scenario::from_toml_with(&text, &file, &read)
 }
 
 /// The largest data file read, bytes: a recording of 2 M samples of a few channels.
@@ -250,6 +296,20 @@ impl FitSpec {
                     "finite bounds with min < max",
                 ));
             }
+            if name.starts_with("loop_period.") && name != PASS_VARIATION {
+                return Err(invalid(
+                    &field,
+                    name.clone(),
+                    &format!("`{PASS_VARIATION}`, the one [loop_period] setting a fit can free"),
+                ));
+            }
+            if name == PASS_VARIATION && min < 0.0 {
+                return Err(invalid(
+                    &field,
+                    format!("[{min}, {max}]"),
+                    "bounds of 0 s or more (the largest change of one pass)",
+                ));
+            }
             let start = start.unwrap_or(0.5 * (min + max));
             if !(min..=max).contains(&start) {
                 return Err(invalid(
@@ -291,14 +351,16 @@ impl FitSpec {
                 "at least one data set to fit on",
             ));
         }
+        let output = dir.join(&raw.fit.output);
         let load = |d: RawData, field: String| -> Result<Dataset, SpecError> {
             let scenario_file = d.scenario.unwrap_or_else(|| raw.fit.scenario.clone());
-            let mut scenario =
-                Scenario::load(&dir.join(&scenario_file)).map_err(|e| SpecError::Scenario {
+            let mut scenario = load_scenario(&dir.join(&scenario_file), &output).map_err(|e| {
+                SpecError::Scenario {
                     file: file.into(),
                     field: format!("{field}.scenario"),
                     source: Box::new(e),
-                })?;
+                }
+            })?;
             if let Some(t) = trials {
                 scenario.trials = t;
             }
@@ -341,8 +403,18 @@ impl FitSpec {
         for (i, d) in fit.iter().chain(&validate).enumerate() {
             let mut sc = d.scenario.clone();
             for f in &free {
-                sc.plant_params
-                    .insert(f.name.clone(), toml::Value::Float(f.start));
+                if f.name == PASS_VARIATION && f.max >= sc.loop_period.as_secs_f64() {
+                    return Err(invalid(
+                        &format!("fit.free.{}", f.name),
+                        format!("[{}, {}]", f.min, f.max),
+                        &format!(
+                            "a max under {}'s loop_period.period_s ({} s)",
+                            d.scenario_file,
+                            sc.loop_period.as_secs_f64()
+                        ),
+                    ));
+                }
+                apply(&mut sc, &f.name, f.start);
             }
             let composed = crate::compose::compose(sc).map_err(|e| SpecError::Scenario {
                 file: file.into(),
