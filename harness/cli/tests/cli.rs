@@ -425,13 +425,25 @@ fn ctrl_c_leaves_a_readable_recording_and_exits_130() {
     }
 }
 
+/// An elbow scenario's text with its calibration named by absolute path, for a copy elsewhere.
+fn with_elbow_calibration(text: String) -> String {
+    let cal = repo().join("scenarios/elbow/elbow_000.cal.toml");
+    assert!(text.contains("calibration = \"elbow_000.cal.toml\""));
+    text.replace(
+        "calibration = \"elbow_000.cal.toml\"",
+        &format!("calibration = {:?}", cal.display().to_string()),
+    )
+}
+
 /// issue 14: a misspelt `forbid_events` entry would never occur, so the obstacle run would pass
 /// while the load cell overloads; a NaN channel limit would never fail. Both are refused, by
 /// `validate` as by `run`, naming the file and field.
 #[test]
 fn misspelt_forbidden_events_and_nan_limits_are_refused() {
     let dir = scratch("forbid");
-    let text = std::fs::read_to_string(repo().join("scenarios/elbow/obstacle.toml")).expect("read");
+    let text = with_elbow_calibration(
+        std::fs::read_to_string(repo().join("scenarios/elbow/obstacle.toml")).expect("read"),
+    );
     assert!(
         text.contains("\"load_overload\""),
         "the obstacle scenario forbids overloads"
@@ -452,8 +464,9 @@ fn misspelt_forbidden_events_and_nan_limits_are_refused() {
         );
     }
     let nan = dir.join("nan.toml");
-    let t5 =
-        std::fs::read_to_string(repo().join("scenarios/elbow/table5_ps_m90.toml")).expect("read");
+    let t5 = with_elbow_calibration(
+        std::fs::read_to_string(repo().join("scenarios/elbow/table5_ps_m90.toml")).expect("read"),
+    );
     assert!(t5.contains("max_error_sd = 1.0"));
     std::fs::write(&nan, t5.replace("max_error_sd = 1.0", "max_error_sd = nan")).expect("write");
     let o = hilbench(&["validate", s(&nan)]);

@@ -170,7 +170,17 @@ fn search_on_the_elbow_varies_the_specimen_and_writes_a_failing_reproducer() {
     let end = start + text[start..].find("\n\n").expect("end of [table]");
     let text = format!("{}{}", &text[..start], &text[end..])
         .replace("duration_s = 33.3", "duration_s = 15.0")
-        .replace("\"cable_slack\", ", "");
+        .replace("\"cable_slack\", ", "")
+        .replace(
+            "calibration = \"elbow_000.cal.toml\"",
+            &format!(
+                "calibration = {:?}",
+                common::repo()
+                    .join("scenarios/elbow/elbow_000.cal.toml")
+                    .display()
+                    .to_string()
+            ),
+        );
     let sc = dir.join("elbow.toml");
     std::fs::write(&sc, text).expect("write scenario");
     let out = hilbench(&[

@@ -23,7 +23,8 @@ pub enum Role {
 }
 
 impl Role {
-    fn as_str(self) -> &'static str {
+    /// As printed: `fitted`, `held out`, `not fitted`.
+    pub fn as_str(self) -> &'static str {
         match self {
             Role::Fitted => "fitted",
             Role::HeldOut => "held out",
@@ -88,6 +89,34 @@ impl Roles {
             .find(|(p, m, v, _)| m == metric && *v == mean.to_bits() && matches(p, params))
             .map_or(Role::NotFitted, |r| r.3)
     }
+}
+
+/// The role of a whole scenario in its calibration's fit (000 Appendix B, where a scenario is
+/// one table's columns): fitted when the fit file lists it under `[[fit.data]]`, held out under
+/// `[[validate]]`, else not fitted; `None` when it runs on no calibration. With the fit file.
+pub fn scenario_role(sc: &Scenario) -> anyhow::Result<Option<(Role, String)>> {
+    let roles = Roles::of(sc)?;
+    let Some(fit_file) = roles.fit_file else {
+        return Ok(None);
+    };
+    let spec = FitSpec::load(std::path::Path::new(&fit_file))
+        .map_err(|e| anyhow::anyhow!("{fit_file}: {e}"))?;
+    let dir = std::path::Path::new(&spec.file)
+        .parent()
+        .unwrap_or(std::path::Path::new("."))
+        .to_path_buf();
+    let me = std::path::Path::new(&sc.file).canonicalize().ok();
+    let is_me = |d: &hilbench_cli::fit::spec::Dataset| {
+        me.is_some() && dir.join(&d.scenario_file).canonicalize().ok() == me
+    };
+    let role = if spec.fit.iter().any(is_me) {
+        Role::Fitted
+    } else if spec.validate.iter().any(is_me) {
+        Role::HeldOut
+    } else {
+        Role::NotFitted
+    };
+    Ok(Some((role, fit_file)))
 }
 
 /// One published figure beside the model's.

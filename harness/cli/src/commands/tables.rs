@@ -168,19 +168,44 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
             env!("CARGO_PKG_VERSION"),
             thesis_table::markdown(&rows, &published, &source, &titles)
         );
-        let calibrated: Vec<&str> = composed
+        // Each table's role in the calibration its scenarios run on (a table is one or more
+        // scenarios; a table whose scenarios differ says so).
+        let mut roles: Vec<(String, Vec<String>)> = Vec::new();
+        let mut fit_files: Vec<String> = Vec::new();
+        for c in composed.iter().filter(|c| c.scenario.table.is_some()) {
+            let id = c
+                .scenario
+                .table
+                .as_ref()
+                .map(|t| t.id.clone())
+                .unwrap_or_default();
+            let role = match super::scorecard::scenario_role(&c.scenario)? {
+                None => "no calibration".to_string(),
+                Some((r, fit)) => {
+                    if !fit_files.contains(&fit) {
+                        fit_files.push(fit);
+                    }
+                    r.as_str().to_string()
+                }
+            };
+            match roles.iter_mut().find(|(t, _)| *t == id) {
+                Some((_, rs)) if !rs.contains(&role) => rs.push(role),
+                Some(_) => {}
+                None => roles.push((id, vec![role])),
+            }
+        }
+        roles.sort_by(|a, b| key(&a.0).total_cmp(&key(&b.0)));
+        let listed: Vec<String> = roles
             .iter()
-            .filter(|c| c.scenario.table.is_some() && c.scenario.calibration.is_some())
-            .map(|c| c.scenario.file.as_str())
+            .map(|(t, rs)| format!("Table {t} {}", rs.join(" / ")))
             .collect();
-        if calibrated.is_empty() {
-            appendix.push_str(&format!(
-                "\nRole: no {source} scenario runs on a calibration, so no cell was fitted.\n"
-            ));
+        appendix.push_str(&format!("\nRole: {}.", listed.join("; ")));
+        if fit_files.is_empty() {
+            appendix.push_str(" No cell was fitted.\n");
         } else {
             appendix.push_str(&format!(
-                "\nRole: calibrated scenarios (their fit files say which cells were fitted): {}.\n",
-                calibrated.join(", ")
+                " Calibration by `hilbench fit {}`.\n",
+                fit_files.join("`, `hilbench fit ")
             ));
         }
         let slug: String = source
