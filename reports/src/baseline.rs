@@ -440,6 +440,125 @@ pub fn not_run<'a>(baseline: &'a Baseline, runs: &[RunResult]) -> Vec<&'a str> {
         .collect()
 }
 
+/// The one verdict of a suite, which the exit code, the terminal, JUnit, HTML and Markdown all
+/// state ([`suite_verdict`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SuiteVerdict {
+    /// No baseline, and every scenario passed.
+    Pass,
+    /// No baseline, and this many scenarios have a failing case.
+    Fail {
+        /// Scenarios with a failing case.
+        failed: usize,
+    },
+    /// Against a baseline: no figure regressed, and every failing case is one the baseline
+    /// records (a known failure).
+    NoRegression {
+        /// Failing cases the baseline records.
+        known: usize,
+    },
+    /// Against a baseline: this many figures regressed.
+    Regression {
+        /// Worse, changed or missing figures.
+        regressions: usize,
+    },
+    /// Against a baseline: no figure regressed, but these failing cases (`scenario / case`) are
+    /// not in it, so there is no known state to match.
+    Unrecorded {
+        /// The cases.
+        cases: Vec<String>,
+    },
+}
+
+impl SuiteVerdict {
+    /// The suite passes: exit 0.
+    pub fn passed(&self) -> bool {
+        matches!(self, SuiteVerdict::Pass | SuiteVerdict::NoRegression { .. })
+    }
+
+    /// The verdict in a few words: `PASS`, `FAIL`, `no regression (22 known failures)`, ….
+    pub fn headline(&self) -> String {
+        match self {
+            SuiteVerdict::Pass => "PASS".into(),
+            SuiteVerdict::Fail { .. } => "FAIL".into(),
+            SuiteVerdict::NoRegression { known: 0 } => "no regression".into(),
+            SuiteVerdict::NoRegression { known: 1 } => "no regression (1 known failure)".into(),
+            SuiteVerdict::NoRegression { known } => {
+                format!("no regression ({known} known failures)")
+            }
+            SuiteVerdict::Regression { regressions } => format!("REGRESSION ({regressions})"),
+            SuiteVerdict::Unrecorded { cases } => {
+                format!("FAIL ({} failing case(s) not in the baseline)", cases.len())
+            }
+        }
+    }
+}
+
+/// Failing cases that a baseline records with no regression in them, as (scenario, case):
+/// known failures. `changes` is [`diff`] of the same runs against `baseline`.
+pub fn known_failures(
+    baseline: &Baseline,
+    runs: &[RunResult],
+    changes: &[Change],
+) -> std::collections::BTreeSet<(String, String)> {
+    runs.iter()
+        .flat_map(|r| {
+            r.cases
+                .iter()
+                .filter(|c| !c.passed)
+                .filter(|c| {
+                    baseline
+                        .scenarios
+                        .get(&r.scenario)
+                        .is_some_and(|s| s.contains_key(&c.label))
+                })
+                .filter(|c| {
+                    !changes.iter().any(|ch| {
+                        ch.kind.is_regression() && ch.scenario == r.scenario && ch.case == c.label
+                    })
+                })
+                .map(|c| (r.scenario.clone(), c.label.clone()))
+        })
+        .collect()
+}
+
+/// The suite's verdict: without a baseline, pass when every scenario passed; with one (and
+/// its [`diff`]), pass when no figure regressed and every failing case is recorded in it.
+pub fn suite_verdict(runs: &[RunResult], baseline: Option<(&Baseline, &[Change])>) -> SuiteVerdict {
+    let Some((b, changes)) = baseline else {
+        let failed = runs.iter().filter(|r| !r.passed).count();
+        return if failed == 0 {
+            SuiteVerdict::Pass
+        } else {
+            SuiteVerdict::Fail { failed }
+        };
+    };
+    let regressions = changes.iter().filter(|c| c.kind.is_regression()).count();
+    if regressions > 0 {
+        return SuiteVerdict::Regression { regressions };
+    }
+    let unrecorded: Vec<String> = runs
+        .iter()
+        .flat_map(|r| {
+            r.cases
+                .iter()
+                .filter(|c| !c.passed)
+                .filter(|c| {
+                    b.scenarios
+                        .get(&r.scenario)
+                        .is_none_or(|s| !s.contains_key(&c.label))
+                })
+                .map(|c| format!("{} / {}", r.scenario, c.label))
+        })
+        .collect();
+    if !unrecorded.is_empty() {
+        return SuiteVerdict::Unrecorded { cases: unrecorded };
+    }
+    SuiteVerdict::NoRegression {
+        known: known_failures(b, runs, changes).len(),
+    }
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -762,5 +881,45 @@ pub(crate) mod tests {
         assert_eq!(none.tolerance_for("x"), Tolerance::DEFAULT);
         let e = serde_json::from_str::<Baseline>(r#"{ "scenarios": {}, "tolerances": {} }"#);
         assert!(e.is_err(), "unknown fields are errors");
+    }
+
+    #[test]
+    fn one_suite_verdict_from_the_runs_and_the_baseline() {
+        let failing = step(6.0, Some(0.8));
+        let runs = std::slice::from_ref(&failing);
+        // No baseline: a failing case fails the suite.
+        assert_eq!(suite_verdict(runs, None), SuiteVerdict::Fail { failed: 1 });
+        assert!(!suite_verdict(runs, None).passed());
+        // The baseline records the failing case as it is: a known failure, and a pass.
+        let b = Baseline::from_runs(runs, None);
+        let same = diff(&b, runs);
+        assert!(same.is_empty());
+        let v = suite_verdict(runs, Some((&b, &same)));
+        assert_eq!(v, SuiteVerdict::NoRegression { known: 1 });
+        assert!(v.passed());
+        assert_eq!(v.headline(), "no regression (1 known failure)");
+        assert_eq!(
+            known_failures(&b, runs, &same).into_iter().collect::<Vec<_>>(),
+            vec![("servo-step".to_string(), "Kp=2 Ki=0.5".to_string())]
+        );
+        // Overshoot worse than recorded: a regression, and no longer a known failure.
+        let worse = step(7.0, Some(0.8));
+        let runs = std::slice::from_ref(&worse);
+        let changes = diff(&b, runs);
+        let v = suite_verdict(runs, Some((&b, &changes)));
+        assert_eq!(v, SuiteVerdict::Regression { regressions: 1 });
+        assert!(!v.passed());
+        assert!(known_failures(&b, runs, &changes).is_empty());
+        // A failing case the baseline does not record.
+        let other = run("other", vec![case("Kp=1 Ki=0", &[], false)]);
+        let runs = [failing.clone(), other];
+        let changes = diff(&b, &runs);
+        assert!(changes.iter().all(|c| !c.kind.is_regression()), "{changes:?}");
+        assert_eq!(
+            suite_verdict(&runs, Some((&b, &changes))),
+            SuiteVerdict::Unrecorded {
+                cases: vec!["other / Kp=1 Ki=0".into()]
+            }
+        );
     }
 }

@@ -152,15 +152,21 @@ pub fn section(run: &RunResult, plots: &[TrialPlot]) -> String {
     s
 }
 
-/// A suite's page: a summary of every run, linked to its section (from [`section`], in the
-/// same order as `runs`).
-pub fn render_suite(runs: &[&RunResult], sections: &[String]) -> String {
+/// A suite's page: its verdict (the suite's one verdict, as the exit code and every other
+/// output state it), then a summary of every run, linked to its section (from [`section`], in
+/// the same order as `runs`).
+pub fn render_suite(
+    runs: &[&RunResult],
+    sections: &[String],
+    verdict: &crate::baseline::SuiteVerdict,
+) -> String {
     let mut s = String::new();
     let failed = runs.iter().filter(|r| !r.passed).count();
-    let (class, word) = if failed == 0 {
-        ("pass", "PASS")
+    let headline = verdict.headline();
+    let (class, word) = if verdict.passed() {
+        ("pass", headline.as_str())
     } else {
-        ("fail", "FAIL")
+        ("fail", headline.as_str())
     };
     let _ = writeln!(
         s,

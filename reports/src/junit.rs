@@ -38,28 +38,91 @@ fn failure_lines(t: &TrialResult) -> Vec<String> {
     lines
 }
 
-/// The run as a JUnit XML document.
-pub fn render(run: &RunResult) -> String {
-    render_suite(std::slice::from_ref(run))
+/// Failing cases a baseline records, as (scenario, case label): written as skipped, not as
+/// failures ([`crate::baseline::known_failures`]).
+pub type Known = std::collections::BTreeSet<(String, String)>;
+
+/// The run as a JUnit XML document; `wall_s` is the run's wall time, which each test case
+/// carries as an even share.
+pub fn render(run: &RunResult, wall_s: Option<f64>) -> String {
+    render_suite(std::slice::from_ref(run), &[wall_s], &Known::new(), None)
 }
 
-/// Several runs (a suite) as one JUnit XML document: one `<testsuite>` per run, each as
-/// [`render`] writes it, in the order given.
-pub fn render_suite(runs: &[RunResult]) -> String {
-    let (tests, failures) = runs
+/// Several runs (a suite) as one JUnit XML document: one `<testsuite>` per run, in the order
+/// given, `walls[i]` the wall time of `runs[i]` (missing or `None`: no `time`). A failing case
+/// in `known` is a known failure: its trials are `<skipped>` with the reason, so the document's
+/// failures are the regressions the suite's verdict counts.
+///
+/// `regressions` are the baseline's regressed figures (`(baseline file, changes)`): each is a
+/// failing test case of a `<testsuite name="baseline …">` of its own, so a regression of a
+/// case that still passes its thresholds fails the document as it fails the command.
+pub fn render_suite(
+    runs: &[RunResult],
+    walls: &[Option<f64>],
+    known: &Known,
+    regressions: Option<(&str, &[crate::baseline::Change])>,
+) -> String {
+    let regressed: Vec<&crate::baseline::Change> = regressions
+        .map(|(_, c)| c.iter().filter(|c| c.kind.is_regression()).collect())
+        .unwrap_or_default();
+    let (tests, failures, skipped) = runs
         .iter()
-        .map(counts)
-        .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+        .map(|r| counts(r, known))
+        .fold((regressed.len(), regressed.len(), 0), |a, b| {
+            (a.0 + b.0, a.1 + b.1, a.2 + b.2)
+        });
+    let time: Option<f64> = if walls.len() == runs.len() && walls.iter().all(Option::is_some) {
+        Some(walls.iter().flatten().sum())
+    } else {
+        None
+    };
     let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let _ = writeln!(
         s,
-        "<testsuites name=\"hilbench\" tests=\"{tests}\" failures=\"{failures}\">"
+        "<testsuites name=\"hilbench\" tests=\"{tests}\" failures=\"{failures}\" skipped=\"{skipped}\"{}>",
+        time_attr(time)
     );
-    for run in runs {
-        write_testsuite(&mut s, run);
+    for (i, run) in runs.iter().enumerate() {
+        write_testsuite(&mut s, run, walls.get(i).copied().flatten(), known);
+    }
+    if let Some((file, _)) = regressions.filter(|_| !regressed.is_empty()) {
+        let n = regressed.len();
+        let _ = writeln!(
+            s,
+            "  <testsuite name=\"baseline {}\" tests=\"{n}\" failures=\"{n}\" errors=\"0\" skipped=\"0\">",
+            esc(file)
+        );
+        for c in regressed {
+            let name = format!(
+                "{} / {} / {}",
+                c.scenario,
+                c.case,
+                c.metric.as_deref().unwrap_or("(whole case)")
+            );
+            let _ = writeln!(
+                s,
+                "    <testcase classname=\"baseline\" name=\"{}\">",
+                esc(&name)
+            );
+            let msg = c.to_string();
+            let _ = writeln!(
+                s,
+                "      <failure message=\"{}\" type=\"regression\">{}</failure>",
+                esc(msg.trim()),
+                esc(msg.trim())
+            );
+            let _ = writeln!(s, "    </testcase>");
+        }
+        let _ = writeln!(s, "  </testsuite>");
     }
     let _ = writeln!(s, "</testsuites>");
     s
+}
+
+/// ` time="1.234"`, or nothing.
+fn time_attr(t: Option<f64>) -> String {
+    t.filter(|t| t.is_finite() && *t >= 0.0)
+        .map_or(String::new(), |t| format!(" time=\"{t:.3}\""))
 }
 
 /// The run's test cases: every case's trials, with their case labels.
@@ -70,24 +133,74 @@ fn trial_cases(run: &RunResult) -> Vec<(&str, &TrialResult)> {
         .collect()
 }
 
-/// (tests, failures) of a run: one test per trial and per case-level check.
-fn counts(run: &RunResult) -> (usize, usize) {
+fn is_known(run: &RunResult, label: &str, known: &Known) -> bool {
+    known.contains(&(run.scenario.clone(), label.to_string()))
+}
+
+/// (tests, failures, skipped) of a run: one test per trial and per case-level check; the
+/// failing ones of a known failure are skipped.
+fn counts(run: &RunResult, known: &Known) -> (usize, usize, usize) {
     let cases = trial_cases(run);
-    let case_checks = run.cases.iter().flat_map(|c| &c.case_checks);
-    let tests = cases.len() + case_checks.clone().count();
-    let failures =
-        cases.iter().filter(|(_, t)| !t.passed).count() + case_checks.filter(|c| !c.passed).count();
-    (tests, failures)
+    let case_checks: Vec<(&str, bool)> = run
+        .cases
+        .iter()
+        .flat_map(|c| {
+            c.case_checks
+                .iter()
+                .map(move |k| (c.label.as_str(), k.passed))
+        })
+        .collect();
+    let tests = cases.len() + case_checks.len();
+    let failing = cases
+        .iter()
+        .map(|(l, t)| (*l, t.passed))
+        .chain(case_checks.iter().copied())
+        .filter(|(_, passed)| !passed);
+    let (mut failures, mut skipped) = (0, 0);
+    for (label, _) in failing {
+        if is_known(run, label, known) {
+            skipped += 1;
+        } else {
+            failures += 1;
+        }
+    }
+    (tests, failures, skipped)
+}
+
+/// A failing test case: `<failure>`, or `<skipped>` for a known failure.
+fn write_failing(s: &mut String, open: &str, known: bool, first: &str, body: &str) {
+    let _ = writeln!(s, "{open}>");
+    if known {
+        let _ = writeln!(
+            s,
+            "      <skipped message=\"{}\"/>",
+            esc(&format!(
+                "known failure (recorded in the baseline): {first}"
+            ))
+        );
+    } else {
+        let _ = writeln!(
+            s,
+            "      <failure message=\"{}\" type=\"graded\">{}</failure>",
+            esc(first),
+            esc(body)
+        );
+    }
+    let _ = writeln!(s, "    </testcase>");
 }
 
 /// One `<testsuite>` element for the run.
-fn write_testsuite(s: &mut String, run: &RunResult) {
+fn write_testsuite(s: &mut String, run: &RunResult, wall_s: Option<f64>, known: &Known) {
     let cases = trial_cases(run);
-    let (tests, failures) = counts(run);
+    let (tests, failures, skipped) = counts(run, known);
+    // Trials are not timed one by one (results hold no wall-clock figures, so that they are
+    // reproducible bit for bit): each test case carries an even share of the run's time.
+    let share = wall_s.map(|w| w / tests.max(1) as f64);
     let _ = writeln!(
         s,
-        "  <testsuite name=\"{}\" tests=\"{tests}\" failures=\"{failures}\" errors=\"0\" skipped=\"0\">",
-        esc(&run.scenario)
+        "  <testsuite name=\"{}\" tests=\"{tests}\" failures=\"{failures}\" errors=\"0\" skipped=\"{skipped}\"{}>",
+        esc(&run.scenario),
+        time_attr(wall_s)
     );
     let _ = writeln!(s, "    <properties>");
     for (k, v) in [
@@ -102,32 +215,28 @@ fn write_testsuite(s: &mut String, run: &RunResult) {
     for (label, t) in &cases {
         let name = format!("{label} / trial {}", t.trial);
         let open = format!(
-            "    <testcase classname=\"{}\" name=\"{}\"",
+            "    <testcase classname=\"{}\" name=\"{}\"{}",
             esc(&run.scenario),
-            esc(&name)
+            esc(&name),
+            time_attr(share)
         );
-        let lines = failure_lines(t);
         if t.passed {
             let _ = writeln!(s, "{open}/>");
         } else {
+            let lines = failure_lines(t);
             let first = lines.first().cloned().unwrap_or_else(|| "failed".into());
-            let _ = writeln!(s, "{open}>");
-            let _ = writeln!(
-                s,
-                "      <failure message=\"{}\" type=\"graded\">{}</failure>",
-                esc(&first),
-                esc(&format!("{}\nseed {}", lines.join("\n"), t.seed))
-            );
-            let _ = writeln!(s, "    </testcase>");
+            let body = format!("{}\nseed {}", lines.join("\n"), t.seed);
+            write_failing(s, &open, is_known(run, label, known), &first, &body);
         }
     }
     // Case-level checks (a sweep's bandwidth) are test cases of their own.
     for c in &run.cases {
         for ch in &c.case_checks {
             let open = format!(
-                "    <testcase classname=\"{}\" name=\"{}\"",
+                "    <testcase classname=\"{}\" name=\"{}\"{}",
                 esc(&run.scenario),
-                esc(&format!("{} / {}", c.label, ch.metric))
+                esc(&format!("{} / {}", c.label, ch.metric)),
+                time_attr(share)
             );
             if ch.passed {
                 let _ = writeln!(s, "{open}/>");
@@ -136,14 +245,7 @@ fn write_testsuite(s: &mut String, run: &RunResult) {
                     Some(v) => format!("{} = {v} violates {} {}", ch.metric, ch.op, ch.limit),
                     None => format!("{}: not found (required {} {})", ch.metric, ch.op, ch.limit),
                 };
-                let _ = writeln!(s, "{open}>");
-                let _ = writeln!(
-                    s,
-                    "      <failure message=\"{}\" type=\"graded\">{}</failure>",
-                    esc(&msg),
-                    esc(&msg)
-                );
-                let _ = writeln!(s, "    </testcase>");
+                write_failing(s, &open, is_known(run, &c.label, known), &msg, &msg);
             }
         }
     }
@@ -162,12 +264,44 @@ mod tests {
             "b",
             vec![case("Kp=2 Ki=0", &[], false), case("Kp=3 Ki=0", &[], true)],
         );
-        let xml = render_suite(&[a.clone(), b]);
+        let xml = render_suite(&[a.clone(), b], &[], &Known::new(), None);
         assert_eq!(xml.matches("<testsuite ").count(), 2, "{xml}");
-        assert!(xml.contains("<testsuites name=\"hilbench\" tests=\"3\" failures=\"1\">"));
+        assert!(
+            xml.contains("<testsuites name=\"hilbench\" tests=\"3\" failures=\"1\" skipped=\"0\">")
+        );
         assert!(xml.contains("<testsuite name=\"a\" tests=\"1\" failures=\"0\""));
         assert!(xml.contains("<testsuite name=\"b\" tests=\"2\" failures=\"1\""));
         // One run as a suite is the run's own document.
-        assert_eq!(render_suite(std::slice::from_ref(&a)), render(&a));
+        assert_eq!(
+            render_suite(std::slice::from_ref(&a), &[Some(2.0)], &Known::new(), None),
+            render(&a, Some(2.0))
+        );
+    }
+
+    #[test]
+    fn known_failures_are_skipped_and_every_test_case_carries_its_share_of_the_time() {
+        let b = run(
+            "b",
+            vec![case("Kp=2 Ki=0", &[], false), case("Kp=3 Ki=0", &[], false)],
+        );
+        let known = Known::from([("b".to_string(), "Kp=2 Ki=0".to_string())]);
+        let xml = render_suite(std::slice::from_ref(&b), &[Some(3.0)], &known, None);
+        // One failure left (the case the baseline does not know), one skipped.
+        assert!(
+            xml.contains(
+                "<testsuites name=\"hilbench\" tests=\"2\" failures=\"1\" skipped=\"1\" time=\"3.000\">"
+            ),
+            "{xml}"
+        );
+        assert_eq!(
+            xml.matches("<skipped message=\"known failure").count(),
+            1,
+            "{xml}"
+        );
+        assert_eq!(xml.matches("<failure ").count(), 1, "{xml}");
+        assert_eq!(xml.matches("<testcase ").count(), 2);
+        assert_eq!(xml.matches(" time=\"1.500\"").count(), 2, "{xml}");
+        // Without a wall time, no time attribute (nothing made up).
+        assert!(!render(&b, None).contains("time="));
     }
 }

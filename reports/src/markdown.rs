@@ -40,12 +40,14 @@ fn cell(s: &str) -> String {
 pub fn render_suite(
     suite: &crate::baseline::SuiteResult,
     baseline: Option<(&str, &[crate::baseline::Change])>,
+    verdict: &crate::baseline::SuiteVerdict,
 ) -> String {
     let mut s = String::from("### hilbench suite");
     if let Some((k, n)) = suite.shard {
         let _ = write!(s, " (shard {k}/{n})");
     }
     let _ = writeln!(s, "\n");
+    let _ = writeln!(s, "**Verdict: {}**\n", verdict.headline());
     let _ = writeln!(s, "| scenario | cases passed | worst failing check |");
     let _ = writeln!(s, "|---|---:|---|");
     for run in &suite.runs {

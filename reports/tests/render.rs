@@ -143,5 +143,5 @@ fn csv_summary() {
 
 #[test]
 fn junit_xml() {
-    insta::assert_snapshot!(hilbench_reports::junit::render(&run()));
+    insta::assert_snapshot!(hilbench_reports::junit::render(&run(), None));
 }

@@ -410,3 +410,97 @@ fn a_changed_gain_regresses_and_names_the_metrics_that_moved() {
     assert!(moved.iter().any(|l| l.ends_with(" WORSE")), "{out}");
     assert!(!out.contains("MISSING") && !out.contains("NEW"), "{out}");
 }
+
+/// issue 15, "one verdict everywhere": against a baseline, a failure it records is a known
+/// failure, and the exit code, the last line, JUnit, HTML and Markdown all say the same; a
+/// regression of a case that still passes its thresholds fails every one of them.
+#[test]
+fn exit_code_terminal_junit_html_and_markdown_state_one_verdict() {
+    let dir = scratch("one-verdict");
+    let outputs = |tag: &str| {
+        (
+            dir.join(format!("{tag}.xml")),
+            dir.join(format!("{tag}.html")),
+            dir.join(format!("{tag}.md")),
+        )
+    };
+    let run = |baseline: &Path, tag: &str| {
+        let (j, h, m) = outputs(tag);
+        let o = hilbench(&[
+            "suite",
+            "scenarios/servo",
+            "--baseline",
+            s(baseline),
+            "--junit",
+            s(&j),
+            "--html",
+            s(&h),
+            "--markdown",
+            s(&m),
+            "-q",
+        ]);
+        let read = |p: &Path| std::fs::read_to_string(p).expect("written");
+        (o, read(&j), read(&h), read(&m))
+    };
+    // The committed baseline records the servo's failing cases (the step's P = 2, I = 0.8,
+    // the datasheet servo, the triangle, the unstable loop): no regression.
+    let committed = repo().join("scenarios/baseline.json");
+    let (o, junit, html, md) = run(&committed, "known");
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(0), "{out}\n{}", stderr(&o));
+    let last = out.lines().last().unwrap_or_default().to_string();
+    let start = last.find("no regression (").expect("the headline");
+    let headline = &last[start
+        ..last[start..]
+            .find(')')
+            .map_or(last.len(), |e| start + e + 1)];
+    assert!(headline.contains("known failures"), "{last}");
+    assert!(junit.contains(" failures=\"0\""), "no failure in JUnit");
+    assert!(junit.contains("<skipped message=\"known failure (recorded in the baseline): "));
+    assert!(!junit.contains("<failure "), "{junit}");
+    assert!(
+        html.contains(&format!("<span class=\"badge pass\">{headline}</span>")),
+        "{headline}"
+    );
+    assert!(md.contains(&format!("**Verdict: {headline}**")), "{md}");
+    // Every test case carries a time.
+    let cases = junit.matches("<testcase ").count();
+    assert!(cases > 0 && junit.matches("<testcase ").count() == cases);
+    assert_eq!(
+        junit
+            .lines()
+            .filter(|l| l.trim_start().starts_with("<testcase ") && !l.contains(" time=\""))
+            .count(),
+        0,
+        "{junit}"
+    );
+
+    // A passing case's rise time halved in the baseline (so it is now twice as slow): a
+    // regression, though every threshold the case has still holds.
+    let mut b: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&committed).expect("baseline"))
+            .expect("json");
+    let cell = &mut b["scenarios"]["servo-step"]["Kp=1 Ki=0.2"]["rise_time_s"];
+    let v = cell.as_f64().expect("a recorded rise time");
+    *cell = serde_json::json!(v * 0.5);
+    let moved = dir.join("moved.json");
+    std::fs::write(&moved, serde_json::to_string(&b).expect("json")).expect("write");
+    let (o, junit, html, md) = run(&moved, "regressed");
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(3), "{out}");
+    assert!(
+        out.lines()
+            .last()
+            .unwrap_or_default()
+            .starts_with("REGRESSION: 1 "),
+        "{out}"
+    );
+    assert!(junit.contains("<testsuite name=\"baseline "), "{junit}");
+    assert_eq!(junit.matches("type=\"regression\"").count(), 1, "{junit}");
+    assert!(
+        junit.contains("servo-step / Kp=1 Ki=0.2 / rise_time_s"),
+        "{junit}"
+    );
+    assert!(html.contains("<span class=\"badge fail\">REGRESSION (1)</span>"));
+    assert!(md.contains("**Verdict: REGRESSION (1)**"), "{md}");
+}

@@ -144,5 +144,5 @@ pub fn run(args: MergeArgs) -> anyhow::Result<Outcome> {
     for run in &merged.runs {
         println!("{}", scenario_line(run, width, None));
     }
-    report(&merged, &args.report, None, 0)
+    report(&merged, &args.report, None, 0, &[], None)
 }

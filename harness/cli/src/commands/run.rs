@@ -110,7 +110,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     let mut sinks = open_sinks(&args, &composed)?;
     // The HTML report plots traces too.
     let keep_traces = args.trace.is_some() || args.html.is_some();
+    let started = std::time::Instant::now();
     let ran = composed.run_recorded(keep_traces, &mut progress, &mut sinks, &stop);
+    let wall_s = started.elapsed().as_secs_f64();
     // Finish the recordings whether or not the run succeeded, then report the run's own error
     // first if it had one.
     let finished = sinks.finish();
@@ -137,7 +139,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
         write_file(path, "Markdown report", &markdown::render(result))?;
     }
     if let Some(path) = &args.junit {
-        write_file(path, "JUnit XML", &hilbench_reports::junit::render(result))?;
+        write_file(
+            path,
+            "JUnit XML",
+            &hilbench_reports::junit::render(result, Some(wall_s)),
+        )?;
     }
     if let Some(dir) = &args.trace {
         std::fs::create_dir_all(dir)

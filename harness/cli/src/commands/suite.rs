@@ -115,11 +115,18 @@ pub(super) fn scenario_line(run: &RunResult, width: usize, wall: Option<Duration
 /// does, or a failing case the baseline does not record: the baseline holds the known state,
 /// failures included. `--update-baseline` rewrites the baseline and passes. `errors` scenarios
 /// could not run: that is an error, and the baseline is not updated.
+///
+/// The verdict is computed once ([`baseline::suite_verdict`]) and stated by every output: the
+/// exit code, the last line, the JUnit XML (a known failure is skipped, not failed), the
+/// Markdown and the HTML page (`html`: its path and each run's section). `walls` are the runs'
+/// wall times, for JUnit's `time` (empty: not timed, as after `merge`).
 pub(super) fn report(
     suite: &SuiteResult,
     args: &SuiteReportArgs,
     elapsed: Option<Duration>,
     errors: usize,
+    walls: &[Option<f64>],
+    html: Option<(&std::path::Path, &[String])>,
 ) -> anyhow::Result<Outcome> {
     let base = load_baseline(args)?;
     let runs = &suite.runs;
@@ -154,12 +161,35 @@ pub(super) fn report(
             );
         }
     }
+    let against = base.as_ref().zip(changes.as_deref());
+    let verdict = baseline::suite_verdict(runs, against);
+    let known = against.map_or_else(junit::Known::new, |(b, c)| {
+        baseline::known_failures(b, runs, c)
+    });
     if let Some(path) = &args.junit {
-        write_file(path, "JUnit XML", &junit::render_suite(runs))?;
+        write_file(
+            path,
+            "JUnit XML",
+            &junit::render_suite(
+                runs,
+                walls,
+                &known,
+                changes.as_deref().map(|c| (base_name.as_str(), c)),
+            ),
+        )?;
     }
     if let Some(path) = &args.markdown {
         let b = changes.as_deref().map(|c| (base_name.as_str(), c));
-        write_file(path, "Markdown summary", &markdown::render_suite(suite, b))?;
+        write_file(
+            path,
+            "Markdown summary",
+            &markdown::render_suite(suite, b, &verdict),
+        )?;
+    }
+    if let Some((path, sections)) = html {
+        let refs: Vec<&RunResult> = runs.iter().collect();
+        let page = hilbench_reports::html::render_suite(&refs, sections, &verdict);
+        write_file(path, "HTML report", &page)?;
     }
 
     let cases: usize = runs.iter().map(|r| r.cases.len()).sum();
@@ -206,8 +236,8 @@ pub(super) fn report(
         );
         return Ok(Outcome::Pass);
     }
-    let (Some(b), Some(changes)) = (&base, &changes) else {
-        return Ok(if failed == 0 {
+    let Some(changes) = &changes else {
+        return Ok(if verdict.passed() {
             println!("PASS: all {} scenario(s) passed; {counts}", runs.len());
             Outcome::Pass
         } else {
@@ -219,22 +249,6 @@ pub(super) fn report(
         });
     };
     let n = |k: ChangeKind| changes.iter().filter(|c| c.kind == k).count();
-    let regressions = changes.iter().filter(|c| c.kind.is_regression()).count();
-    // Failing cases the baseline does not record have no known state to match.
-    let unrecorded: Vec<String> = runs
-        .iter()
-        .flat_map(|r| {
-            r.cases
-                .iter()
-                .filter(|c| !c.passed)
-                .filter(|c| {
-                    b.scenarios
-                        .get(&r.scenario)
-                        .is_none_or(|s| !s.contains_key(&c.label))
-                })
-                .map(|c| format!("{} / {}", r.scenario, c.label))
-        })
-        .collect();
     let moved = format!(
         "{} worse, {} changed, {} missing; {} better, {} new",
         n(ChangeKind::Worse),
@@ -243,21 +257,28 @@ pub(super) fn report(
         n(ChangeKind::Better),
         n(ChangeKind::New)
     );
-    if regressions > 0 {
-        println!("REGRESSION: {regressions} regression(s) against {base_name} ({moved}); {counts}");
-        Ok(Outcome::Fail)
-    } else if !unrecorded.is_empty() {
-        println!(
-            "FAIL: {} failing case(s) not in the baseline {base_name}: {}; {counts}",
-            unrecorded.len(),
-            unrecorded.join(", ")
-        );
-        Ok(Outcome::Fail)
-    } else {
-        println!(
-            "PASS: no regressions against {base_name} ({moved}); {failed} scenario(s) fail their thresholds as recorded; {counts}"
-        );
-        Ok(Outcome::Pass)
+    match &verdict {
+        baseline::SuiteVerdict::Regression { regressions } => {
+            println!(
+                "REGRESSION: {regressions} regression(s) against {base_name} ({moved}); {counts}"
+            );
+            Ok(Outcome::Fail)
+        }
+        baseline::SuiteVerdict::Unrecorded { cases } => {
+            println!(
+                "FAIL: {} failing case(s) not in the baseline {base_name}: {}; {counts}",
+                cases.len(),
+                cases.join(", ")
+            );
+            Ok(Outcome::Fail)
+        }
+        _ => {
+            println!(
+                "PASS: {} against {base_name} ({moved}); {failed} scenario(s) fail their thresholds as recorded; {counts}",
+                verdict.headline()
+            );
+            Ok(Outcome::Pass)
+        }
     }
 }
 
@@ -462,16 +483,13 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
     let not_started = n - results.len();
     let mut sections = Vec::new();
     let mut runs: Vec<RunResult> = Vec::new();
-    for (r, _, page) in results {
+    let mut walls: Vec<Option<f64>> = Vec::new();
+    for (r, wall, page) in results {
         if let Ok(run) = r {
             runs.push(run);
+            walls.push(Some(wall.as_secs_f64()));
             sections.push(page.unwrap_or_default());
         }
-    }
-    if let Some(path) = &args.html {
-        let refs: Vec<&RunResult> = runs.iter().collect();
-        let page = hilbench_reports::html::render_suite(&refs, &sections);
-        write_file(path, "HTML report", &page)?;
     }
 
     let suite = SuiteResult {
@@ -485,9 +503,20 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
     if stop.load(Ordering::SeqCst) {
         println!("\nINTERRUPTED: stopped by the user; {not_started} scenario(s) not started");
         if let Some(path) = &args.report.junit {
-            write_file(path, "JUnit XML", &junit::render_suite(&suite.runs))?;
+            write_file(
+                path,
+                "JUnit XML",
+                &junit::render_suite(&suite.runs, &walls, &junit::Known::new(), None),
+            )?;
+        }
+        if let Some(path) = &args.html {
+            let refs: Vec<&RunResult> = suite.runs.iter().collect();
+            let verdict = baseline::suite_verdict(&suite.runs, None);
+            let page = hilbench_reports::html::render_suite(&refs, &sections, &verdict);
+            write_file(path, "HTML report", &page)?;
         }
         return Ok(Outcome::Interrupted);
     }
-    report(&suite, &args.report, Some(elapsed), errors)
+    let html = args.html.as_deref().map(|p| (p, sections.as_slice()));
+    report(&suite, &args.report, Some(elapsed), errors, &walls, html)
 }
