@@ -602,6 +602,33 @@ impl Composed {
         Ok((Box::new(dut), format!("Kp={} Ki={}", g.kp, g.ki)))
     }
 
+    /// Relabels every case for a controller that is not handed the cases' gains (`exec`,
+    /// `socketcand`, `socketcan`): only each case's `plant` part applies, so the label and the
+    /// parameters keep that part and say the gains are the controller's own. A report then
+    /// never claims gains that were not used, nor sets a published row of those gains beside
+    /// it.
+    pub fn without_controller_gains(&mut self) {
+        for (i, case) in self.cases.iter_mut().enumerate() {
+            let mut t = toml::Table::new();
+            if let Some(plant) = self
+                .scenario
+                .gains
+                .get(i)
+                .and_then(|g| g.get("plant"))
+                .and_then(toml::Value::as_table)
+            {
+                t.insert("plant".into(), toml::Value::Table(plant.clone()));
+            }
+            let c = case_of(&t);
+            case.label = if c.params.is_empty() && t.is_empty() {
+                "the controller's own gains".into()
+            } else {
+                format!("{} (the controller's own gains)", c.label)
+            };
+            case.params = c.params;
+        }
+    }
+
     /// Keeps only case `index` (an external controller that cannot be given a case's gains
     /// runs one case).
     pub fn keep_only_case(&mut self, index: usize) -> Result<(), String> {

@@ -140,6 +140,9 @@ pub fn install(
             composed.scenario.file
         );
     }
+    if !spec.takes_gains() {
+        composed.without_controller_gains();
+    }
     match case {
         Some(i) => composed.keep_only_case(i).map_err(anyhow::Error::msg)?,
         None if !spec.takes_gains() && composed.cases.len() > 1 => anyhow::bail!(

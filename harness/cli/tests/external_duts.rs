@@ -16,8 +16,23 @@ const CASE: &str = "8";
 fn graded(json_path: &std::path::Path) -> serde_json::Value {
     let text = std::fs::read_to_string(json_path).expect("result JSON");
     let mut v: serde_json::Value = serde_json::from_str(&text).expect("JSON");
-    // Who the controller is and how it was reached differ by construction.
-    v.as_object_mut().expect("object").remove("dut");
+    // Who the controller is and how it was reached differ by construction, and so do the
+    // case's label and parameters (and the published row matched by them) when the
+    // controller is not handed the case's gains.
+    let o = v.as_object_mut().expect("object");
+    o.remove("dut");
+    o.remove("comparison");
+    for c in o
+        .get_mut("cases")
+        .and_then(|c| c.as_array_mut())
+        .into_iter()
+        .flatten()
+    {
+        if let Some(c) = c.as_object_mut() {
+            c.remove("label");
+            c.remove("params");
+        }
+    }
     v
 }
 
@@ -211,6 +226,27 @@ fn a_python_child_over_stdio_matches_the_reference() {
         "exec:python3 dut-adapters/python/servo_pi_stdio.py 2.0 0.2",
     );
     assert!(out.status.success(), "{}", stdout(&out));
+    // The child is not handed the case's gains (it takes them from its own command line): the
+    // report claims none, and sets no published row of the case's gains beside it (issue 15).
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&ext).expect("json")).expect("JSON");
+    assert_eq!(v["cases"][0]["label"], "the controller's own gains", "{v}");
+    assert_eq!(v["cases"][0]["params"], serde_json::json!([]));
+    let text = hilbench(&[
+        "run",
+        "scenarios/servo/step.toml",
+        "--case",
+        CASE,
+        "--trials",
+        "1",
+        "--dut",
+        "exec:python3 dut-adapters/python/servo_pi_stdio.py 2.0 0.2",
+    ]);
+    let text = stdout(&text);
+    assert!(
+        !text.contains("P gain") && !text.contains("003 Table 8"),
+        "{text}"
+    );
     let out = run(&reference, "reference");
     assert!(out.status.success(), "{}", stdout(&out));
     assert_eq!(graded(&ext), graded(&reference));
