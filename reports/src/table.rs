@@ -31,11 +31,14 @@ fn places(metric: &str) -> usize {
     }
 }
 
-/// `mean±sd` with the metric's precision, `—` when absent, and the count of trials that lack it.
+/// `mean±sd` with the metric's precision (the value alone from one trial: an SD of one is no
+/// figure), `—` when absent, and the count of trials that lack it.
 pub fn cell(metric: &str, case: &CaseResult) -> String {
     let p = places(metric);
     match case.summary.iter().find(|s| s.name == metric) {
         Some(s) => match (s.mean, s.sd) {
+            (Some(m), _) if s.n == 1 && s.missing == 0 => format!("{m:.p$}"),
+            (Some(m), _) if s.n == 1 => format!("{m:.p$} ({} n/a)", s.missing),
             (Some(m), Some(sd)) if s.missing == 0 => format!("{m:.p$}±{sd:.p$}"),
             (Some(m), Some(sd)) => format!("{m:.p$}±{sd:.p$} ({} n/a)", s.missing),
             _ => format!("— ({} n/a)", s.missing),
@@ -260,11 +263,28 @@ pub fn rows(run: &RunResult, cases: &[CaseResult]) -> Rows {
     out
 }
 
+/// A case parameter's row label: the gains by name, others in words (`triceps_load_lbf` →
+/// `triceps load (lbf)`).
 fn gain_label(p: &str) -> String {
     match p {
         "kp" => "P gain".into(),
         "ki" => "I gain".into(),
-        other => other.into(),
+        "kd" => "D gain".into(),
+        "kv" => "velocity feedback gain".into(),
+        other => {
+            for (suffix, unit) in [
+                ("_lbf", "lbf"),
+                ("_lb", "lb"),
+                ("_deg", "deg"),
+                ("_s", "s"),
+                ("_nm", "N·m"),
+            ] {
+                if let Some(stem) = other.strip_suffix(suffix) {
+                    return format!("{} ({unit})", stem.replace('_', " "));
+                }
+            }
+            other.replace('_', " ")
+        }
     }
 }
 
@@ -291,4 +311,32 @@ fn comparison_row(
         .iter()
         .any(|c| c != "—")
         .then(|| (format!("  {}", cmp.label), String::new(), cells))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::baseline::tests::case;
+    use hilbench_core::result::MetricSummary;
+
+    #[test]
+    fn one_trial_shows_its_value_without_an_sd_and_parameters_read_in_words() {
+        let mut c = case("x", &[("rise_time_s", Some(0.25))], true);
+        let summary = |n, missing, sd| MetricSummary {
+            name: "rise_time_s".into(),
+            mean: Some(0.25),
+            sd: Some(sd),
+            n,
+            missing,
+        };
+        c.summary = vec![summary(1, 0, 0.0)];
+        assert_eq!(cell("rise_time_s", &c), "0.250");
+        c.summary = vec![summary(1, 2, 0.0)];
+        assert_eq!(cell("rise_time_s", &c), "0.250 (2 n/a)");
+        c.summary = vec![summary(3, 0, 0.01)];
+        assert_eq!(cell("rise_time_s", &c), "0.250±0.010");
+        assert_eq!(gain_label("kd"), "D gain");
+        assert_eq!(gain_label("triceps_load_lbf"), "triceps load (lbf)");
+        assert_eq!(gain_label("loading_condition"), "loading condition");
+    }
 }
