@@ -899,7 +899,9 @@ pub(crate) mod tests {
         assert!(v.passed());
         assert_eq!(v.headline(), "no regression (1 known failure)");
         assert_eq!(
-            known_failures(&b, runs, &same).into_iter().collect::<Vec<_>>(),
+            known_failures(&b, runs, &same)
+                .into_iter()
+                .collect::<Vec<_>>(),
             vec![("servo-step".to_string(), "Kp=2 Ki=0.5".to_string())]
         );
         // Overshoot worse than recorded: a regression, and no longer a known failure.
@@ -914,7 +916,10 @@ pub(crate) mod tests {
         let other = run("other", vec![case("Kp=1 Ki=0", &[], false)]);
         let runs = [failing.clone(), other];
         let changes = diff(&b, &runs);
-        assert!(changes.iter().all(|c| !c.kind.is_regression()), "{changes:?}");
+        assert!(
+            changes.iter().all(|c| !c.kind.is_regression()),
+            "{changes:?}"
+        );
         assert_eq!(
             suite_verdict(&runs, Some((&b, &changes))),
             SuiteVerdict::Unrecorded {

@@ -16,10 +16,20 @@ pub fn render(run: &RunResult) -> String {
         let rows = rows(run, block);
         let _ = writeln!(s);
         let ncol = block.len();
-        let _ = writeln!(s, "| | |{}", " |".repeat(ncol));
+        // The header names the columns: the cases (GitHub renders a table with an empty
+        // header row as a blank band).
+        let heads: Vec<String> = block.iter().map(|c| cell(&c.label)).collect();
+        let _ = writeln!(s, "| metric | unit | {} |", heads.join(" | "));
         let _ = writeln!(s, "|---|---|{}", "---:|".repeat(ncol));
         for (label, unit, cells) in rows {
-            let _ = writeln!(s, "| {label} | {unit} | {} |", cells.join(" | "));
+            let cells: Vec<String> = cells.iter().map(|c| cell(c)).collect();
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} |",
+                cell(&label),
+                cell(&unit),
+                cells.join(" | ")
+            );
         }
     }
     if is_sweep(run) {
@@ -103,4 +113,67 @@ pub fn render_suite(
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::baseline::tests::{case, run};
+    use pulldown_cmark::{Event, Options, Parser, Tag, TagEnd};
+
+    /// The rows of every table in `md`, each a list of its cells' text, as GitHub's Markdown
+    /// (a CommonMark parser with the tables extension) reads them.
+    fn tables(md: &str) -> Vec<Vec<Vec<String>>> {
+        let mut out: Vec<Vec<Vec<String>>> = Vec::new();
+        let (mut row, mut text) = (Vec::new(), String::new());
+        for e in Parser::new_ext(md, Options::ENABLE_TABLES) {
+            match e {
+                Event::Start(Tag::Table(_)) => out.push(Vec::new()),
+                Event::Start(Tag::TableCell) => text.clear(),
+                Event::Text(t) | Event::Code(t) => text.push_str(&t),
+                Event::End(TagEnd::TableCell) => row.push(std::mem::take(&mut text)),
+                Event::End(TagEnd::TableHead) | Event::End(TagEnd::TableRow) => {
+                    if let Some(t) = out.last_mut() {
+                        t.push(std::mem::take(&mut row));
+                    }
+                }
+                _ => {}
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_run_table_parses_back_with_a_named_header_and_whole_cells() {
+        let cases = vec![
+            case(
+                "Kp=1 Ki=0",
+                &[
+                    ("rise_time_s", Some(0.2)),
+                    ("knee_deg.max_abs_error", Some(1.5)),
+                ],
+                true,
+            ),
+            case(
+                "Kp=2 Ki=0",
+                &[
+                    ("rise_time_s", Some(0.1)),
+                    ("knee_deg.max_abs_error", Some(2.5)),
+                ],
+                false,
+            ),
+        ];
+        let md = render(&run("servo-step", cases));
+        let t = tables(&md);
+        assert_eq!(t.len(), 1, "{md}");
+        let t = &t[0];
+        assert_eq!(t[0], ["metric", "unit", "Kp=1 Ki=0", "Kp=2 Ki=0"], "{md}");
+        // Every row has the header's shape: `max |error|` does not split a cell.
+        assert!(t.iter().all(|r| r.len() == 4), "{t:?}");
+        let row = t
+            .iter()
+            .find(|r| r[0].contains("max |error|"))
+            .unwrap_or_else(|| panic!("a max |error| row: {t:?}"));
+        assert_eq!(row[2..], ["1.500", "2.500"], "{row:?}");
+    }
 }
