@@ -190,7 +190,7 @@ pub fn markdown(
         for v in variables {
             let cols: Vec<&&Row> = in_table.iter().filter(|r| r.variable == v).collect();
             let condition = cols.first().map_or("", |r| r.condition.as_str());
-            let _ = write!(s, "| {v} — {condition} |");
+            let _ = write!(s, "| {} — {} |", words(v), words(condition));
             for c in &cols {
                 let _ = write!(s, " {} |", c.value);
             }
@@ -258,6 +258,29 @@ pub fn markdown(
         );
     }
     s
+}
+
+/// A variable or condition of 000's tables in words, as the thesis heads its columns:
+/// `fe_displacement_deg` → `F/E displacement (deg)`, `pt_load_lb` → `pronator teres load (lb)`.
+pub fn words(name: &str) -> String {
+    let (stem, unit) = [("_deg", "deg"), ("_lb", "lb"), ("_lbf", "lbf"), ("_s", "s")]
+        .iter()
+        .find_map(|(suffix, unit)| name.strip_suffix(suffix).map(|stem| (stem, Some(*unit))))
+        .unwrap_or((name, None));
+    let stem = match stem {
+        "fe_displacement" => "F/E displacement".to_string(),
+        "ps_displacement" => "P/S displacement".to_string(),
+        "ps_angle" => "P/S angle".to_string(),
+        "fe_angle" => "F/E angle".to_string(),
+        "pt_load" => "pronator teres load".to_string(),
+        "min_biceps_pt_load" => "biceps and pronator teres minimum load".to_string(),
+        "concurrent" => "concurrent motion".to_string(),
+        other => other.replace('_', " "),
+    };
+    match unit {
+        Some(u) => format!("{stem} ({u})"),
+        None => stem,
+    }
 }
 
 #[cfg(test)]
@@ -345,5 +368,17 @@ mod tests {
         assert!(parse_csv("a,b\n")
             .unwrap_err()
             .contains("expected the header"));
+    }
+
+    #[test]
+    fn headers_read_in_words() {
+        assert_eq!(words("fe_displacement_deg"), "F/E displacement (deg)");
+        assert_eq!(words("pt_load_lb"), "pronator teres load (lb)");
+        assert_eq!(
+            words("min_biceps_pt_load_lb"),
+            "biceps and pronator teres minimum load (lb)"
+        );
+        assert_eq!(words("triceps_load_lb"), "triceps load (lb)");
+        assert_eq!(words("concurrent"), "concurrent motion");
     }
 }

@@ -26,7 +26,7 @@ fn tables_writes_markdown_beside_the_thesis_and_csv_in_its_format() {
     let md = stdout(&out);
     assert!(md.contains("### Table 3: Performance of F/E controller as triceps loads are varied"));
     assert!(
-        md.contains("| fe_displacement_deg — triceps_load_lb | 8 | 12 | 16 |"),
+        md.contains("| F/E displacement (deg) — triceps load (lb) | 8 | 12 | 16 |"),
         "{md}"
     );
     // Each cell carries the thesis's figure in parentheses: Table 3, 8 lb, Avg Lag 0.50 s.
