@@ -72,6 +72,14 @@ pub enum ComposeError {
         #[source]
         source: DbcError,
     },
+    /// What the run would refuse before its first step ([`hilbench_engine::run::preflight`]).
+    #[error("{message}")]
+    Preflight {
+        /// The scenario file.
+        file: String,
+        /// What (naming the file already where the engine's error does).
+        message: String,
+    },
 }
 
 /// A scenario ready to run.
@@ -485,14 +493,35 @@ pub fn compose(scenario: Scenario) -> Result<Composed, ComposeError> {
             (Setup::Elbow { plants, controller }, cases)
         }
     };
-    Ok(Composed {
+    let composed = Composed {
         scenario,
         dbc,
         cases,
         setup,
         pacing: Pacing::Virtual,
         dut_choice: DutChoice::Reference,
-    })
+    };
+    // What the run would refuse before its first step, refused now (so `validate` does too).
+    let plant = composed
+        .plant(0, composed.scenario.seed)
+        .map_err(|message| ComposeError::Preflight {
+            message: format!("{file}: {message}"),
+            file: file.clone(),
+        })?;
+    hilbench_engine::run::preflight(&composed.scenario, &composed.dbc, plant.as_ref()).map_err(
+        |e| {
+            let message = e.to_string();
+            ComposeError::Preflight {
+                message: if message.starts_with(&file) {
+                    message
+                } else {
+                    format!("{file}: {message}")
+                },
+                file: file.clone(),
+            }
+        },
+    )?;
+    Ok(composed)
 }
 
 impl Composed {

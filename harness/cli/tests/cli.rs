@@ -520,3 +520,75 @@ fn trace_files_stay_inside_the_trace_directory() {
     assert!(outside.is_empty(), "{outside:?}");
     assert!(!dir.join("escaped_Kp_1.2_Ki_0.2_trial00.csv").exists());
 }
+
+/// issues 14 and 15: `validate` runs every check `run` runs before its first step. Each bad
+/// scenario here used to pass `validate` and then be refused by `run` (or grade nothing); now
+/// both refuse it, with the same message naming the file and the field.
+#[test]
+fn validate_refuses_what_run_refuses_before_the_first_step() {
+    let dir = scratch("parity");
+    let step = std::fs::read_to_string(repo().join("scenarios/servo/step_datasheet.toml"))
+        .expect("read")
+        .replace(
+            "data/003_table8.csv",
+            &repo()
+                .join("scenarios/servo/data/003_table8.csv")
+                .display()
+                .to_string(),
+        );
+    assert!(step.contains("to = 90.0") && step.contains("t_s = 1.0"));
+    // A DBC whose feedback signal is not the one the servo sends.
+    let dbc = std::fs::read_to_string(repo().join("scenarios/servo/servo.dbc"))
+        .expect("read")
+        .replace("pot_adc_counts", "pot_counts");
+    std::fs::write(dir.join("renamed.dbc"), dbc).expect("write");
+    let cases: Vec<(&str, String, Vec<&str>)> = vec![
+        (
+            "setpoint_450.toml",
+            step.replace("to = 90.0", "to = 450.0"),
+            vec!["setpoint_450.toml", "reference", "setpoint_deg", "450"],
+        ),
+        (
+            "step_after_end.toml",
+            step.replace("t_s = 1.0", "t_s = 20.0"),
+            vec!["step_after_end.toml", "reference.t_s", "duration_s"],
+        ),
+        (
+            "unknown_probe.toml",
+            format!(
+                "{step}\n[[grading.channels]]\nname = \"x\"\nreference = \"setpoint_deg\"\n\
+                 probe = \"no_such_probe\"\n"
+            ),
+            vec!["unknown_probe.toml", "no_such_probe"],
+        ),
+        (
+            "renamed_signal.toml",
+            format!(
+                "{step}
+[bus]
+dbc = \"renamed.dbc\"
+"
+            ),
+            // The DBC is the file at fault, and it is named.
+            vec!["renamed.dbc", "pot_adc_counts"],
+        ),
+    ];
+    for (name, text, needles) in &cases {
+        let path = dir.join(name);
+        std::fs::write(&path, text).expect("write");
+        let v = hilbench(&["validate", s(&path)]);
+        let r = hilbench(&["run", s(&path), "-q"]);
+        let (vo, ro) = (
+            String::from_utf8_lossy(&v.stdout).to_string() + &String::from_utf8_lossy(&v.stderr),
+            String::from_utf8_lossy(&r.stdout).to_string() + &String::from_utf8_lossy(&r.stderr),
+        );
+        assert_eq!(v.status.code(), Some(1), "validate {name}: {vo}");
+        assert_eq!(r.status.code(), Some(1), "run {name}: {ro}");
+        for n in needles {
+            assert!(
+                vo.contains(n) && ro.contains(n),
+                "{name}: `{n}` in\n{vo}\n{ro}"
+            );
+        }
+    }
+}

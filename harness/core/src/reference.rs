@@ -71,6 +71,26 @@ pub enum Reference {
 }
 
 impl Reference {
+    /// When the reference first changes, s, with the field that sets it (`None`: it never
+    /// changes).
+    pub fn start_s(&self) -> Option<(&'static str, f64)> {
+        match self {
+            Reference::Constant { .. } => None,
+            Reference::Step { t_s, from, to } => (from != to).then_some(("t_s", *t_s)),
+            Reference::Triangle {
+                t0_s, low, high, ..
+            } => (low != high).then_some(("t0_s", *t0_s)),
+            Reference::Sine {
+                amplitude, t0_s, ..
+            } => (*amplitude != 0.0).then_some(("t0_s", *t0_s)),
+            Reference::Trace { t_s, value } => {
+                let first = *value.first()?;
+                let k = value.iter().position(|v| *v != first)?;
+                Some(("t_s", t_s[k.saturating_sub(1)]))
+            }
+        }
+    }
+
     /// The reference at time `t_s`.
     pub fn value(&self, t_s: f64) -> f64 {
         match self {

@@ -852,6 +852,29 @@ impl Scenario {
                 Err(e) => return Err(e),
             }
         }
+        // A reference that starts changing only after the run ends grades nothing (a table of
+        // n/a): refused, naming the field.
+        let starts =
+            std::iter::once(("reference".to_string(), &reference)).filter_map(|(f, p)| match p {
+                ReferencePlan::Single(r) => Some((f, r)),
+                ReferencePlan::Sweep { .. } => None,
+            });
+        let named = harness_signals
+            .iter()
+            .map(|(n, r)| (format!("references.{n}"), r));
+        for (field, r) in starts.chain(named) {
+            if let Some((key, t)) = r.start_s() {
+                if t >= duration.as_secs_f64() {
+                    return Err(v.invalid(
+                        &format!("{field}.{key}"),
+                        t,
+                        &format!(
+                            "before duration_s ({duration_s} s): the reference would change only after the run"
+                        ),
+                    ));
+                }
+            }
+        }
         let reference_signal = raw
             .reference_signal
             .unwrap_or_else(|| "setpoint_deg".to_string());

@@ -90,6 +90,107 @@ pub enum RunError {
     },
 }
 
+/// Everything [`run_scenario`] checks before its first step, without stepping, for `plant` (one
+/// the scenario's factory built): the faults resolve, the DBC binds the plant's, the
+/// harness's and the reference's signals, every grading channel resolves, and every reference
+/// the harness sends stays encodable over the whole run. `validate` runs it, so it accepts
+/// only what `run` then starts.
+pub fn preflight(sc: &Scenario, dbc: &Dbc, plant: &dyn Plant) -> Result<(), RunError> {
+    resolve_faults(sc, dbc)?;
+    let names: Vec<&str> = sc.harness_signals.iter().map(|(n, _)| n.as_str()).collect();
+    let b = bind_with(
+        dbc,
+        plant.inputs(),
+        plant.outputs(),
+        &sc.reference_signal,
+        &names,
+    )
+    .map_err(|e| RunError::Bind {
+        file: sc.file.clone(),
+        source: Box::new(e),
+    })?;
+    resolve_channels(
+        &sc.grading.channels,
+        plant.probes(),
+        &sc.reference_signal,
+        &sc.harness_signals,
+        &b,
+    )
+    .map_err(|message| RunError::Unsupported {
+        file: sc.file.clone(),
+        message,
+    })?;
+    let (truth, measured) = plant.graded_probes();
+    for name in [truth, measured] {
+        if signal_index(plant.probes(), name).is_none() {
+            return Err(RunError::Build(format!(
+                "plant `{}` has no probe `{name}`",
+                plant.name()
+            )));
+        }
+    }
+    // The references: each sampled every millisecond over the run (at most a million
+    // samples) and at its end, through its DBC signal's encoder.
+    let duration = sc.duration.as_secs_f64();
+    let n = ((duration / 1e-3).ceil() as usize).clamp(1, 1_000_000);
+    let mut refs: Vec<(&str, String, Vec<f64>)> = Vec::new();
+    match &sc.reference {
+        ReferencePlan::Single(r) => refs.push((
+            &sc.reference_signal,
+            "reference".into(),
+            sample(r, duration, n),
+        )),
+        ReferencePlan::Sweep {
+            offset, amplitude, ..
+        } => refs.push((
+            &sc.reference_signal,
+            "reference".into(),
+            vec![offset - amplitude.abs(), offset + amplitude.abs()],
+        )),
+    }
+    for (name, r) in &sc.harness_signals {
+        refs.push((name, format!("references.{name}"), sample(r, duration, n)));
+    }
+    for (name, field, values) in refs {
+        let Some(sig) = dbc
+            .messages()
+            .iter()
+            .flat_map(|m| m.signals.iter())
+            .find(|s| s.name == name)
+        else {
+            continue;
+        };
+        for (k, v) in values.iter().enumerate() {
+            if let Err(e) = sig.encode_raw(*v) {
+                let t = (k as f64 * duration / n as f64).min(duration);
+                return Err(RunError::Unsupported {
+                    file: sc.file.clone(),
+                    message: format!(
+                        "{field}: {v} at about t = {t:.3} s cannot be sent as DBC signal `{name}`: {e}"
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `r` at `n + 1` evenly spaced times from 0 to `duration` s (a trace: at its own points too).
+fn sample(r: &Reference, duration: f64, n: usize) -> Vec<f64> {
+    let mut v: Vec<f64> = (0..=n)
+        .map(|k| r.value(duration * k as f64 / n as f64))
+        .collect();
+    if let Reference::Trace { t_s, value } = r {
+        v.extend(
+            t_s.iter()
+                .zip(value)
+                .filter(|(t, _)| **t <= duration)
+                .map(|(_, x)| *x),
+        );
+    }
+    v
+}
+
 /// Resolves the scenario's faults: node names to bus nodes, and every frame fault's id to a
 /// message of the DBC (a fault on an id nothing sends would silently never fire).
 fn resolve_faults(sc: &Scenario, dbc: &Dbc) -> Result<Vec<ResolvedFault>, RunError> {
