@@ -72,7 +72,10 @@ fn the_unchanged_tree_matches_the_committed_baseline() {
         out.contains("baseline scenarios/baseline.json: no changes"),
         "{out}"
     );
-    assert!(out.contains("PASS: no regressions"), "{out}");
+    assert!(
+        out.contains("PASS: no regression (") && out.contains("known failures) against"),
+        "{out}"
+    );
     // The scenarios that fail their thresholds by design are still shown failing.
     assert!(out.contains("FAIL  servo-unstable-kp6"), "{out}");
     for word in ["WORSE", "BETTER", "CHANGED", "MISSING", "NEW"] {
