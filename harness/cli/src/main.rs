@@ -1,10 +1,12 @@
 //! `hilbench`: run, validate and grade hardware-in-the-loop scenarios.
 //!
 //! Exit codes: 0 every case passed, 1 error (bad input, I/O), 2 usage, 3 a graded failure,
-//! 130 interrupted by Ctrl-C (results and recordings of what ran are still written).
+//! 128 + the signal when stopped by one: 130 SIGINT (Ctrl-C), 143 SIGTERM, 129 SIGHUP (results
+//! and recordings of what ran are still written; a second signal exits at once).
 
 mod cli;
 mod commands;
+mod signals;
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -16,8 +18,11 @@ pub enum Outcome {
     Pass,
     /// A graded failure: the controller did not meet the scenario's thresholds.
     Fail,
-    /// Stopped by Ctrl-C; what ran is reported and recorded.
-    Interrupted,
+    /// Stopped by a signal (SIGINT, SIGTERM or SIGHUP); what ran is reported and recorded.
+    Interrupted {
+        /// The signal's number.
+        signal: i32,
+    },
 }
 
 fn main() -> ExitCode {
@@ -25,8 +30,10 @@ fn main() -> ExitCode {
     match commands::dispatch(args) {
         Ok(Outcome::Pass) => ExitCode::SUCCESS,
         Ok(Outcome::Fail) => ExitCode::from(3),
-        // 128 + SIGINT, as shells report a process ended by Ctrl-C.
-        Ok(Outcome::Interrupted) => ExitCode::from(130),
+        // 128 + the signal, as shells report a process the signal ended.
+        Ok(Outcome::Interrupted { signal }) => {
+            ExitCode::from(u8::try_from(signals::exit_code(signal)).unwrap_or(130))
+        }
         Err(e) => {
             eprintln!("error: {}", chain(&e));
             ExitCode::from(1)

@@ -1,6 +1,7 @@
 //! `hilbench run`: run a scenario, print the table and verdict, write the requested files.
 
 use crate::cli::RunArgs;
+use crate::signals::Stop;
 use crate::Outcome;
 use anyhow::Context;
 use hilbench_cli::compose::{compose, default_scenario, Composed};
@@ -11,8 +12,6 @@ use hilbench_engine::trial::Pacing;
 use hilbench_reports::{csv, markdown, text};
 use std::io::{IsTerminal, Write};
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 fn write_file(path: &Path, what: &str, contents: &str) -> anyhow::Result<()> {
     std::fs::write(path, contents)
@@ -99,18 +98,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
             let _ = std::io::stderr().flush();
         }
     };
-    // Ctrl-C: the trial in progress ends, no other starts, and everything below still runs, so
-    // the recordings are finalised and the results written with `interrupted` set.
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        // If a handler cannot be installed (another is), Ctrl-C simply kills the process.
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
-    }
+    // SIGINT, SIGTERM, SIGHUP: the trial in progress ends, no other starts, and everything
+    // below still runs, so the recordings are finalised and the results written with
+    // `interrupted` set.
+    let stop = Stop::install();
     let mut sinks = open_sinks(&args, &composed)?;
     // The HTML report plots traces too.
     let keep_traces = args.trace.is_some() || args.html.is_some();
-    let ran = composed.run_recorded(keep_traces, &mut progress, &mut sinks, &stop);
+    let ran = composed.run_recorded(keep_traces, &mut progress, &mut sinks, stop.flag());
     // Finish the recordings whether or not the run succeeded, then report the run's own error
     // first if it had one.
     let finished = sinks.finish();
@@ -182,7 +177,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
         print!("{report}");
     }
     Ok(if result.interrupted {
-        Outcome::Interrupted
+        Outcome::Interrupted {
+            signal: stop.signal(),
+        }
     } else if result.passed {
         Outcome::Pass
     } else {

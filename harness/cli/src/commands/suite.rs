@@ -7,6 +7,7 @@
 //! JSON, which therefore is the same byte for byte however the suite was scheduled.
 
 use crate::cli::{SuiteArgs, SuiteReportArgs};
+use crate::signals::{Stop, DEFAULT_SIGNAL};
 use crate::Outcome;
 use anyhow::Context;
 use hilbench_cli::compose::{compose, Composed};
@@ -17,7 +18,7 @@ use hilbench_reports::{junit, markdown, text};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{mpsc, Arc};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 /// Every `*.toml` under `path` (recursively, in path order; not `*.fit.toml` or `*.cal.toml`),
@@ -173,7 +174,10 @@ pub(super) fn report(
     println!();
     if runs.iter().any(|r| r.interrupted) {
         println!("INTERRUPTED: stopped by the user; {counts}");
-        return Ok(Outcome::Interrupted);
+        // Results read back (merged shards) do not say which signal stopped them.
+        return Ok(Outcome::Interrupted {
+            signal: DEFAULT_SIGNAL,
+        });
     }
     if errors > 0 {
         // The scenarios that ran are reported and compared above; the baseline is left alone.
@@ -411,12 +415,9 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
     // Check the baseline before spending time on the runs.
     load_baseline(&args.report)?;
 
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        // If a handler cannot be installed (another is), Ctrl-C simply kills the process.
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
-    }
+    // SIGINT, SIGTERM, SIGHUP: running scenarios end their trial in progress, no other starts,
+    // and what ran is still reported and written.
+    let stop = Stop::install();
     let show_progress = !args.quiet && std::io::stderr().is_terminal();
     let total_trials: usize = composed.iter().map(Composed::total_trials).sum();
     let width = composed
@@ -456,7 +457,7 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
     let t0 = Instant::now();
     let jobs = args.jobs as usize;
     let html = args.html.is_some();
-    let results = run_all(&composed, jobs, html, &stop, &mut redraw, &mut done);
+    let results = run_all(&composed, jobs, html, stop.flag(), &mut redraw, &mut done);
     let elapsed = t0.elapsed();
     clear();
     let not_started = n - results.len();
@@ -482,12 +483,14 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
     if let Some(path) = &args.json {
         write_file(path, "suite JSON", &suite_json(&suite)?)?;
     }
-    if stop.load(Ordering::SeqCst) {
+    if stop.requested() {
         println!("\nINTERRUPTED: stopped by the user; {not_started} scenario(s) not started");
         if let Some(path) = &args.report.junit {
             write_file(path, "JUnit XML", &junit::render_suite(&suite.runs))?;
         }
-        return Ok(Outcome::Interrupted);
+        return Ok(Outcome::Interrupted {
+            signal: stop.signal(),
+        });
     }
     report(&suite, &args.report, Some(elapsed), errors)
 }

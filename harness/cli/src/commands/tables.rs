@@ -5,6 +5,7 @@
 use super::scorecard;
 use super::suite::{collect, run_all};
 use crate::cli::TablesArgs;
+use crate::signals::Stop;
 use crate::Outcome;
 use anyhow::Context;
 use hilbench_cli::compose::{compose, Composed};
@@ -13,8 +14,6 @@ use hilbench_core::scenario::Scenario;
 use hilbench_reports::thesis_table::{self, Row};
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 /// A condition value as a table prints it: `8`, `1.25`, `-90`.
 fn value_text(x: f64) -> String {
@@ -52,11 +51,7 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
                 .join(", ")
         );
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
-    }
+    let stop = Stop::install();
     let show = !args.quiet && std::io::stderr().is_terminal();
     let total: usize = composed.iter().map(Composed::total_trials).sum();
     let n = composed.len();
@@ -72,15 +67,19 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
         &composed,
         args.jobs as usize,
         false,
-        &stop,
+        stop.flag(),
         &mut redraw,
         &mut done,
     );
     if show {
         eprint!("\r\x1b[K");
     }
-    if stop.load(Ordering::SeqCst) {
-        anyhow::bail!("interrupted: no table written");
+    if stop.requested() {
+        // A table of some trials would misstate the published one: none is written.
+        eprintln!("interrupted: no table written");
+        return Ok(Outcome::Interrupted {
+            signal: stop.signal(),
+        });
     }
     let mut rows: Vec<Row> = Vec::new();
     let mut published: Vec<Row> = Vec::new();
