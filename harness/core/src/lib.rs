@@ -3,8 +3,8 @@
 //! The vocabulary every other hilbench crate speaks: virtual time ([`SimTime`]), CAN frames and
 //! ids (re-exported from `embedded-can`), the DBC-driven codec ([`dbc`]), the [`Plant`] and
 //! [`Controller`] traits, the shared sensor and actuator [`blocks`], per-component seeded
-//! generators ([`rng`]), reference signals ([`reference`]), the scenario schema ([`scenario`]) and
-//! the serialisable result types ([`result`]).
+//! generators ([`rng`]), reference signals ([`reference`]), the scenario schema ([`scenario`]),
+//! bounded reading of input files ([`files`]) and the serialisable result types ([`result`]).
 //!
 //! ```
 //! use hilbench_core::{SimTime, CanFrame};
@@ -19,6 +19,7 @@ pub mod can;
 pub mod controller;
 pub mod dbc;
 pub mod faults;
+pub mod files;
 pub mod plant;
 pub mod record;
 pub mod reference;

@@ -659,7 +659,7 @@ impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+        let text = crate::files::read_text(path).map_err(|source| ScenarioError::Read {
             file: file.clone(),
             source,
         })?;
@@ -671,7 +671,8 @@ impl Scenario {
     pub fn from_toml(text: &str, file: &str, dir: &Path) -> Result<Scenario, ScenarioError> {
         let read = |rel: &str| {
             let path = dir.join(rel);
-            let text = std::fs::read_to_string(&path);
+            // Regular files of bounded size only: `bus.dbc = "/dev/zero"` or a FIFO is refused.
+            let text = crate::files::read_text(&path);
             (path, text)
         };
         Scenario::from_toml_with(text, file, &read)

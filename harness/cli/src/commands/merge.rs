@@ -10,7 +10,7 @@ use hilbench_reports::baseline::SuiteResult;
 use std::path::{Path, PathBuf};
 
 fn read(path: &Path) -> anyhow::Result<SuiteResult> {
-    let text = std::fs::read_to_string(path)
+    let text = hilbench_core::files::read_text(path)
         .with_context(|| format!("cannot read the suite result {}", path.display()))?;
     serde_json::from_str(&text).with_context(|| {
         format!(

@@ -47,7 +47,7 @@ impl Roles {
         let Some(cal) = &sc.calibration else {
             return Ok(Roles::default());
         };
-        let text = std::fs::read_to_string(cal)
+        let text = hilbench_core::files::read_text(cal)
             .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", cal.display()))?;
         let doc: toml::Table =
             toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", cal.display()))?;

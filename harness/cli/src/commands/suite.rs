@@ -74,7 +74,7 @@ fn load_baseline(args: &SuiteReportArgs) -> anyhow::Result<Option<Baseline>> {
     if args.update_baseline && !path.exists() {
         return Ok(None);
     }
-    let text = std::fs::read_to_string(path).with_context(|| {
+    let text = hilbench_core::files::read_text(path).with_context(|| {
         format!(
             "cannot read the baseline {} (create it with --update-baseline)",
             path.display()
