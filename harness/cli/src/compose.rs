@@ -10,6 +10,7 @@ use hilbench_dut::reference::elbow_fe::{ElbowFe, FeParams};
 use hilbench_dut::reference::elbow_hybrid::{ElbowHybrid, HybridParams};
 use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use hilbench_dut::DutError;
+use hilbench_engine::budget::{self, MemoryEstimate, OverBudget};
 use hilbench_engine::trial::Pacing;
 use hilbench_engine::{run_scenario, CaseSpec, Rig, RunError, RunOutput};
 use hilbench_plants::cpm::{Cpm, CpmParams};
@@ -72,6 +73,9 @@ pub enum ComposeError {
         #[source]
         source: DbcError,
     },
+    /// The run would need more memory than the budget allows.
+    #[error(transparent)]
+    OverBudget(#[from] Box<OverBudget>),
 }
 
 /// A scenario ready to run.
@@ -485,14 +489,18 @@ pub fn compose(scenario: Scenario) -> Result<Composed, ComposeError> {
             (Setup::Elbow { plants, controller }, cases)
         }
     };
-    Ok(Composed {
+    let composed = Composed {
         scenario,
         dbc,
         cases,
         setup,
         pacing: Pacing::Virtual,
         dut_choice: DutChoice::Reference,
-    })
+    };
+    // Before anything runs, and so in `validate` too: a scenario whose traces would not fit
+    // in memory is refused here rather than aborting on an allocation.
+    composed.check_memory(false)?;
+    Ok(composed)
 }
 
 impl Composed {
@@ -505,7 +513,26 @@ impl Composed {
         self.run_recorded(keep_traces, progress, &mut (), &AtomicBool::new(false))
     }
 
-    /// Runs every case and trial into `rec`, stopping early when `stop` is set.
+    /// The memory the run will need for its traces and latency samples, or the error naming
+    /// the scenario's fields when that is over [`hilbench_engine::budget::MEMORY_BUDGET_BYTES`].
+    /// `keep_traces` (`--trace`, `--html`) counts every trial's trace as kept to the end.
+    pub fn check_memory(&self, keep_traces: bool) -> Result<MemoryEstimate, Box<OverBudget>> {
+        // Every case's plant has the same probes. One that cannot be built fails the run
+        // before its first trial; counting it as having none only makes the estimate smaller.
+        let n_probes = self
+            .plant(0, self.scenario.seed)
+            .map_or(0, |p| p.probes().len());
+        budget::check(
+            &self.scenario,
+            n_probes,
+            budget::report_columns(&self.dbc),
+            self.cases.len(),
+            keep_traces,
+        )
+    }
+
+    /// Runs every case and trial into `rec`, stopping early when `stop` is set. Refuses a run
+    /// over the memory budget (see [`Composed::check_memory`]) before it starts.
     pub fn run_recorded<R: RecordSink + ?Sized>(
         &self,
         keep_traces: bool,
@@ -513,6 +540,7 @@ impl Composed {
         rec: &mut R,
         stop: &AtomicBool,
     ) -> Result<RunOutput, RunError> {
+        self.check_memory(keep_traces)?;
         let mut build = |case: usize, seed: u64| -> Result<Rig, String> {
             let dut = match &self.dut_choice {
                 DutChoice::Reference => self.reference(case)?,

@@ -8,7 +8,8 @@
 //! - [`loop_period`]: the controller's wake-up models (fixed, jittered);
 //! - [`trial`]: one trial — plant steps, sensor publications, bus frames, controller wake-ups;
 //! - [`metrics`] and [`grade`]: the source theses' metric definitions and pass/fail checks;
-//! - [`run`]: every case and trial of a scenario.
+//! - [`run`]: every case and trial of a scenario;
+//! - [`budget`]: the memory a run will need, checked against a stated budget before it starts.
 //!
 //! The engine works through the core traits only and never names a concrete plant.
 //!
@@ -21,6 +22,7 @@
 //! ```
 
 pub mod binding;
+pub mod budget;
 pub mod bus;
 pub mod channels;
 pub mod grade;

@@ -88,6 +88,9 @@ pub enum RunError {
         /// What.
         message: String,
     },
+    /// The run would need more memory than [`crate::budget::MEMORY_BUDGET_BYTES`].
+    #[error(transparent)]
+    OverBudget(#[from] Box<crate::budget::OverBudget>),
 }
 
 /// Resolves the scenario's faults: node names to bus nodes, and every frame fault's id to a

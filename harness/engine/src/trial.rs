@@ -30,6 +30,10 @@ use hilbench_core::{
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 
+/// The most samples a trial's trace columns and latency vectors reserve up front (64 Ki, half a
+/// MiB a column): a 15 s trial at 200 Hz needs 3,002; longer ones grow as they go.
+const PREALLOCATED_SAMPLES: usize = 1 << 16;
+
 /// Timing of one trial.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrialConfig {
@@ -209,14 +213,20 @@ where
     // Controller frames accepted by the bus and not yet delivered, with their send time: the
     // command latency through the bus is each one's delivery minus its send. A handful at most.
     let mut in_transit: Vec<(u32, SimTime)> = Vec::with_capacity(8);
+    // Sized for a typical trial and left to grow: a capacity computed from the scenario
+    // (duration / period) would be an allocation the input sizes without a bound. What a run
+    // may grow to is checked beforehand against `budget::MEMORY_BUDGET_BYTES`.
     let wakeups_expected = cfg.duration.as_nanos() / cfg.loop_period.as_nanos().max(1) + 1;
-    let mut latencies_ns: Vec<u64> = Vec::with_capacity(wakeups_expected as usize * 2);
+    let latency_capacity = usize::try_from(wakeups_expected.saturating_mul(2))
+        .unwrap_or(usize::MAX)
+        .min(PREALLOCATED_SAMPLES);
+    let mut latencies_ns: Vec<u64> = Vec::with_capacity(latency_capacity);
     // Commands handed to the plant and not yet acted on, as (handed over, sent): each one's
     // command-to-motion latency is the first actuation at least as new as it minus its send.
     let mut awaiting: std::collections::VecDeque<(SimTime, SimTime)> =
         std::collections::VecDeque::with_capacity(64);
     let mut actuations: Vec<Actuation> = Vec::new();
-    let mut motion_ns: Vec<u64> = Vec::with_capacity(wakeups_expected as usize * 2);
+    let mut motion_ns: Vec<u64> = Vec::with_capacity(latency_capacity);
 
     let mut bus = SimBus::with_faults(cfg.bitrate, NODES, cfg.faults.clone(), cfg.seed)?;
     let mut delivered: Vec<Delivered> = Vec::new();
@@ -225,7 +235,10 @@ where
     // The end of the next physics step.
     let mut next_step = dt;
     let n_probes = plant.probes().len();
-    let expected = (cfg.duration.as_nanos() / cfg.trace_period.as_nanos().max(1)) as usize + 2;
+    let expected = usize::try_from(cfg.duration.as_nanos() / cfg.trace_period.as_nanos().max(1))
+        .unwrap_or(usize::MAX)
+        .saturating_add(2)
+        .min(PREALLOCATED_SAMPLES);
     let n_harness = cfg.harness_signals.len();
     let n_reports = bindings.reports.len();
     let mut trace =

@@ -102,9 +102,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     // below still runs, so the recordings are finalised and the results written with
     // `interrupted` set.
     let stop = Stop::install();
-    let mut sinks = open_sinks(&args, &composed)?;
     // The HTML report plots traces too.
     let keep_traces = args.trace.is_some() || args.html.is_some();
+    // Before the recordings are created: a run refused for its memory leaves no files.
+    composed.check_memory(keep_traces)?;
+    let mut sinks = open_sinks(&args, &composed)?;
     let ran = composed.run_recorded(keep_traces, &mut progress, &mut sinks, stop.flag());
     // Finish the recordings whether or not the run succeeded, then report the run's own error
     // first if it had one.
