@@ -158,3 +158,56 @@ fn a_second_signal_exits_at_once() {
     );
     assert!(!stdout.contains("INTERRUPTED"), "{stdout}");
 }
+
+/// `suite --json` wrote nothing when SIGTERM came: now the runs so far are written, each saying
+/// it was interrupted, and the JUnit file too.
+#[test]
+fn sigterm_during_a_suite_writes_its_json() {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = scratch("suite");
+    let (json, junit) = (dir.join("suite.json"), dir.join("suite.xml"));
+    // No file appears before the end of a suite, so the signal is sent after a pause; on a
+    // loaded machine it may come before the handlers are installed and end the process by the
+    // default action, so longer pauses are tried. Before the fix every attempt ended that way.
+    let mut ended_by_default_action = 0;
+    for pause_ms in [700, 2_000, 5_000] {
+        let child = Command::new(env!("CARGO_BIN_EXE_hilbench"))
+            .args([
+                "suite",
+                "-q",
+                "scenarios/servo/step.toml",
+                "--trials",
+                "100000",
+                "--json",
+            ])
+            .arg(&json)
+            .arg("--junit")
+            .arg(&junit)
+            .current_dir(repo())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("starts");
+        std::thread::sleep(Duration::from_millis(pause_ms));
+        let sent = Command::new("kill")
+            .args(["-TERM", &child.id().to_string()])
+            .status()
+            .expect("kill runs");
+        assert!(sent.success());
+        let out = child.wait_with_output().expect("exits");
+        if out.status.signal() == Some(15) {
+            ended_by_default_action += 1;
+            continue;
+        }
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(out.status.code(), Some(143), "{stdout}");
+        let text = std::fs::read_to_string(&json).expect("the suite JSON is written");
+        let suite: serde_json::Value = serde_json::from_str(&text).expect("the JSON parses");
+        let runs = suite["runs"].as_array().expect("runs");
+        assert_eq!(runs.len(), 1, "{text}");
+        assert_eq!(runs[0]["interrupted"], serde_json::Value::Bool(true));
+        assert!(junit.is_file(), "the JUnit file is written");
+        return;
+    }
+    panic!("SIGTERM ended the suite unhandled {ended_by_default_action} times");
+}
