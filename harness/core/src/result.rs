@@ -70,7 +70,7 @@ impl Stability {
 pub enum EndReason {
     /// It ran its full length.
     Finished,
-    /// Stopped by the user (Ctrl-C) before its end.
+    /// Stopped by the user (SIGINT, SIGTERM or SIGHUP) before its end.
     Interrupted,
     /// The controller failed; the message says how.
     ControllerFailed {
@@ -325,7 +325,7 @@ pub struct RunResult {
     pub cases: Vec<CaseResult>,
     /// Published figures the scenario compares against.
     pub comparison: Option<Comparison>,
-    /// The run was stopped (Ctrl-C) before every trial ran; the cases hold what did.
+    /// The run was stopped (SIGINT, SIGTERM or SIGHUP) before every trial ran; the cases hold what did.
     #[serde(default)]
     pub interrupted: bool,
     /// Every case passed.

@@ -219,7 +219,7 @@ fn check_thresholds(sc: &Scenario) -> Result<(), RunError> {
 ///
 /// Everything each trial does goes to `rec`, then the trial's result, then at the end the run's
 /// result; the caller finishes the sink on every way the run ends. When `stop` is set
-/// (Ctrl-C), the trial in progress ends as interrupted, no further trial starts, and the result
+/// (SIGINT, SIGTERM or SIGHUP), the trial in progress ends as interrupted, no further trial starts, and the result
 /// says `interrupted`.
 #[allow(clippy::too_many_arguments)] // the run's distinct inputs; bundling them would hide that
 pub fn run_scenario<R: RecordSink + ?Sized>(

@@ -340,7 +340,7 @@ pub(super) fn run_all(
             let finished = slots.iter().filter(|s| s.is_some()).count();
             redraw(trials_done.load(Ordering::Relaxed), finished);
         }
-        // Stopped early (Ctrl-C): scenarios after one that never started are still shown.
+        // Stopped early (a signal): scenarios after one that never started are still shown.
         for (i, slot) in slots.iter().enumerate().skip(shown) {
             if let Some((r, wall, _)) = slot {
                 done(i, r, *wall);
