@@ -88,6 +88,9 @@ pub enum RunError {
         /// What.
         message: String,
     },
+    /// The run would need more memory than [`crate::budget::MEMORY_BUDGET_BYTES`].
+    #[error(transparent)]
+    OverBudget(#[from] Box<crate::budget::OverBudget>),
 }
 
 /// Everything [`run_scenario`] checks before its first step, without stepping, for `plant` (one
@@ -317,7 +320,7 @@ fn check_thresholds(sc: &Scenario) -> Result<(), RunError> {
 ///
 /// Everything each trial does goes to `rec`, then the trial's result, then at the end the run's
 /// result; the caller finishes the sink on every way the run ends. When `stop` is set
-/// (Ctrl-C), the trial in progress ends as interrupted, no further trial starts, and the result
+/// (SIGINT, SIGTERM or SIGHUP), the trial in progress ends as interrupted, no further trial starts, and the result
 /// says `interrupted`.
 #[allow(clippy::too_many_arguments)] // the run's distinct inputs; bundling them would hide that
 pub fn run_scenario<R: RecordSink + ?Sized>(

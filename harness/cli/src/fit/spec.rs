@@ -203,7 +203,7 @@ fn load_scenario(
     output: &Path,
 ) -> Result<Scenario, hilbench_core::scenario::ScenarioError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| {
+    let text = hilbench_core::files::read_text(path).map_err(|source| {
         hilbench_core::scenario::ScenarioError::Read {
             file: file.clone(),
             source,
@@ -218,30 +218,17 @@ fn load_scenario(
         if same(&p) {
             (p, Ok("[plant_params]\n".to_string()))
         } else {
-            let text = std::fs::read_to_string(&p);
+            let text = hilbench_core::files::read_text(&p);
             (p, text)
         }
     };
     Scenario::from_toml_with(&text, &file, &read)
 }
 
-/// The largest data file read, bytes: a recording of 2 M samples of a few channels.
-const MAX_DATA_BYTES: u64 = 256 << 20;
-
-/// Reads a regular file of at most `MAX_DATA_BYTES`.
+/// Reads a regular file of at most [`hilbench_core::files::MAX_INPUT_BYTES`], as every input
+/// is read ([`hilbench_core::files::read_text`]).
 pub fn read_text(path: &Path) -> Result<String, String> {
-    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
-    if !meta.is_file() {
-        return Err("not a regular file".into());
-    }
-    if meta.len() > MAX_DATA_BYTES {
-        return Err(format!(
-            "{} bytes: larger than the {} MiB a data file may have",
-            meta.len(),
-            MAX_DATA_BYTES >> 20
-        ));
-    }
-    std::fs::read_to_string(path).map_err(|e| e.to_string())
+    hilbench_core::files::read_text(path).map_err(|e| e.to_string())
 }
 
 impl FitSpec {
@@ -470,14 +457,8 @@ fn load_data(path: &Path, sc: &Scenario) -> Result<Data, String> {
         .map(|s| s.name)
         .collect();
     let frames = if is_mcap {
-        let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
-        if !meta.is_file() || meta.len() > MAX_DATA_BYTES {
-            return Err(format!(
-                "not a regular file of at most {} MiB",
-                MAX_DATA_BYTES >> 20
-            ));
-        }
-        let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+        let bytes = hilbench_core::files::read_limited(path, hilbench_core::files::MAX_INPUT_BYTES)
+            .map_err(|e| e.to_string())?;
         let rec =
             hilbench_engine::replay::parse_recording(&bytes, path).map_err(|e| e.to_string())?;
         let trial = rec.trials.first().ok_or("the recording holds no trial")?;

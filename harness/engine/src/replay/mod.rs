@@ -328,10 +328,11 @@ enum Kind {
 
 /// Reads a recording written by `hilbench run --record`; see the [module documentation](self).
 pub fn read_recording(path: &Path) -> Result<Recording, ReplayError> {
-    let bytes = std::fs::read(path).map_err(|source| ReplayError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let bytes = hilbench_core::files::read_limited(path, hilbench_core::files::MAX_INPUT_BYTES)
+        .map_err(|source| ReplayError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
     parse_recording(&bytes, path)
 }
 
