@@ -2,7 +2,7 @@
 //! the bus, and each channel is graded against its own reference with 000 section 4.1's
 //! metrics.
 
-use crate::util::{load_text, run};
+use crate::util::{load_text, repo, run};
 use hilbench_core::result::metric;
 
 const SCENARIO: &str = "name = \"c\"\nplant = \"servo\"\nduration_s = 6.0\ntrials = 3\n\
@@ -87,9 +87,17 @@ fn each_channel_is_graded_against_its_own_reference_with_lag_removed() {
 #[test]
 fn a_dbc_harness_signal_the_scenario_does_not_define_is_refused_by_name() {
     let dbc = dbc_with_aux();
-    let composed = load_text(&format!("{SCENARIO}[bus]\ndbc = \"{}\"\n", dbc.display()));
-    let e = composed.run(false, &mut |_, _| {}).expect_err("unbound");
-    let m = e.to_string();
+    // Refused when the scenario is composed, before anything runs (so `validate` refuses it).
+    let text = format!("{SCENARIO}[bus]\ndbc = \"{}\"\n", dbc.display());
+    let sc = hilbench_core::scenario::Scenario::from_toml(
+        &text,
+        "test.toml",
+        &repo().join("scenarios/servo"),
+    )
+    .expect("valid scenario");
+    let m = hilbench_cli::compose::compose(sc)
+        .expect_err("unbound")
+        .to_string();
     assert!(
         m.contains("aux_setpoint_deg") && m.contains("[references.<name>]"),
         "{m}"

@@ -92,10 +92,8 @@ fn impossible_faults_are_refused() {
         std::path::Path::new("."),
     )
     .expect("valid schema");
-    let composed = hilbench_cli::compose::compose(bad_id).expect("composes");
-    let err = composed
-        .run(false, &mut |_, _| {})
-        .expect_err("id not in the DBC");
+    // Refused when composed, before anything runs (so `validate` refuses it too).
+    let err = hilbench_cli::compose::compose(bad_id).expect_err("id not in the DBC");
     assert!(
         err.to_string().contains("bus.faults[0]") && err.to_string().contains("0x321"),
         "{err}"
