@@ -90,11 +90,12 @@ pub trait Controller {
     fn overrun(&self) -> SimTime {
         SimTime::ZERO
     }
-    /// `Some(p)` for a controller that runs on its own clock across a link (a socketcand
-    /// client or a SocketCAN node in real time): the scenario's loop period, jitter and
-    /// overruns are its own business, and the engine collects what it sent every `p` of the
-    /// wall clock instead, so a frame waits at most `p` for the harness to put it on the
-    /// simulated bus. Default `None`: the engine wakes the controller on its loop period.
+    /// `Some(p)` for a controller that runs on its own clock (a socketcand client or a
+    /// SocketCAN node in real time; an emulated MCU counting its own cycles, in virtual time):
+    /// the scenario's loop period, jitter and overruns are its own business, and the engine
+    /// collects what it sent every `p` instead, so a frame waits at most `p` for the harness to
+    /// put it on the simulated bus. Default `None`: the engine wakes the controller on its
+    /// loop period.
     fn poll_period(&self) -> Option<SimTime> {
         None
     }

@@ -286,6 +286,10 @@ pub struct RawDut {
     /// Other controller parameters (parsed by the controller).
     #[serde(default)]
     pub params: toml::Table,
+    /// `[dut.avr]`: the MCU and pin map for `--dut avr:FIRMWARE.elf` (parsed by that adapter;
+    /// other controllers ignore it).
+    #[serde(default)]
+    pub avr: Option<toml::Table>,
 }
 
 impl Default for RawDut {
@@ -294,6 +298,7 @@ impl Default for RawDut {
             kind: reference_kind(),
             gains: Vec::new(),
             params: toml::Table::new(),
+            avr: None,
         }
     }
 }
@@ -618,6 +623,8 @@ pub struct Scenario {
     pub gains: Vec<toml::Table>,
     /// Other DUT parameters.
     pub dut_params: toml::Table,
+    /// `[dut.avr]`, for the AVR adapter.
+    pub dut_avr: Option<toml::Table>,
     /// Bus bit rate, bit/s.
     pub bitrate: u32,
     /// Bus description.
@@ -1014,6 +1021,7 @@ impl Scenario {
             dut_kind: raw.dut.kind,
             gains: raw.dut.gains,
             dut_params: raw.dut.params,
+            dut_avr: raw.dut.avr,
             bitrate,
             dbc,
             loop_period,

@@ -182,11 +182,10 @@ where
     let mut counters = vec![0u32; n_pub];
     let mut loop_period = LoopPeriod::new(cfg.loop_period, cfg.loop_phase, cfg.jitter, cfg.seed)
         .with_pass_variation(cfg.pass_variation);
-    // A controller on its own clock across a link is polled, in real time only.
-    let poll = match cfg.pacing {
-        Pacing::WallClock { .. } => dut.poll_period().filter(|p| *p > SimTime::ZERO),
-        Pacing::Virtual => None,
-    };
+    // A controller on its own clock is polled instead of woken on the loop period: one across
+    // a link in real time, or an emulated MCU whose clock is the virtual one (the adapters
+    // return `None` in the modes where the loop period applies).
+    let poll = dut.poll_period().filter(|p| *p > SimTime::ZERO);
     cal.set(
         slot_dut,
         match poll {
