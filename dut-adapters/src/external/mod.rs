@@ -10,6 +10,8 @@
 //! - [`stdio`]: [`StdioDut`], a child process per trial speaking a line protocol on its
 //!   stdin/stdout, lockstep by construction.
 //! - [`cabi`]: a shared library behind `dut-adapters/c/hilbench_dut.h`, loaded per trial.
+//! - [`avr`]: AVR firmware (an `.elf`) on simavr, wired to the DBC through its pins (ADC
+//!   inputs, a servo pulse output, the UART), in lockstep virtual time (feature `avr`).
 //! - `socketcan` (feature `socketcan`): a CAN interface as the DUT, and a runner that puts any
 //!   in-process [`hilbench_core::Controller`] on a CAN interface in real time.
 //!
@@ -31,6 +33,7 @@
 //! assert_eq!(ack_tick(&f), Some(3));
 //! ```
 
+pub mod avr;
 pub mod cabi;
 pub mod server;
 #[cfg(feature = "socketcan")]

@@ -7,9 +7,10 @@
 //! | `cabi:PATH` | a C ABI shared library per trial (`docs/c-abi.md`), given each case's gains | yes | yes |
 //! | `socketcand[:ADDR]` | the first python-can/socketcand client of a server on ADDR (default 127.0.0.1:29536) | yes | yes |
 //! | `socketcan:IFACE` | whatever answers on a Linux CAN interface (build with `--features socketcan`) | no | yes |
+//! | `avr:FIRMWARE.elf` | AVR firmware on simavr, wired by the scenario's `[dut.avr]` pin map (build with `--features avr`) | yes | no |
 //!
-//! A controller that cannot be handed a case's gains (`exec`, `socketcand`, `socketcan`) runs
-//! one case: the scenario's only one, or the one `--case` picks.
+//! A controller that cannot be handed a case's gains (`exec`, `socketcand`, `socketcan`, `avr`)
+//! runs one case: the scenario's only one, or the one `--case` picks.
 
 use crate::compose::{Composed, DutChoice};
 use hilbench_core::Controller;
@@ -37,6 +38,8 @@ pub enum DutSpec {
     Socketcand(SocketAddr),
     /// A SocketCAN interface.
     SocketCan(String),
+    /// AVR firmware on simavr.
+    Avr(PathBuf),
 }
 
 impl std::fmt::Display for DutSpec {
@@ -51,6 +54,7 @@ impl std::fmt::Display for DutSpec {
             DutSpec::Cabi(p) => write!(f, "cabi:{}", p.display()),
             DutSpec::Socketcand(a) => write!(f, "socketcand:{a}"),
             DutSpec::SocketCan(i) => write!(f, "socketcan:{i}"),
+            DutSpec::Avr(p) => write!(f, "avr:{}", p.display()),
         }
     }
 }
@@ -58,7 +62,8 @@ impl std::fmt::Display for DutSpec {
 impl DutSpec {
     /// Parses `--dut`, naming the accepted forms on failure.
     pub fn parse(s: &str) -> Result<DutSpec, String> {
-        let forms = "reference, exec:CMD [ARGS…], cabi:PATH, socketcand[:ADDR], socketcan:IFACE";
+        let forms = "reference, exec:CMD [ARGS…], cabi:PATH, socketcand[:ADDR], socketcan:IFACE, \
+                     avr:FIRMWARE.elf";
         let (kind, rest) = match s.split_once(':') {
             Some((k, r)) => (k, Some(r)),
             None => (s, None),
@@ -81,6 +86,7 @@ impl DutSpec {
                 format!("--dut socketcand:{a}: not an IP address and port (e.g. 127.0.0.1:29536)")
             }),
             ("socketcan", Some(i)) if !i.is_empty() => Ok(DutSpec::SocketCan(i.into())),
+            ("avr", Some(p)) if !p.is_empty() => Ok(DutSpec::Avr(PathBuf::from(p))),
             _ => Err(format!("--dut {s}: allowed {forms}")),
         }
     }
@@ -92,7 +98,7 @@ impl DutSpec {
             | DutSpec::Cabi(_)
             | DutSpec::Socketcand(_)
             | DutSpec::SocketCan(_) => (true, true),
-            DutSpec::Exec(_) => (true, false),
+            DutSpec::Exec(_) | DutSpec::Avr(_) => (true, false),
         }
     }
 
@@ -249,6 +255,32 @@ pub fn install(
                 Ok(Box::new(d) as Box<dyn Controller>)
             }))
         }
+        #[cfg(feature = "avr")]
+        DutSpec::Avr(path) => {
+            use hilbench_dut::external::avr::{AvrConfig, AvrDut};
+            let file = &composed.scenario.file;
+            let cfg = AvrConfig::from_table(composed.scenario.dut_avr.as_ref())
+                .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+            // Fail now, naming the file, rather than in the first trial.
+            let dbc = composed.dbc.clone();
+            AvrDut::load(path, &cfg, &dbc).map_err(|e| match e {
+                hilbench_dut::external::avr::AvrError::Wiring { .. } => {
+                    anyhow::anyhow!("{file}: {e}")
+                }
+                e => anyhow::anyhow!("--dut avr:{e}"),
+            })?;
+            let path = path.clone();
+            DutChoice::External(Box::new(move |_case, _seed| {
+                let d = AvrDut::load(&path, &cfg, &dbc).map_err(|e| e.to_string())?;
+                Ok(Box::new(d) as Box<dyn Controller>)
+            }))
+        }
+        #[cfg(not(feature = "avr"))]
+        DutSpec::Avr(_) => anyhow::bail!(
+            "--dut avr: this hilbench was built without the AVR adapter; install simavr \
+             (apt-get install libsimavr-dev libelf-dev) and rebuild with \
+             `cargo build --release --features hilbench-cli/avr`"
+        ),
         #[cfg(not(feature = "socketcan"))]
         DutSpec::SocketCan(_) => anyhow::bail!(
             "--dut socketcan: this hilbench was built without SocketCAN; rebuild with \
@@ -308,5 +340,12 @@ mod tests {
         assert_eq!(DutSpec::SocketCan("can0".into()).modes(), (true, true));
         assert!(!DutSpec::Exec(vec!["x".into()]).takes_gains());
         assert!(DutSpec::Cabi("x.so".into()).takes_gains());
+        assert_eq!(DutSpec::Avr("fw.elf".into()).modes(), (true, false));
+        assert!(!DutSpec::Avr("fw.elf".into()).takes_gains());
+        assert_eq!(
+            DutSpec::parse("avr:fw/servo_pi.elf"),
+            Ok(DutSpec::Avr("fw/servo_pi.elf".into()))
+        );
+        assert!(DutSpec::parse("avr:").is_err());
     }
 }

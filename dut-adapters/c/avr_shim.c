@@ -1,0 +1,229 @@
+/*
+ * The smallest C layer between hilbench's `avr` DUT adapter (dut-adapters/src/external/avr/)
+ * and libsimavr. simavr's `avr_t` is a large struct whose layout follows its build options, so
+ * its fields (cycle, pc, state, sreg, vcc) are read here, in C against the installed headers,
+ * instead of mirroring the struct in Rust. Everything the adapter calls is in this file;
+ * nothing here keeps global state except the logger hook, which simavr only offers globally
+ * and which routes each message to its own instance.
+ *
+ * Built by dut-adapters/build.rs with the `avr` feature (links -lsimavr -lelf).
+ */
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <simavr/avr_adc.h>
+#include <simavr/avr_ioport.h>
+#include <simavr/avr_uart.h>
+#include <simavr/sim_avr.h>
+#include <simavr/sim_elf.h>
+#include <simavr/sim_irq.h>
+
+#define EDGES_MAX 8192
+#define UART_MAX 4096
+#define LOG_MAX 2048
+
+typedef struct hb_edge {
+    uint64_t cycle;
+    uint32_t level;
+} hb_edge;
+
+typedef struct hb_avr {
+    avr_t *avr;
+    void (*core_reset)(struct avr_t *);
+    uint32_t resets;
+    hb_edge edges[EDGES_MAX];
+    uint32_t n_edges;
+    uint32_t edges_lost;
+    uint8_t uart[UART_MAX];
+    uint32_t n_uart;
+    uint32_t uart_lost;
+    char log[LOG_MAX];
+    uint32_t n_log;
+    avr_irq_t *adc[16];
+} hb_avr;
+
+/* Status codes of hb_avr_run_until. */
+enum { HB_REACHED = 0, HB_DONE = 1, HB_CRASHED = 2, HB_SLEEP_NO_WAKE = 3, HB_RESET = 4 };
+
+static void hb_logger(avr_t *avr, const int level, const char *format, va_list ap) {
+    if (!avr || level > LOG_WARNING) return;
+    hb_avr *h = (hb_avr *)avr->custom.data;
+    if (!h || h->n_log >= LOG_MAX - 1) return;
+    int n = vsnprintf(h->log + h->n_log, LOG_MAX - h->n_log, format, ap);
+    if (n > 0) h->n_log += (uint32_t)n < LOG_MAX - h->n_log ? (uint32_t)n : LOG_MAX - 1 - h->n_log;
+}
+
+/* Virtual time: a sleeping MCU skips ahead in cycles, never in wall time (simavr's raw sleep
+   callback calls usleep). */
+static void hb_no_sleep(avr_t *avr, avr_cycle_count_t how_long) {
+    (void)avr;
+    (void)how_long;
+}
+
+static void hb_reset_hook(avr_t *avr) {
+    hb_avr *h = (hb_avr *)avr->custom.data;
+    if (h) {
+        h->resets++;
+        if (h->core_reset) h->core_reset(avr);
+    }
+}
+
+static void hb_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq;
+    hb_avr *h = (hb_avr *)param;
+    if (h->n_edges < EDGES_MAX) {
+        h->edges[h->n_edges].cycle = h->avr->cycle;
+        h->edges[h->n_edges].level = value ? 1 : 0;
+        h->n_edges++;
+    } else {
+        h->edges_lost++;
+    }
+}
+
+static void hb_uart(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq;
+    hb_avr *h = (hb_avr *)param;
+    if (h->n_uart < UART_MAX) h->uart[h->n_uart++] = (uint8_t)value;
+    else h->uart_lost++;
+}
+
+static void hb_err(char *err, size_t len, const char *msg) {
+    if (err && len) snprintf(err, len, "%s", msg);
+}
+
+/* Loads `elf` onto a fresh `mcu` at `freq_hz`, with 5 V supplies, edges of pin `pin` of port
+   `port` recorded, and UART `uart` (its digit, '0'..) captured. NULL and `err` set on failure. */
+hb_avr *hb_avr_new(const char *elf, const char *mcu, uint32_t freq_hz, char port, int pin,
+                   char uart, uint32_t vcc_mv, char *err, size_t err_len) {
+    static int logger_set = 0;
+    if (!logger_set) {
+        avr_global_logger_set(hb_logger);
+        logger_set = 1;
+    }
+    elf_firmware_t *f = calloc(1, sizeof *f);
+    if (!f) {
+        hb_err(err, err_len, "out of memory");
+        return NULL;
+    }
+    if (elf_read_firmware(elf, f) != 0) {
+        free(f);
+        hb_err(err, err_len, "simavr cannot read it as an AVR ELF (elf_read_firmware failed)");
+        return NULL;
+    }
+    hb_avr *h = calloc(1, sizeof *h);
+    if (!h) {
+        free(f);
+        hb_err(err, err_len, "out of memory");
+        return NULL;
+    }
+    h->avr = avr_make_mcu_by_name(mcu);
+    if (!h->avr) {
+        free(f);
+        free(h);
+        hb_err(err, err_len, "simavr does not know this MCU");
+        return NULL;
+    }
+    avr_t *avr = h->avr;
+    avr->custom.data = h;
+    avr_init(avr);
+    avr->log = LOG_WARNING;
+    avr->custom.data = h;
+    if (f->flashsize > avr->flashend + 1u) {
+        snprintf(err, err_len, "its code (%u bytes) does not fit the %s's %u-byte flash",
+                 (unsigned)f->flashsize, mcu, (unsigned)(avr->flashend + 1u));
+        avr_terminate(avr);
+        free(f);
+        free(h);
+        return NULL;
+    }
+    avr_load_firmware(avr, f);
+    free(f);
+    avr->frequency = freq_hz;
+    avr->vcc = avr->avcc = avr->aref = vcc_mv;
+    avr->sleep = hb_no_sleep;
+    h->core_reset = avr->reset;
+    avr->reset = hb_reset_hook;
+
+    avr_irq_t *p = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(port), pin);
+    if (!p) {
+        snprintf(err, err_len, "the %s has no port %c", mcu, port);
+        avr_terminate(avr);
+        free(h);
+        return NULL;
+    }
+    avr_irq_register_notify(p, hb_pin, h);
+    avr_irq_t *u = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ(uart), UART_IRQ_OUTPUT);
+    if (u) {
+        uint32_t flags = 0; /* no console echo, no wall-clock sleep when the code polls UCSRA */
+        avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS(uart), &flags);
+        avr_irq_register_notify(u, hb_uart, h);
+    }
+    for (int i = 0; i < 16; i++) h->adc[i] = avr_io_getirq(avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0 + i);
+    return h;
+}
+
+void hb_avr_free(hb_avr *h) {
+    if (!h) return;
+    avr_terminate(h->avr);
+    free(h);
+}
+
+/* 1 if the MCU has ADC input `channel`. */
+int hb_avr_has_adc(const hb_avr *h, int channel) {
+    return channel >= 0 && channel < 16 && h->adc[channel] != NULL;
+}
+
+void hb_avr_set_adc_mv(hb_avr *h, int channel, uint32_t mv) {
+    if (hb_avr_has_adc(h, channel)) avr_raise_irq(h->adc[channel], mv);
+}
+
+/* Runs until the cycle count reaches `target` or the MCU stops. */
+int hb_avr_run_until(hb_avr *h, uint64_t target) {
+    avr_t *avr = h->avr;
+    uint32_t resets = h->resets;
+    while (avr->cycle < target) {
+        int before = avr->state;
+        int st = avr_run(avr);
+        if (h->resets != resets) return HB_RESET;
+        if (st == cpu_Crashed) return HB_CRASHED;
+        if (st == cpu_Done) return before == cpu_Sleeping ? HB_SLEEP_NO_WAKE : HB_DONE;
+    }
+    return HB_REACHED;
+}
+
+uint64_t hb_avr_cycle(const hb_avr *h) { return h->avr->cycle; }
+uint32_t hb_avr_pc(const hb_avr *h) { return h->avr->pc; }
+int hb_avr_interrupts_on(const hb_avr *h) { return h->avr->sreg[S_I] ? 1 : 0; }
+
+/* Moves up to `max` recorded edges to `out`; returns how many. `lost` gets the edges dropped
+   since the last call because the buffer was full. */
+uint32_t hb_avr_take_edges(hb_avr *h, hb_edge *out, uint32_t max, uint32_t *lost) {
+    uint32_t n = h->n_edges < max ? h->n_edges : max;
+    memcpy(out, h->edges, n * sizeof *out);
+    memmove(h->edges, h->edges + n, (h->n_edges - n) * sizeof *out);
+    h->n_edges -= n;
+    *lost = h->edges_lost;
+    h->edges_lost = 0;
+    return n;
+}
+
+uint32_t hb_avr_take_uart(hb_avr *h, uint8_t *out, uint32_t max, uint32_t *lost) {
+    uint32_t n = h->n_uart < max ? h->n_uart : max;
+    memcpy(out, h->uart, n);
+    memmove(h->uart, h->uart + n, h->n_uart - n);
+    h->n_uart -= n;
+    *lost = h->uart_lost;
+    h->uart_lost = 0;
+    return n;
+}
+
+/* Moves simavr's own warnings and errors for this MCU (NUL-terminated) to `out`. */
+uint32_t hb_avr_take_log(hb_avr *h, char *out, uint32_t max) {
+    uint32_t n = h->n_log < max ? h->n_log : max;
+    memcpy(out, h->log, n);
+    h->n_log = 0;
+    return n;
+}

@@ -1,0 +1,162 @@
+/*
+ * The servo PI of Accarino 2014 (003, sections 3.2.2, 4.2 and 6.2) as plain avr-libc firmware
+ * for the Arduino Mega 2560 (ATmega2560, 16 MHz), for `hilbench run --dut avr:servo_pi.elf`.
+ *
+ * The same law as the harness's in-process reference (dut-adapters/src/reference/servo_pi.rs,
+ * `Pi::update`), per 5 ms tick:
+ *
+ *   delta = a*d*D                     measured angle, deg (a = 280/5 deg/V, d = 5/1023 V)
+ *   e     = b*(r - delta)             error on the speed scale (b = 90/280 1/deg)
+ *   u     = Kp*e + I
+ *   I    += Ki*Ts*e                   forward Euler, unless u is saturated and e pushes it
+ *                                     further (clamping anti-windup)
+ *   write = clamp(sat(u) + null_offset, -90, 90)
+ *
+ * Pins (the scenario's [dut.avr] pin map says the same):
+ *   ADC0 (Mega A0)   potentiometer, 0..5 V = 0..280 deg
+ *   ADC1 (Mega A1)   setpoint on the same scale (the rig's reference as an analog voltage)
+ *   OC1A = PB5 (Mega pin 11)   servo pulse, 1500 us + 10 us per servo-write unit, 20 ms frame
+ *   UART0 TX         one line per second: "t=<s> D=<counts> r=<counts> w=<write*100>"
+ *
+ * Arithmetic is `float` (IEEE single; avr-gcc's `double` is the same 32-bit type), where the
+ * reference uses f64: the integrator's increments Ki*Ts*e (about 1e-3) lose their low bits
+ * against an I of tens, so I drifts from the reference's by a few 1e-6 per step at most.
+ *
+ * Build-time parameters (see the Makefile): KP, KI, TS_S, NULL_OFFSET, OUTPUT_LIMIT, and
+ * NO_ANTI_WINDUP (the planted defect: the integrator runs on while the output is saturated).
+ */
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <math.h>
+#include <stdint.h>
+
+#ifndef KP
+#define KP 2.0f
+#endif
+#ifndef KI
+#define KI 0.5f
+#endif
+#ifndef TS_S
+#define TS_S 0.005f
+#endif
+#ifndef NULL_OFFSET
+#define NULL_OFFSET (-7.2f)
+#endif
+#ifndef OUTPUT_LIMIT
+#define OUTPUT_LIMIT 90.0f
+#endif
+
+/* Timer1 ticks at F_CPU/8 = 2 MHz: 0.5 us. */
+#define TICKS_PER_US 2u
+#define FRAME_TICKS 40000u          /* 20 ms */
+#define CENTER_US 1500.0f           /* servo-write 0 */
+#define US_PER_UNIT 10.0f           /* the plant's us_per_unit (003 Table 3: 600-2400 us) */
+
+static volatile uint8_t tick;       /* set every Ts by Timer3 */
+
+ISR(TIMER3_COMPA_vect) { tick = 1; }
+
+static uint16_t adc_read(uint8_t channel) {
+    ADMUX = (1 << REFS0) | (channel & 7);   /* AVcc reference */
+    ADCSRA |= (1 << ADSC);
+    while (ADCSRA & (1 << ADSC)) {
+    }
+    return ADC;
+}
+
+static void uart_init(void) {
+    UBRR0 = 16;                            /* 115200 baud at 16 MHz with U2X (2.1 % error) */
+    UCSR0A = (1 << U2X0);
+    UCSR0B = (1 << TXEN0);
+    UCSR0C = (1 << UCSZ01) | (1 << UCSZ00);
+}
+
+static void uart_putc(char c) {
+    while (!(UCSR0A & (1 << UDRE0))) {
+    }
+    UDR0 = c;
+}
+
+static void uart_puts(const char *s) {
+    while (*s) uart_putc(*s++);
+}
+
+static void uart_putl(int32_t v) {
+    char buf[12];
+    uint8_t n = 0;
+    uint32_t u = v < 0 ? (uint32_t)(-v) : (uint32_t)v;
+    if (v < 0) uart_putc('-');
+    do {
+        buf[n++] = (char)('0' + u % 10);
+        u /= 10;
+    } while (u && n < sizeof buf);
+    while (n) uart_putc(buf[--n]);
+}
+
+static void set_pulse(float write) {
+    float us = CENTER_US + US_PER_UNIT * write;
+    /* Round to the nearest 0.5 us tick; in fast PWM the pin is high for OCR1A + 1 ticks. */
+    OCR1A = (uint16_t)(us * TICKS_PER_US + 0.5f) - 1;
+}
+
+int main(void) {
+    const float a = 280.0f / 5.0f, b = 90.0f / 280.0f, d = 5.0f / 1023.0f;
+    const float kp = (float)(KP), ki = (float)(KI), ts = (float)(TS_S), lim = (float)(OUTPUT_LIMIT);
+    float integral = 0.0f;
+    uint16_t ticks = 0;
+    uint32_t seconds = 0;
+
+    ADCSRA = (1 << ADEN) | 7;              /* ADC on, prescaler 128: 125 kHz, 104 us a sample */
+    uart_init();
+
+    /* Timer1: fast PWM, TOP = ICR1, non-inverting OC1A: the pulse starts each 20 ms frame. */
+    DDRB |= (1 << PB5);
+    ICR1 = FRAME_TICKS - 1;
+    set_pulse(NULL_OFFSET);                /* hold the null until the first sample */
+    TCCR1A = (1 << COM1A1) | (1 << WGM11);
+    TCCR1B = (1 << WGM13) | (1 << WGM12) | (1 << CS11);
+
+    /* Timer3: CTC at Ts (prescaler 8), the sampling clock of the PI. */
+    OCR3A = (uint16_t)(TS_S * (F_CPU / 8) + 0.5f) - 1;
+    TCCR3B = (1 << WGM32) | (1 << CS31);
+    TIMSK3 = (1 << OCIE3A);
+    sei();
+
+    uart_puts("servo_pi ready\n");
+    for (;;) {
+        while (!tick) {
+        }
+        tick = 0;
+        uint16_t counts = adc_read(0);
+        uint16_t setpoint_counts = adc_read(1);
+        float measured_deg = a * d * (float)counts;
+        float setpoint_deg = a * d * (float)setpoint_counts;
+        float e = b * (setpoint_deg - measured_deg);
+        float u = kp * e + integral;
+        float sat = u > lim ? lim : (u < -lim ? -lim : u);
+#ifdef NO_ANTI_WINDUP
+        integral += ki * ts * e;
+#else
+        /* As the reference's `e.signum() == u.signum()`: the sign bits, so e = +0 counts as
+           positive. */
+        uint8_t saturated = sat != u;
+        if (!(saturated && signbit(e) == signbit(u))) integral += ki * ts * e;
+#endif
+        float write = sat + NULL_OFFSET;
+        write = write > 90.0f ? 90.0f : (write < -90.0f ? -90.0f : write);
+        set_pulse(write);
+        if (++ticks >= (uint16_t)(1.0f / TS_S + 0.5f)) {
+            ticks = 0;
+            seconds++;
+            uart_puts("t=");
+            uart_putl((int32_t)seconds);
+            uart_puts(" D=");
+            uart_putl(counts);
+            uart_puts(" r=");
+            uart_putl(setpoint_counts);
+            uart_puts(" w=");
+            uart_putl((int32_t)(write * 100.0f));
+            uart_putc('\n');
+        }
+    }
+}

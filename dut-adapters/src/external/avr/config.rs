@@ -1,0 +1,421 @@
+//! `[dut.avr]`: which MCU, its clock, and how its pins are wired to the scenario's DBC signals.
+//!
+//! ```toml
+//! [dut.avr]
+//! mcu = "atmega2560"        # atmega2560 | atmega328p
+//! f_cpu_hz = 16000000       # the board's crystal
+//! vcc_mv = 5000             # Vcc = AVcc = AREF
+//! uart = 0                  # UART whose output goes to the run's log
+//!
+//! [[dut.avr.adc]]           # an analog input, refreshed from a DBC signal as it arrives
+//! channel = 0
+//! signal = "ServoFeedback.pot_adc_counts"
+//! mv_per_unit = 4.887585532746823   # 5000 mV / 1023 counts
+//!
+//! [dut.avr.pwm]             # a servo pulse output, read from the pin's edges
+//! pin = "PB5"
+//! signal = "ServoCommand.servo_write"
+//! center_us = 1500.0        # the pulse width of signal value 0
+//! us_per_unit = 10.0
+//! min_us = 500.0            # a shorter or longer pulse ends the trial
+//! max_us = 2500.0
+//! max_gap_s = 0.040         # no edge for longer than this ends the trial
+//! ```
+//!
+//! Parsed into [`AvrConfig`], whose existence proves every pin exists on the MCU and every
+//! range holds.
+
+use serde::Deserialize;
+
+/// An MCU the adapter knows: its simavr name, the ELF architecture its code is built for
+/// (`EF_AVR_MACH`), its ports, ADC channels and UARTs.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct Mcu {
+    /// simavr's and avr-gcc's name, e.g. `atmega2560`.
+    pub name: &'static str,
+    /// The avr-gcc architecture (`-mmcu` family) its ELF files carry in `e_flags`: 5 for
+    /// `avr5` (ATmega328P), 6 for `avr6` (ATmega2560).
+    pub elf_arch: u32,
+    /// Its I/O ports (letters).
+    pub ports: &'static str,
+    /// Its single-ended ADC inputs.
+    pub adc_channels: u8,
+    /// Its USARTs.
+    pub uarts: u8,
+}
+
+/// The MCUs the adapter has been checked with.
+pub const MCUS: &[Mcu] = &[
+    // ATmega2560 datasheet (DS2549), sections 1 and 26: ports A-L (no I), ADC0-ADC15, USART0-3.
+    Mcu {
+        name: "atmega2560",
+        elf_arch: 6,
+        ports: "ABCDEFGHJKL",
+        adc_channels: 16,
+        uarts: 4,
+    },
+    // ATmega328P datasheet (DS40002061), sections 1 and 24: ports B-D, ADC0-ADC7, USART0.
+    Mcu {
+        name: "atmega328p",
+        elf_arch: 5,
+        ports: "BCD",
+        adc_channels: 8,
+        uarts: 1,
+    },
+];
+
+/// A `[[dut.avr.adc]]` input.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AdcInput {
+    /// ADC channel.
+    pub channel: u8,
+    /// DBC message name.
+    pub message: String,
+    /// DBC signal name.
+    pub signal: String,
+    /// Millivolts per unit of the signal.
+    pub mv_per_unit: f64,
+}
+
+/// `[dut.avr.pwm]`: a servo pulse output.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PwmOutput {
+    /// Port letter.
+    pub port: char,
+    /// Bit 0..=7.
+    pub bit: u8,
+    /// DBC message name.
+    pub message: String,
+    /// DBC signal name.
+    pub signal: String,
+    /// Pulse width of signal value 0, µs.
+    pub center_us: f64,
+    /// µs of pulse per unit of the signal.
+    pub us_per_unit: f64,
+    /// Shortest accepted pulse, µs.
+    pub min_us: f64,
+    /// Longest accepted pulse, µs.
+    pub max_us: f64,
+    /// Longest accepted time without an edge, s.
+    pub max_gap_s: f64,
+}
+
+/// A checked `[dut.avr]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AvrConfig {
+    /// The MCU.
+    pub mcu: Mcu,
+    /// Clock, Hz.
+    pub f_cpu_hz: u32,
+    /// Supply and ADC reference, mV.
+    pub vcc_mv: u32,
+    /// UART captured into the log.
+    pub uart: u8,
+    /// Analog inputs.
+    pub adc: Vec<AdcInput>,
+    /// The servo output.
+    pub pwm: PwmOutput,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawAvr {
+    #[serde(default = "default_mcu")]
+    mcu: String,
+    #[serde(default = "default_f_cpu")]
+    f_cpu_hz: u32,
+    #[serde(default = "default_vcc")]
+    vcc_mv: u32,
+    #[serde(default)]
+    uart: u8,
+    #[serde(default)]
+    adc: Vec<RawAdc>,
+    pwm: RawPwm,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawAdc {
+    channel: u8,
+    signal: String,
+    mv_per_unit: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPwm {
+    pin: String,
+    signal: String,
+    #[serde(default = "default_center")]
+    center_us: f64,
+    #[serde(default = "default_us_per_unit")]
+    us_per_unit: f64,
+    #[serde(default = "default_min_us")]
+    min_us: f64,
+    #[serde(default = "default_max_us")]
+    max_us: f64,
+    #[serde(default = "default_max_gap")]
+    max_gap_s: f64,
+}
+
+fn default_mcu() -> String {
+    "atmega2560".into()
+}
+fn default_f_cpu() -> u32 {
+    16_000_000
+}
+fn default_vcc() -> u32 {
+    5000
+}
+fn default_center() -> f64 {
+    1500.0
+}
+fn default_us_per_unit() -> f64 {
+    10.0
+}
+fn default_min_us() -> f64 {
+    500.0
+}
+fn default_max_us() -> f64 {
+    2500.0
+}
+fn default_max_gap() -> f64 {
+    0.040
+}
+
+/// Why a `[dut.avr]` table is refused; each names the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("dut.avr{field}: {message}")]
+pub struct ConfigError {
+    /// The field, e.g. `.pwm.pin` (empty for the whole table).
+    pub field: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+fn err(field: impl Into<String>, message: impl Into<String>) -> ConfigError {
+    ConfigError {
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+/// `MESSAGE.SIGNAL` split in two.
+fn split_signal(field: &str, s: &str) -> Result<(String, String), ConfigError> {
+    match s.split_once('.') {
+        Some((m, sig)) if !m.is_empty() && !sig.is_empty() => Ok((m.into(), sig.into())),
+        _ => Err(err(
+            field,
+            format!("\"{s}\": expected MESSAGE.SIGNAL, e.g. \"ServoCommand.servo_write\""),
+        )),
+    }
+}
+
+impl AvrConfig {
+    /// Parses and checks `[dut.avr]` (`None`: the table is missing).
+    pub fn from_table(table: Option<&toml::Table>) -> Result<AvrConfig, ConfigError> {
+        let table = table.ok_or_else(|| {
+            err(
+                "",
+                "missing: --dut avr: needs the MCU's pin map in the scenario \
+                 (see scenarios/servo/step_avr.toml)",
+            )
+        })?;
+        let raw = RawAvr::deserialize(toml::Value::Table(table.clone()))
+            .map_err(|e| err("", e.to_string().trim_end().to_string()))?;
+        let mcu = *MCUS.iter().find(|m| m.name == raw.mcu).ok_or_else(|| {
+            let known: Vec<&str> = MCUS.iter().map(|m| m.name).collect();
+            err(
+                ".mcu",
+                format!("\"{}\": allowed {}", raw.mcu, known.join(", ")),
+            )
+        })?;
+        if !(1_000_000..=32_000_000).contains(&raw.f_cpu_hz) {
+            return Err(err(
+                ".f_cpu_hz",
+                format!("{}: allowed 1000000..=32000000", raw.f_cpu_hz),
+            ));
+        }
+        if !(1800..=5500).contains(&raw.vcc_mv) {
+            return Err(err(
+                ".vcc_mv",
+                format!("{}: allowed 1800..=5500", raw.vcc_mv),
+            ));
+        }
+        if raw.uart >= mcu.uarts {
+            return Err(err(
+                ".uart",
+                format!(
+                    "{}: the {} has UART 0..={}",
+                    raw.uart,
+                    mcu.name,
+                    mcu.uarts - 1
+                ),
+            ));
+        }
+        let mut adc = Vec::with_capacity(raw.adc.len());
+        for (i, a) in raw.adc.iter().enumerate() {
+            let f = |name: &str| format!(".adc[{i}].{name}");
+            if a.channel >= mcu.adc_channels {
+                return Err(err(
+                    f("channel"),
+                    format!(
+                        "ADC{}: the {} has ADC0..=ADC{}",
+                        a.channel,
+                        mcu.name,
+                        mcu.adc_channels - 1
+                    ),
+                ));
+            }
+            if adc.iter().any(|b: &AdcInput| b.channel == a.channel) {
+                return Err(err(
+                    f("channel"),
+                    format!("ADC{} is wired twice", a.channel),
+                ));
+            }
+            if !(1e-6..=1e6).contains(&a.mv_per_unit.abs()) {
+                return Err(err(
+                    f("mv_per_unit"),
+                    format!("{}: allowed ±1e-6..=1e6", a.mv_per_unit),
+                ));
+            }
+            let (message, signal) = split_signal(&f("signal"), &a.signal)?;
+            adc.push(AdcInput {
+                channel: a.channel,
+                message,
+                signal,
+                mv_per_unit: a.mv_per_unit,
+            });
+        }
+        let p = &raw.pwm;
+        let (port, bit) = parse_pin(&p.pin, &mcu)?;
+        let (message, signal) = split_signal(".pwm.signal", &p.signal)?;
+        let checks: [(&str, f64, std::ops::RangeInclusive<f64>); 5] = [
+            ("center_us", p.center_us, 100.0..=20_000.0),
+            ("us_per_unit", p.us_per_unit, 1e-3..=1e4),
+            ("min_us", p.min_us, 0.0..=20_000.0),
+            ("max_us", p.max_us, 1.0..=20_000.0),
+            ("max_gap_s", p.max_gap_s, 1e-3..=10.0),
+        ];
+        for (name, v, r) in checks {
+            if !r.contains(&v) {
+                return Err(err(
+                    format!(".pwm.{name}"),
+                    format!("{v}: allowed {}..={}", r.start(), r.end()),
+                ));
+            }
+        }
+        if p.min_us >= p.max_us {
+            return Err(err(
+                ".pwm.min_us",
+                format!("{} is not below max_us = {}", p.min_us, p.max_us),
+            ));
+        }
+        Ok(AvrConfig {
+            mcu,
+            f_cpu_hz: raw.f_cpu_hz,
+            vcc_mv: raw.vcc_mv,
+            uart: raw.uart,
+            adc,
+            pwm: PwmOutput {
+                port,
+                bit,
+                message,
+                signal,
+                center_us: p.center_us,
+                us_per_unit: p.us_per_unit,
+                min_us: p.min_us,
+                max_us: p.max_us,
+                max_gap_s: p.max_gap_s,
+            },
+        })
+    }
+}
+
+/// `PB5` → (`B`, 5), checked against the MCU's ports.
+fn parse_pin(pin: &str, mcu: &Mcu) -> Result<(char, u8), ConfigError> {
+    let bad = |why: String| err(".pwm.pin", format!("\"{pin}\": {why}"));
+    let mut chars = pin.chars();
+    let (Some('P'), Some(port), Some(bit), None) =
+        (chars.next(), chars.next(), chars.next(), chars.next())
+    else {
+        return Err(bad("expected a port pin such as \"PB5\"".into()));
+    };
+    let port = port.to_ascii_uppercase();
+    if !mcu.ports.contains(port) {
+        return Err(bad(format!(
+            "the {} has no port {port} (ports {})",
+            mcu.name, mcu.ports
+        )));
+    }
+    match bit.to_digit(10) {
+        Some(b) if b <= 7 => Ok((port, b as u8)),
+        _ => Err(bad("the bit must be 0..=7".into())),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(s: &str) -> toml::Table {
+        toml::from_str(s).expect("toml")
+    }
+
+    const OK: &str = r#"
+        [[adc]]
+        channel = 0
+        signal = "ServoFeedback.pot_adc_counts"
+        mv_per_unit = 4.887585532746823
+        [pwm]
+        pin = "PB5"
+        signal = "ServoCommand.servo_write"
+    "#;
+
+    #[test]
+    fn defaults_are_the_mega_2560() {
+        let c = AvrConfig::from_table(Some(&table(OK))).expect("config");
+        assert_eq!(c.mcu.name, "atmega2560");
+        assert_eq!((c.f_cpu_hz, c.vcc_mv), (16_000_000, 5000));
+        assert_eq!((c.pwm.port, c.pwm.bit), ('B', 5));
+        assert_eq!(c.pwm.message, "ServoCommand");
+        assert_eq!(c.adc[0].signal, "pot_adc_counts");
+    }
+
+    #[test]
+    fn a_pin_or_channel_the_mcu_lacks_names_the_field() {
+        let on_328p = |body: &str| {
+            AvrConfig::from_table(Some(&table(&format!("mcu = \"atmega328p\"\n{body}"))))
+        };
+        // The 328P has PB5 and ADC0: the default map fits it.
+        assert!(on_328p(OK).is_ok());
+        let e = on_328p(&OK.replace("PB5", "PL3")).expect_err("no port L");
+        assert_eq!(e.field, ".pwm.pin");
+        assert!(e.message.contains("no port L"), "{e}");
+        let e = on_328p(&OK.replace("channel = 0", "channel = 9")).expect_err("no ADC9");
+        assert_eq!(e.field, ".adc[0].channel");
+        assert!(e.to_string().contains("ADC0..=ADC7"), "{e}");
+        let e = AvrConfig::from_table(Some(&table(&OK.replace("PB5", "PB9")))).expect_err("bit");
+        assert_eq!(e.field, ".pwm.pin");
+        let e = AvrConfig::from_table(Some(&table(&format!("uart = 4\n{OK}")))).expect_err("uart");
+        assert_eq!(e.field, ".uart");
+    }
+
+    #[test]
+    fn bad_tables_are_refused_with_a_reason() {
+        let e = AvrConfig::from_table(None).expect_err("missing");
+        assert!(e.to_string().contains("pin map"), "{e}");
+        let e = AvrConfig::from_table(Some(&table(&format!("mcu = \"attiny85\"\n{OK}"))))
+            .expect_err("mcu");
+        assert!(e.to_string().contains("atmega328p"), "{e}");
+        let e = AvrConfig::from_table(Some(&table(&format!("clock = 1\n{OK}"))))
+            .expect_err("unknown field");
+        assert!(e.to_string().contains("clock"), "{e}");
+        let e = AvrConfig::from_table(Some(&table(&OK.replace("ServoCommand.servo_write", "x"))))
+            .expect_err("signal");
+        assert_eq!(e.field, ".pwm.signal");
+        let e = AvrConfig::from_table(Some(&table(&format!("{OK}\nmax_gap_s = nan"))))
+            .expect_err("nan");
+        assert_eq!(e.field, ".pwm.max_gap_s");
+    }
+}

@@ -1,0 +1,226 @@
+//! The simulated MCU: a safe wrapper over the few functions of `dut-adapters/c/avr_shim.c`,
+//! which drives libsimavr (Debian's `libsimavr-dev`, linked `-lsimavr -lelf` by build.rs).
+//!
+//! Why a C shim rather than the `simavr-ffi` crate or bindings to `avr_t`: simavr's `avr_t` is
+//! a large struct whose layout follows the build options of the installed library, so reading
+//! its `cycle`, `pc`, `state` and `sreg` from Rust would mean mirroring it by hand; the shim
+//! reads them in C against the installed headers. `simavr-ffi` vendors and builds its own
+//! simavr with bindgen (a libclang dependency) where the system one is already packaged.
+
+// The foreign calls need unsafe; this module is the only place in the adapter that has it.
+#![allow(unsafe_code)]
+
+use std::ffi::{c_char, c_int, CString};
+use std::path::Path;
+
+#[repr(C)]
+#[derive(Copy, Clone, Debug, Default)]
+struct RawEdge {
+    cycle: u64,
+    level: u32,
+}
+
+#[repr(C)]
+struct HbAvr {
+    _private: [u8; 0],
+}
+
+extern "C" {
+    #[allow(clippy::too_many_arguments)]
+    fn hb_avr_new(
+        elf: *const c_char,
+        mcu: *const c_char,
+        freq_hz: u32,
+        port: c_char,
+        pin: c_int,
+        uart: c_char,
+        vcc_mv: u32,
+        err: *mut c_char,
+        err_len: usize,
+    ) -> *mut HbAvr;
+    fn hb_avr_free(h: *mut HbAvr);
+    fn hb_avr_has_adc(h: *const HbAvr, channel: c_int) -> c_int;
+    fn hb_avr_set_adc_mv(h: *mut HbAvr, channel: c_int, mv: u32);
+    fn hb_avr_run_until(h: *mut HbAvr, target: u64) -> c_int;
+    fn hb_avr_cycle(h: *const HbAvr) -> u64;
+    fn hb_avr_pc(h: *const HbAvr) -> u32;
+    fn hb_avr_interrupts_on(h: *const HbAvr) -> c_int;
+    fn hb_avr_take_edges(h: *mut HbAvr, out: *mut RawEdge, max: u32, lost: *mut u32) -> u32;
+    fn hb_avr_take_uart(h: *mut HbAvr, out: *mut u8, max: u32, lost: *mut u32) -> u32;
+    fn hb_avr_take_log(h: *mut HbAvr, out: *mut c_char, max: u32) -> u32;
+}
+
+/// How a run of the MCU ended.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Stop {
+    /// It reached the cycle asked for.
+    Reached,
+    /// simavr stopped it: the program ended or looped forever with interrupts off.
+    Done,
+    /// simavr declared it crashed (a bad jump or opcode).
+    Crashed,
+    /// It went to sleep with interrupts off: nothing can wake it.
+    SleepNoWake,
+    /// It was reset (watchdog, or a reset instruction of the MCU).
+    Reset,
+}
+
+/// A pin edge.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct Edge {
+    /// The CPU cycle at which the pin changed.
+    pub cycle: u64,
+    /// Its new level.
+    pub high: bool,
+}
+
+/// One simulated MCU with firmware loaded.
+#[derive(Debug)]
+pub struct Sim {
+    raw: *mut HbAvr,
+    raw_edges: Vec<RawEdge>,
+}
+
+// The simavr instance is owned by this value alone and touched only through `&mut self`;
+// simavr keeps no thread-local state. (The shim's logger hook routes by instance.)
+unsafe impl Send for Sim {}
+
+const EDGES_PER_TAKE: u32 = 8192;
+
+impl Sim {
+    /// Loads `elf` onto a fresh `mcu` at `f_cpu_hz`, recording the edges of pin `bit` of
+    /// `port` and capturing UART `uart`.
+    pub fn new(
+        elf: &Path,
+        mcu: &str,
+        f_cpu_hz: u32,
+        port: char,
+        bit: u8,
+        uart: u8,
+        vcc_mv: u32,
+    ) -> Result<Sim, String> {
+        let path = CString::new(elf.as_os_str().as_encoded_bytes())
+            .map_err(|_| "the path has a NUL byte".to_string())?;
+        let mcu = CString::new(mcu).map_err(|_| "the MCU name has a NUL byte".to_string())?;
+        let mut err = vec![0u8; 256];
+        // SAFETY: both strings are NUL-terminated and outlive the call; `err` is writable for
+        // its length, which is passed. Port and UART are ASCII.
+        let raw = unsafe {
+            hb_avr_new(
+                path.as_ptr(),
+                mcu.as_ptr(),
+                f_cpu_hz,
+                port as u8 as c_char,
+                c_int::from(bit),
+                (b'0' + uart) as c_char,
+                vcc_mv,
+                err.as_mut_ptr().cast(),
+                err.len(),
+            )
+        };
+        if raw.is_null() {
+            let end = err.iter().position(|b| *b == 0).unwrap_or(err.len());
+            return Err(String::from_utf8_lossy(&err[..end]).into_owned());
+        }
+        Ok(Sim {
+            raw,
+            raw_edges: vec![RawEdge::default(); EDGES_PER_TAKE as usize],
+        })
+    }
+
+    /// Whether the MCU has ADC input `channel`.
+    pub fn has_adc(&self, channel: u8) -> bool {
+        // SAFETY: `raw` is a live instance (freed only in Drop).
+        unsafe { hb_avr_has_adc(self.raw, c_int::from(channel)) != 0 }
+    }
+
+    /// Sets ADC input `channel` to `mv` millivolts.
+    pub fn set_adc_mv(&mut self, channel: u8, mv: u32) {
+        // SAFETY: as above; the shim ignores a channel the MCU lacks.
+        unsafe { hb_avr_set_adc_mv(self.raw, c_int::from(channel), mv) }
+    }
+
+    /// Runs until the cycle count reaches `target`, or the MCU stops.
+    pub fn run_until(&mut self, target: u64) -> Stop {
+        // SAFETY: as above.
+        match unsafe { hb_avr_run_until(self.raw, target) } {
+            0 => Stop::Reached,
+            2 => Stop::Crashed,
+            3 => Stop::SleepNoWake,
+            4 => Stop::Reset,
+            _ => Stop::Done,
+        }
+    }
+
+    /// The cycle count.
+    pub fn cycle(&self) -> u64 {
+        // SAFETY: as above.
+        unsafe { hb_avr_cycle(self.raw) }
+    }
+
+    /// The program counter, in bytes (as simavr and avr-objdump count).
+    pub fn pc(&self) -> u32 {
+        // SAFETY: as above.
+        unsafe { hb_avr_pc(self.raw) }
+    }
+
+    /// Whether interrupts are enabled (SREG I).
+    pub fn interrupts_on(&self) -> bool {
+        // SAFETY: as above.
+        unsafe { hb_avr_interrupts_on(self.raw) != 0 }
+    }
+
+    /// Appends the edges recorded since the last call to `out`; returns how many edges were
+    /// lost because the pin toggled faster than the buffer holds.
+    pub fn take_edges(&mut self, out: &mut Vec<Edge>) -> u64 {
+        let mut lost_total = 0u64;
+        loop {
+            let mut lost = 0u32;
+            // SAFETY: `raw_edges` holds EDGES_PER_TAKE elements, as passed.
+            let n = unsafe {
+                hb_avr_take_edges(
+                    self.raw,
+                    self.raw_edges.as_mut_ptr(),
+                    EDGES_PER_TAKE,
+                    &mut lost,
+                )
+            };
+            lost_total += u64::from(lost);
+            out.extend(self.raw_edges[..n as usize].iter().map(|e| Edge {
+                cycle: e.cycle,
+                high: e.level != 0,
+            }));
+            if n < EDGES_PER_TAKE {
+                return lost_total;
+            }
+        }
+    }
+
+    /// Appends the UART bytes sent since the last call to `out`; returns how many were lost.
+    pub fn take_uart(&mut self, out: &mut Vec<u8>) -> u64 {
+        let mut buf = [0u8; 4096];
+        let mut lost = 0u32;
+        // SAFETY: `buf` is writable for its length, as passed.
+        let n =
+            unsafe { hb_avr_take_uart(self.raw, buf.as_mut_ptr(), buf.len() as u32, &mut lost) };
+        out.extend_from_slice(&buf[..n as usize]);
+        u64::from(lost)
+    }
+
+    /// simavr's own warnings and errors about this MCU since the last call.
+    pub fn take_log(&mut self) -> String {
+        let mut buf = [0u8; 2048];
+        // SAFETY: `buf` is writable for its length, as passed.
+        let n = unsafe { hb_avr_take_log(self.raw, buf.as_mut_ptr().cast(), buf.len() as u32) };
+        String::from_utf8_lossy(&buf[..n as usize])
+            .trim_end()
+            .to_string()
+    }
+}
+
+impl Drop for Sim {
+    fn drop(&mut self) {
+        // SAFETY: `raw` came from hb_avr_new and is freed once, here.
+        unsafe { hb_avr_free(self.raw) }
+    }
+}
