@@ -32,6 +32,7 @@ typedef struct hb_edge {
 
 typedef struct hb_avr {
     avr_t *avr;
+    uint32_t code_end; /* the end of the ELF's flash image, bytes */
     void (*core_reset)(struct avr_t *);
     uint32_t resets;
     hb_edge edges[EDGES_MAX];
@@ -46,7 +47,16 @@ typedef struct hb_avr {
 } hb_avr;
 
 /* Status codes of hb_avr_run_until. */
-enum { HB_REACHED = 0, HB_DONE = 1, HB_CRASHED = 2, HB_SLEEP_NO_WAKE = 3, HB_RESET = 4 };
+enum {
+    HB_REACHED = 0,
+    HB_DONE = 1,
+    HB_CRASHED = 2,
+    HB_SLEEP_NO_WAKE = 3,
+    HB_RESET = 4,
+    HB_BAD_PC = 5,
+    HB_HANG = 6,
+    HB_NULL_JUMP = 7
+};
 
 static void hb_logger(avr_t *avr, const int level, const char *format, va_list ap) {
     if (!avr || level > LOG_WARNING) return;
@@ -140,6 +150,8 @@ hb_avr *hb_avr_new(const char *elf, const char *mcu, uint32_t freq_hz, char port
         return NULL;
     }
     avr_load_firmware(avr, f);
+    /* simavr 1.6 leaves avr->codeend at 0: keep the image's end here. */
+    h->code_end = f->flashbase + f->flashsize;
     free(f);
     avr->frequency = freq_hz;
     avr->vcc = avr->avcc = avr->aref = vcc_mv;
@@ -180,17 +192,40 @@ void hb_avr_set_adc_mv(hb_avr *h, int channel, uint32_t mv) {
     if (hb_avr_has_adc(h, channel)) avr_raise_irq(h->adc[channel], mv);
 }
 
-/* Runs until the cycle count reaches `target` or the MCU stops. */
+static uint16_t hb_opcode(const avr_t *avr, avr_flashaddr_t pc) {
+    if (pc + 1 > avr->flashend) return 0xffff;
+    return (uint16_t)(avr->flash[pc] | (avr->flash[pc + 1] << 8));
+}
+
+/* WDTCSR's WDE bit: a running watchdog resets even a dead loop. WDTCSR is at data address 0x60
+   on both MCUs the adapter knows (ATmega2560 and ATmega328P datasheets, register summaries). */
+static int hb_watchdog_on(const avr_t *avr) { return (avr->data[0x60] & (1 << 3)) != 0; }
+
+#define OP_SLEEP 0x9588
+#define OP_RJMP_SELF 0xcfff /* rjmp .-2 */
+
+/* Runs until the cycle count reaches `target` or the MCU stops. simavr's raw run executes one
+   instruction per avr_run call, so the PC is checked against the end of the code after each. */
 int hb_avr_run_until(hb_avr *h, uint64_t target) {
     avr_t *avr = h->avr;
     uint32_t resets = h->resets;
     while (avr->cycle < target) {
-        int before = avr->state;
         int st = avr_run(avr);
         if (h->resets != resets) return HB_RESET;
         if (st == cpu_Crashed) return HB_CRASHED;
-        if (st == cpu_Done) return before == cpu_Sleeping ? HB_SLEEP_NO_WAKE : HB_DONE;
+        if (st == cpu_Done) {
+            /* simavr ends a SLEEP with interrupts off at once, the PC on or just past it. */
+            int slept = hb_opcode(avr, avr->pc) == OP_SLEEP ||
+                        (avr->pc >= 2 && hb_opcode(avr, avr->pc - 2) == OP_SLEEP);
+            return slept ? HB_SLEEP_NO_WAKE : HB_DONE;
+        }
+        if (avr->pc >= h->code_end) return HB_BAD_PC;
+        if (avr->pc == 0) return HB_NULL_JUMP; /* at 0 without a reset: a null pointer */
     }
+    /* A jump to itself with interrupts off can never leave (avr-libc's end of main, or a hung
+       loop): say so now rather than after the pulse watchdog. */
+    if (!avr->sreg[S_I] && !hb_watchdog_on(avr) && hb_opcode(avr, avr->pc) == OP_RJMP_SELF)
+        return HB_HANG;
     return HB_REACHED;
 }
 

@@ -111,9 +111,9 @@ int main(void) {
 
     /* Timer1: fast PWM, TOP = ICR1, non-inverting OC1A: the pulse starts each 20 ms frame. */
     DDRB |= (1 << PB5);
+    TCCR1A = (1 << COM1A1) | (1 << WGM11);
     ICR1 = FRAME_TICKS - 1;
     set_pulse(NULL_OFFSET);                /* hold the null until the first sample */
-    TCCR1A = (1 << COM1A1) | (1 << WGM11);
     TCCR1B = (1 << WGM13) | (1 << WGM12) | (1 << CS11);
 
     /* Timer3: CTC at Ts (prescaler 8), the sampling clock of the PI. */

@@ -256,7 +256,7 @@ impl AvrDut {
         match stop {
             Stop::Reached => Ok(()),
             Stop::Done => Err(ControllerError::Crashed(format!(
-                "the firmware stopped (its program ended, or it looped with interrupts off) {}",
+                "simavr stopped the MCU {}",
                 self.state()
             ))),
             Stop::Crashed => Err(ControllerError::Crashed(format!(
@@ -269,6 +269,19 @@ impl AvrDut {
             ))),
             Stop::Reset => Err(ControllerError::Crashed(format!(
                 "the MCU reset itself (watchdog or reset) {}",
+                self.state()
+            ))),
+            Stop::BadPc => Err(ControllerError::Crashed(format!(
+                "the PC left the program (a bad jump, call or return address) {}",
+                self.state()
+            ))),
+            Stop::NullJump => Err(ControllerError::Crashed(format!(
+                "the PC jumped to the reset vector without a reset (a null function pointer) {}",
+                self.state()
+            ))),
+            Stop::Hang => Err(ControllerError::Crashed(format!(
+                "the firmware hangs: a jump to itself with interrupts off (main returned, or a \
+                 dead loop) {}",
                 self.state()
             ))),
         }

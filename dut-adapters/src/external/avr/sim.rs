@@ -63,6 +63,12 @@ pub enum Stop {
     SleepNoWake,
     /// It was reset (watchdog, or a reset instruction of the MCU).
     Reset,
+    /// The PC left the program's code (a bad jump or return address).
+    BadPc,
+    /// It jumps to itself with interrupts off: it can never do anything again.
+    Hang,
+    /// It jumped to the reset vector without a reset (a null function pointer).
+    NullJump,
 }
 
 /// A pin edge.
@@ -148,6 +154,9 @@ impl Sim {
             2 => Stop::Crashed,
             3 => Stop::SleepNoWake,
             4 => Stop::Reset,
+            5 => Stop::BadPc,
+            6 => Stop::Hang,
+            7 => Stop::NullJump,
             _ => Stop::Done,
         }
     }
