@@ -136,7 +136,8 @@ pub struct RunArgs {
     /// The controller under test: `reference` (the plant's own, default), `exec:CMD ARGS…` (a
     /// child process over stdio), `cabi:PATH` (a C ABI shared library), `socketcand[:ADDR]`
     /// (a python-can client of a socketcand server, default 127.0.0.1:29536; see also `serve`),
-    /// `socketcan:IFACE` (a Linux CAN interface, with --realtime).
+    /// `socketcan:IFACE` (a Linux CAN interface, with --realtime), `avr:FIRMWARE.elf` (AVR
+    /// firmware on simavr, wired by the scenario's `[dut.avr]`; built with `--features avr`).
     #[arg(long, value_name = "SPEC", default_value = "reference",
           value_parser = |s: &str| crate::dut_spec(s))]
     pub dut: hilbench_cli::dut::DutSpec,

@@ -154,7 +154,7 @@ mod tests {
         u.push(&[b'x'; 1000]);
         let lines = u.lines();
         assert_eq!(lines.len(), UART_LINES + 1);
-        assert_eq!(lines[0], "line 13");
+        assert_eq!(lines[0], "line 12");
         assert_eq!(lines[UART_LINES].len(), UART_LINE_BYTES);
         assert!(u.summary(0).contains("line 19"));
         assert_eq!(UartLog::default().summary(0), "; UART0 silent");

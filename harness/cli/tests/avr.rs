@@ -1,0 +1,311 @@
+//! `--dut avr:` end to end (feature `avr`): 003's PI as AVR firmware
+//! (`dut-adapters/firmware/servo_pi`), built from source with avr-gcc, graded on the servo
+//! plant through simavr against the in-process reference PI; two runs to the bit; bad firmware
+//! files and broken firmwares (`dut-adapters/firmware/faulty`) each a clear error or graded
+//! reason; the planted defect (the anti-windup removed) caught by the step test.
+//!
+//! Without avr-gcc on the machine every test here says so and passes vacuously; CI installs it
+//! (`.ci/run`).
+#![cfg(feature = "avr")]
+
+mod common;
+
+use common::{hilbench, repo, s, scratch, stdout};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn have_avr_gcc() -> bool {
+    let ok = Command::new("avr-gcc")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        eprintln!("skipped: avr-gcc is missing (apt-get install gcc-avr avr-libc)");
+    }
+    ok
+}
+
+/// `make` in `dut-adapters/firmware/servo_pi` with `vars`, into `dir/name.elf`.
+fn servo_firmware(dir: &Path, name: &str, vars: &[&str]) -> PathBuf {
+    let out = dir.join(format!("{name}.elf"));
+    let o = Command::new("make")
+        .arg("-s")
+        .arg("-B")
+        .arg("-C")
+        .arg(repo().join("dut-adapters/firmware/servo_pi"))
+        .arg(format!("OUT={}", out.display()))
+        .args(vars)
+        .output()
+        .expect("make runs");
+    assert!(
+        o.status.success(),
+        "make {vars:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
+/// `faulty.c` built with `-DFAULT_<fault>` for `mcu`.
+fn faulty_firmware(dir: &Path, fault: &str, mcu: &str) -> PathBuf {
+    let out = dir.join(format!("faulty_{fault}_{mcu}.elf"));
+    let o = Command::new("avr-gcc")
+        .arg(format!("-mmcu={mcu}"))
+        .args(["-DF_CPU=16000000UL", "-Os", "-Wall", "-Werror"])
+        .arg(format!("-DFAULT_{fault}"))
+        .arg("-o")
+        .arg(&out)
+        .arg(repo().join("dut-adapters/firmware/faulty/faulty.c"))
+        .output()
+        .expect("avr-gcc runs");
+    assert!(
+        o.status.success(),
+        "faulty.c {fault}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).expect("result JSON");
+    serde_json::from_str(&text).expect("JSON")
+}
+
+/// The mean of metric `name` in case 0.
+fn mean(v: &serde_json::Value, name: &str) -> f64 {
+    v["cases"][0]["summary"]
+        .as_array()
+        .expect("summary")
+        .iter()
+        .find(|m| m["name"] == name)
+        .and_then(|m| m["mean"].as_f64())
+        .unwrap_or_else(|| panic!("no metric {name}"))
+}
+
+fn run_avr(scenario: &str, fw: &Path, trials: &str, out: &Path) -> std::process::Output {
+    hilbench(&[
+        "run",
+        scenario,
+        "--dut",
+        &format!("avr:{}", fw.display()),
+        "--trials",
+        trials,
+        "--json",
+        s(out),
+        "-q",
+    ])
+}
+
+#[test]
+fn the_firmware_pi_grades_within_tolerance_of_the_reference_pi() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("grade");
+    let fw = servo_firmware(&dir, "servo_pi", &["KP=2", "KI=0.5"]);
+    let (avr, reference) = (dir.join("avr.json"), dir.join("ref.json"));
+    let o = run_avr("scenarios/servo/step_avr.toml", &fw, "4", &avr);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    // The reference PI with the same gains on the same plant (step.toml's case 0, Kp = 2,
+    // Ki = 0.5), where the plant frames the commands into 20 ms pulses itself.
+    let o = hilbench(&[
+        "run",
+        "scenarios/servo/step.toml",
+        "--case",
+        "0",
+        "--trials",
+        "4",
+        "--json",
+        s(&reference),
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    let (a, r) = (json(&avr), json(&reference));
+    assert_eq!(a["passed"], true);
+    for t in a["cases"][0]["trials"].as_array().expect("trials") {
+        assert_eq!(t["end"]["kind"], "finished", "{t}");
+    }
+    let d = |m: &str| (mean(&a, m) - mean(&r, m), mean(&a, m), mean(&r, m));
+    // Rise time (measured 0.049 vs 0.050 s): both loops act once per 20 ms frame; the firmware's
+    // pulse takes effect at its falling edge (1.43-2.3 ms into the frame, plus up to the 0.5 ms
+    // poll), the plant's frame at its start, and the firmware's ADC reads happen at its own
+    // Timer3 phase. A millisecond either way is that phase, not the law.
+    let (diff, fw_v, ref_v) = d("rise_time_s");
+    assert!(diff.abs() <= 0.003, "rise {fw_v} vs {ref_v}");
+    // Overshoot (measured 3.33 vs 4.15 deg on the rig's sensor, i.e. 3 ADC codes): the firmware
+    // reads its setpoint through ADC1, so 90 deg arrives as code 328 = 89.78 deg; putting it at
+    // code 329 (90.05 deg) raises the firmware's overshoot to 3.68 deg (measured), so that
+    // quantisation is about 0.35 deg of the gap and the pulse timing above the rest. 32-bit
+    // float against f64 moves the output by under 1e-4 units, far inside the servo's 5 us
+    // deadband, and the pulse's 0.5 us resolution is 0.05 units.
+    let (diff, fw_v, ref_v) = d("overshoot_deg");
+    assert!(diff.abs() <= 1.0, "overshoot {fw_v} vs {ref_v}");
+    // Settling (measured 0.086 vs 0.085 s): the same phase effects as the rise.
+    let (diff, fw_v, ref_v) = d("settling_time_s");
+    assert!(diff.abs() <= 0.01, "settling {fw_v} vs {ref_v}");
+    // Steady state (measured 0.18 vs 0.15 deg): the firmware holds code 328 (89.78 deg), not 90;
+    // both are within a code of the target and dominated by the sensor's noise and spikes.
+    let (diff, fw_v, ref_v) = d("steady_state_error_deg");
+    assert!(diff.abs() <= 0.3, "steady state {fw_v} vs {ref_v}");
+}
+
+#[test]
+fn two_runs_of_the_firmware_are_identical_to_the_bit() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("determinism");
+    let fw = servo_firmware(&dir, "servo_pi", &["KP=2", "KI=0.5"]);
+    let (a, b) = (dir.join("a.json"), dir.join("b.json"));
+    for out in [&a, &b] {
+        let o = run_avr("scenarios/servo/step_avr.toml", &fw, "2", out);
+        assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    }
+    let (ta, tb) = (
+        std::fs::read_to_string(&a).expect("a"),
+        std::fs::read_to_string(&b).expect("b"),
+    );
+    assert!(ta.contains("overshoot_deg"));
+    assert_eq!(ta, tb, "two runs of the same firmware differ");
+}
+
+#[test]
+fn bad_firmware_files_are_refused_with_a_reason() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("bad-files");
+    let scenario = "scenarios/servo/step_avr.toml";
+    let refused = |fw: &Path, want: &str| {
+        let o = run_avr(scenario, fw, "1", &dir.join("x.json"));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{}: {err}", fw.display());
+        assert!(
+            err.contains(want),
+            "{}: want {want:?} in {err}",
+            fw.display()
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    };
+    refused(&dir.join("missing.elf"), "No such file");
+    let good = servo_firmware(&dir, "servo_pi", &[]);
+    let bytes = std::fs::read(&good).expect("elf");
+    let cut = dir.join("truncated.elf");
+    std::fs::write(&cut, &bytes[..bytes.len() / 3]).expect("write");
+    refused(&cut, "truncated");
+    std::fs::write(dir.join("text.elf"), b"not firmware\n").expect("write");
+    refused(&dir.join("text.elf"), "not an ELF file");
+    refused(
+        &faulty_firmware(&dir, "SILENT", "atmega328p"),
+        "built for avr5 (e_flags 0x5), but the atmega2560 is avr6",
+    );
+    // The harness itself: an x86-64 (or other host) ELF.
+    refused(
+        Path::new(env!("CARGO_BIN_EXE_hilbench")),
+        "not for the AVR (EM_AVR = 83)",
+    );
+}
+
+#[test]
+fn a_pin_map_naming_a_pin_the_mcu_lacks_names_the_file_and_field() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("pins");
+    let fw = faulty_firmware(&dir, "SILENT", "atmega328p");
+    let text = std::fs::read_to_string(repo().join("scenarios/servo/step_avr.toml"))
+        .expect("scenario")
+        .replace("mcu = \"atmega2560\"", "mcu = \"atmega328p\"")
+        .replace("pin = \"PB5\"", "pin = \"PL3\"")
+        // The copy lives in the scratch directory: the shipped DBC and the plant's own defaults.
+        .replace("dbc = \"servo_pins.dbc\"", "")
+        .replace("calibration = \"servo_003.cal.toml\"", "");
+    let file = dir.join("pins.toml");
+    std::fs::write(&file, text).expect("write");
+    let o = run_avr(s(&file), &fw, "1", &dir.join("x.json"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("pins.toml"), "{err}");
+    assert!(err.contains("dut.avr.pwm.pin"), "{err}");
+    assert!(err.contains("the atmega328p has no port L"), "{err}");
+}
+
+#[test]
+fn broken_firmwares_end_their_trial_with_the_mcu_state() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("faulty");
+    // (fault, end kind, text in the reason)
+    let cases = [
+        (
+            "SILENT",
+            "dut_timed_out",
+            "no servo pulse on PB5 from the start",
+        ),
+        ("STOP", "dut_timed_out", "the pulses on PB5 stopped"),
+        (
+            "LONG_PULSE",
+            "controller_failed",
+            "outside the servo's 500..=2500 µs",
+        ),
+        (
+            "HANG",
+            "controller_failed",
+            "a jump to itself with interrupts off",
+        ),
+        (
+            "RETURN",
+            "controller_failed",
+            "a jump to itself with interrupts off",
+        ),
+        ("SLEEP", "controller_failed", "sleep with interrupts off"),
+        ("WATCHDOG", "controller_failed", "the MCU reset itself"),
+        ("BAD_JUMP", "controller_failed", "the PC left the program"),
+        ("NULL_JUMP", "controller_failed", "a null function pointer"),
+        ("UART_FLOOD", "dut_timed_out", "last lines: \""),
+    ];
+    for (fault, kind, want) in cases {
+        let fw = faulty_firmware(&dir, fault, "atmega2560");
+        let out = dir.join(format!("{fault}.json"));
+        let o = run_avr("scenarios/servo/step_avr.toml", &fw, "1", &out);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(3), "{fault}: {err}");
+        let v = json(&out);
+        let end = &v["cases"][0]["trials"][0]["end"];
+        assert_eq!(end["kind"], kind, "{fault}: {end}");
+        let message = end["message"].as_str().expect("message");
+        assert!(message.contains(want), "{fault}: {message}");
+        // The MCU's state is in every reason.
+        assert!(
+            message.contains("PC 0x") && message.contains("cycle "),
+            "{message}"
+        );
+        assert!(message.contains("UART0"), "{message}");
+        // The UART's capture is bounded: a flood leaves a short reason.
+        assert!(message.len() < 2000, "{fault}: {} bytes", message.len());
+    }
+}
+
+#[test]
+fn the_step_test_catches_the_firmware_without_anti_windup() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("windup");
+    let vars = ["KP=1", "KI=0.2", "OUTPUT_LIMIT=15"];
+    let good = servo_firmware(&dir, "clamped", &vars);
+    let mut broken_vars = vars.to_vec();
+    broken_vars.push("DEFECT=no_anti_windup");
+    let broken = servo_firmware(&dir, "no_anti_windup", &broken_vars);
+    let scenario = "scenarios/servo/windup_avr.toml";
+    let (g, b) = (dir.join("good.json"), dir.join("broken.json"));
+    let o = run_avr(scenario, &good, "2", &g);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    let o = run_avr(scenario, &broken, "2", &b);
+    assert_eq!(o.status.code(), Some(3), "{}", stdout(&o));
+    // Measured: settling 0.27 s with the clamp, 2.7 s without (1 s allowed); the wound-up
+    // integrator holds the shaft below the target after the step.
+    let settling = |v: &serde_json::Value| mean(v, "settling_time_s");
+    assert!(settling(&json(&g)) < 1.0);
+    assert!(settling(&json(&b)) > 1.5, "{}", settling(&json(&b)));
+}
