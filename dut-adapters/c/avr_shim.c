@@ -4,10 +4,11 @@
  * its fields (cycle, pc, state, sreg, vcc) are read here, in C against the installed headers,
  * instead of mirroring the struct in Rust. Everything the adapter calls is in this file;
  * nothing here keeps global state except the logger hook, which simavr only offers globally
- * and which routes each message to its own instance.
+ * and which routes each message to its own instance (through avr->custom.data).
  *
  * Built by dut-adapters/build.rs with the `avr` feature (links -lsimavr -lelf).
  */
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -66,6 +67,8 @@ static void hb_logger(avr_t *avr, const int level, const char *format, va_list a
     if (n > 0) h->n_log += (uint32_t)n < LOG_MAX - h->n_log ? (uint32_t)n : LOG_MAX - 1 - h->n_log;
 }
 
+static void hb_install_logger(void) { avr_global_logger_set(hb_logger); }
+
 /* Virtual time: a sleeping MCU skips ahead in cycles, never in wall time (simavr's raw sleep
    callback calls usleep). */
 static void hb_no_sleep(avr_t *avr, avr_cycle_count_t how_long) {
@@ -108,11 +111,9 @@ static void hb_err(char *err, size_t len, const char *msg) {
    `port` recorded, and UART `uart` (its digit, '0'..) captured. NULL and `err` set on failure. */
 hb_avr *hb_avr_new(const char *elf, const char *mcu, uint32_t freq_hz, char port, int pin,
                    char uart, uint32_t vcc_mv, char *err, size_t err_len) {
-    static int logger_set = 0;
-    if (!logger_set) {
-        avr_global_logger_set(hb_logger);
-        logger_set = 1;
-    }
+    /* Trials may load MCUs from several threads; the hook is installed once. */
+    static pthread_once_t logger_once = PTHREAD_ONCE_INIT;
+    pthread_once(&logger_once, hb_install_logger);
     elf_firmware_t *f = calloc(1, sizeof *f);
     if (!f) {
         hb_err(err, err_len, "out of memory");
