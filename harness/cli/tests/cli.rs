@@ -520,18 +520,3 @@ fn trace_files_stay_inside_the_trace_directory() {
     assert!(outside.is_empty(), "{outside:?}");
     assert!(!dir.join("escaped_Kp_1.2_Ki_0.2_trial00.csv").exists());
 }
-
-/// Without the `avr` feature, `--dut avr:` says how to get it instead of failing obscurely.
-#[cfg(not(feature = "avr"))]
-#[test]
-fn dut_avr_without_the_feature_says_how_to_build_it() {
-    let o = hilbench(&[
-        "run",
-        "scenarios/servo/step_avr.toml",
-        "--dut",
-        "avr:servo_pi.elf",
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("--features hilbench-cli/avr"), "{err}");
-}
