@@ -1,12 +1,12 @@
 //! `--dut avr:` in a build without the `avr` feature (the default): a clear error naming the
 //! rebuild.
+#![cfg(not(feature = "avr"))]
 
 mod common;
 
 use common::hilbench;
 
 /// Without the `avr` feature, `--dut avr:` says how to get it instead of failing obscurely.
-#[cfg(not(feature = "avr"))]
 #[test]
 fn dut_avr_without_the_feature_says_how_to_build_it() {
     let o = hilbench(&[
