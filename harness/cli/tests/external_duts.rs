@@ -403,3 +403,54 @@ fn a_c_abi_library_named_without_a_slash_is_loaded_from_the_working_directory() 
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// issue 14: a controller that fails to start in trial 2 of 4 fails that trial, with the
+/// reason; the run goes on, and trials 0, 1 and 3 are kept and reported.
+#[test]
+fn a_controller_that_cannot_start_in_one_trial_fails_that_trial_only() {
+    let dir = scratch("start-fail");
+    let counter = dir.join("count");
+    let wrapper = dir.join("flaky.sh");
+    std::fs::write(
+        &wrapper,
+        format!(
+            "n=$(cat '{c}' 2>/dev/null || echo 0)\necho $((n + 1)) > '{c}'\n\
+             if [ \"$n\" = 2 ]; then echo 'not today' >&2; exit 4; fi\n\
+             exec python3 '{py}' 2.0 0.2\n",
+            c = counter.display(),
+            py = repo()
+                .join("dut-adapters/python/servo_pi_stdio.py")
+                .display()
+        ),
+    )
+    .expect("write");
+    let json = dir.join("r.json");
+    let o = hilbench(&[
+        "run",
+        "scenarios/servo/step.toml",
+        "--case",
+        CASE,
+        "--trials",
+        "4",
+        "-q",
+        "--json",
+        s(&json),
+        "--dut",
+        &format!("exec:sh {}", wrapper.display()),
+    ]);
+    assert_eq!(o.status.code(), Some(3), "{}", stdout(&o));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("json written")).expect("JSON");
+    let trials = v["cases"][0]["trials"].as_array().expect("trials");
+    assert_eq!(trials.len(), 4, "every trial reported");
+    for (k, t) in trials.iter().enumerate() {
+        if k == 2 {
+            assert_eq!(t["end"]["kind"], "controller_failed", "{t}");
+            let m = t["end"]["message"].as_str().unwrap_or_default();
+            assert!(m.contains("could not start"), "{t}");
+            assert_eq!(t["passed"], false);
+        } else {
+            assert_eq!(t["end"]["kind"], "finished", "trial {k}: {t}");
+        }
+    }
+}

@@ -358,7 +358,38 @@ pub fn run_scenario<R: RecordSink + ?Sized>(
             rec.begin_trial(&case.label, k)
                 .map_err(|e| record_error(sc, &case.label, k, e))?;
             let seed = trial_seed(sc.seed, k);
-            let (mut plant, mut dut) = build(ci, seed).map_err(RunError::Build)?;
+            let (mut plant, mut dut) = match build(ci, seed) {
+                Ok(rig) => rig,
+                // Once a trial has run (the set-up is sound), a controller that cannot start
+                // fails its own trial, and the run goes on: the trials before and after it are
+                // kept and reported (issue 14). Before that, it is the run's set-up error.
+                Err(message) if bound.is_some() => {
+                    let t = TrialResult {
+                        trial: k,
+                        seed,
+                        passed: false,
+                        metrics: Vec::new(),
+                        stability: hilbench_core::result::Stability::NotAssessed,
+                        checks: Vec::new(),
+                        end: EndReason::ControllerFailed {
+                            message: format!("the trial could not start: {message}"),
+                        },
+                        bus: Default::default(),
+                        dut_wakeups: 0,
+                        events: Vec::new(),
+                        realtime: None,
+                    };
+                    let json = serde_json::to_string(&t).map_err(|e| {
+                        record_error(sc, &case.label, k, RecordError::Format(e.to_string()))
+                    })?;
+                    rec.result(SimTime::ZERO, &json)
+                        .map_err(|e| record_error(sc, &case.label, k, e))?;
+                    trial_results.push(t);
+                    progress(ci * trials as usize + k as usize + 1, total);
+                    continue;
+                }
+                Err(message) => return Err(RunError::Build(message)),
+            };
             // Every plant the factory builds has the same static signal tables: bind once.
             if bound.is_none() {
                 let names: Vec<&str> = sc.harness_signals.iter().map(|(n, _)| n.as_str()).collect();
