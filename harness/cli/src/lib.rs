@@ -12,4 +12,5 @@
 pub mod compose;
 pub mod dut;
 pub mod fit;
+pub mod outputs;
 pub mod search;

@@ -592,3 +592,38 @@ dbc = \"renamed.dbc\"
         }
     }
 }
+
+/// issue 14: outputs are checked before anything runs. Two flags naming one file, an output
+/// that is the scenario itself, and a missing directory are refused with exit 1, and nothing is
+/// written (the scenario is left as it was).
+#[test]
+fn outputs_that_collide_or_cannot_be_written_are_refused_before_the_run() {
+    let dir = scratch("outputs");
+    let sc = dir.join("s.toml");
+    std::fs::write(&sc, STEP).expect("write");
+    let same = dir.join("x.out");
+    for (args, needle) in [
+        (
+            vec!["--record", s(&same), "--candump", s(&same)],
+            "--record and --candump name the same file",
+        ),
+        (vec!["--json", s(&sc)], "is the scenario"),
+        (
+            vec!["--json", "/nonexistent-hilbench-dir/r.json"],
+            "does not exist",
+        ),
+    ] {
+        let mut argv = vec!["run", s(&sc), "-q"];
+        argv.extend(args);
+        let o = hilbench(&argv);
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(1), "{argv:?}: {err}");
+        assert!(err.contains(needle), "{argv:?}: {err}");
+    }
+    assert!(!same.exists(), "nothing recorded");
+    assert_eq!(std::fs::read_to_string(&sc).expect("read"), STEP);
+    // The suite's outputs too.
+    let o = hilbench(&["suite", s(&sc), "--json", s(&same), "--junit", s(&same)]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--json and --junit"));
+}

@@ -71,6 +71,30 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
         scenario.trials = trials;
     }
     let mut composed = compose(scenario)?;
+    {
+        let sc = &composed.scenario;
+        let outs: Vec<(&str, &Path)> = [
+            ("--json", &args.json),
+            ("--csv", &args.csv),
+            ("--trials-csv", &args.trials_csv),
+            ("--markdown", &args.markdown),
+            ("--junit", &args.junit),
+            ("--record", &args.record),
+            ("--candump", &args.candump),
+            ("--html", &args.html),
+        ]
+        .into_iter()
+        .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))
+        .collect();
+        let mut ins: Vec<(&str, &Path)> = vec![("scenario", Path::new(&sc.file))];
+        if let hilbench_core::scenario::DbcSource::File { path, .. } = &sc.dbc {
+            ins.push(("scenario's DBC", path));
+        }
+        if let Some(c) = &sc.calibration {
+            ins.push(("scenario's calibration", c));
+        }
+        hilbench_cli::outputs::check(&outs, &ins)?;
+    }
     hilbench_cli::dut::install(
         &mut composed,
         &args.dut,

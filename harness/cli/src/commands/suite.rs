@@ -438,6 +438,26 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
 
     // SIGINT, SIGTERM, SIGHUP: running scenarios end their trial in progress, no other starts,
     // and what ran is still reported and written.
+    // Outputs checked before anything runs: distinct, writable, and none of them the baseline.
+    {
+        let outs: Vec<(&str, &Path)> = [
+            ("--json", &args.json),
+            ("--html", &args.html),
+            ("--junit", &args.report.junit),
+            ("--markdown", &args.report.markdown),
+        ]
+        .into_iter()
+        .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))
+        .collect();
+        let ins: Vec<(&str, &Path)> = args
+            .report
+            .baseline
+            .as_deref()
+            .map(|b| ("baseline", b))
+            .into_iter()
+            .collect();
+        hilbench_cli::outputs::check(&outs, &ins)?;
+    }
     let stop = Stop::install();
     let show_progress = !args.quiet && std::io::stderr().is_terminal();
     let total_trials: usize = composed.iter().map(Composed::total_trials).sum();
