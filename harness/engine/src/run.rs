@@ -5,7 +5,7 @@
 //! of every case uses the same seed, so gain sets are compared on the same noise realisations
 //! (common random numbers), and a scenario plus its seed reproduces every figure bit for bit.
 
-use crate::binding::{bind_with, BindError, NODE_NAMES};
+use crate::binding::{bind_with, BindError, Bindings, NODE_NAMES};
 use crate::bus::{resolve, ResolvedFault};
 use crate::channels::{resolve as resolve_channels, ResolvedChannel};
 use crate::grade::{checks, grade, threshold_metrics, TrialKind};
@@ -93,13 +93,14 @@ pub enum RunError {
     OverBudget(#[from] Box<crate::budget::OverBudget>),
 }
 
-/// Everything [`run_scenario`] checks before its first step, without stepping, for `plant` (one
-/// the scenario's factory built): the faults resolve, the DBC binds the plant's, the
-/// harness's and the reference's signals, every grading channel resolves, and every reference
-/// the harness sends stays encodable over the whole run. `validate` runs it, so it accepts
-/// only what `run` then starts.
-pub fn preflight(sc: &Scenario, dbc: &Dbc, plant: &dyn Plant) -> Result<(), RunError> {
-    resolve_faults(sc, dbc)?;
+/// The DBC bound to `plant`'s, the harness's and the reference's signals, and the scenario's
+/// grading channels resolved against them: done once per run (every plant the factory builds
+/// has the same static signal tables), and by [`preflight`].
+fn bind_plant(
+    sc: &Scenario,
+    dbc: &Dbc,
+    plant: &dyn Plant,
+) -> Result<(Bindings, Vec<ResolvedChannel>), RunError> {
     let names: Vec<&str> = sc.harness_signals.iter().map(|(n, _)| n.as_str()).collect();
     let b = bind_with(
         dbc,
@@ -112,7 +113,7 @@ pub fn preflight(sc: &Scenario, dbc: &Dbc, plant: &dyn Plant) -> Result<(), RunE
         file: sc.file.clone(),
         source: Box::new(e),
     })?;
-    resolve_channels(
+    let channels = resolve_channels(
         &sc.grading.channels,
         plant.probes(),
         &sc.reference_signal,
@@ -123,15 +124,34 @@ pub fn preflight(sc: &Scenario, dbc: &Dbc, plant: &dyn Plant) -> Result<(), RunE
         file: sc.file.clone(),
         message,
     })?;
-    let (truth, measured) = plant.graded_probes();
-    for name in [truth, measured] {
-        if signal_index(plant.probes(), name).is_none() {
-            return Err(RunError::Build(format!(
-                "plant `{}` has no probe `{name}`",
-                plant.name()
-            )));
-        }
-    }
+    Ok((b, channels))
+}
+
+/// The probe indices of `plant`'s ground truth and of the signal the scenario grades.
+fn graded_indices(sc: &Scenario, plant: &dyn Plant) -> Result<(usize, usize), RunError> {
+    let (truth_name, measured_name) = plant.graded_probes();
+    let probe = |name: &str| {
+        signal_index(plant.probes(), name).ok_or_else(|| {
+            RunError::Build(format!("plant `{}` has no probe `{name}`", plant.name()))
+        })
+    };
+    let truth = probe(truth_name)?;
+    let graded = match sc.grading.signal {
+        GradedSignal::Truth => truth,
+        GradedSignal::Measured => probe(measured_name)?,
+    };
+    Ok((truth, graded))
+}
+
+/// Everything [`run_scenario`] checks before its first step, without stepping, for `plant` (one
+/// the scenario's factory built): the faults resolve, the DBC binds the plant's, the
+/// harness's and the reference's signals, every grading channel resolves, and every reference
+/// the harness sends stays encodable over the whole run. `validate` runs it, so it accepts
+/// only what `run` then starts.
+pub fn preflight(sc: &Scenario, dbc: &Dbc, plant: &dyn Plant) -> Result<(), RunError> {
+    resolve_faults(sc, dbc)?;
+    bind_plant(sc, dbc, plant)?;
+    graded_indices(sc, plant)?;
     // The references: each sampled every millisecond over the run (at most a million
     // samples) and at its end, through its DBC signal's encoder.
     let duration = sc.duration.as_secs_f64();
@@ -392,44 +412,13 @@ pub fn run_scenario<R: RecordSink + ?Sized>(
             };
             // Every plant the factory builds has the same static signal tables: bind once.
             if bound.is_none() {
-                let names: Vec<&str> = sc.harness_signals.iter().map(|(n, _)| n.as_str()).collect();
-                let b = bind_with(
-                    dbc,
-                    plant.inputs(),
-                    plant.outputs(),
-                    &sc.reference_signal,
-                    &names,
-                )
-                .map_err(|e| RunError::Bind {
-                    file: sc.file.clone(),
-                    source: Box::new(e),
-                })?;
-                channels = resolve_channels(
-                    &sc.grading.channels,
-                    plant.probes(),
-                    &sc.reference_signal,
-                    &sc.harness_signals,
-                    &b,
-                )
-                .map_err(|message| RunError::Unsupported {
-                    file: sc.file.clone(),
-                    message,
-                })?;
+                let (b, resolved) = bind_plant(sc, dbc, plant.as_ref())?;
+                channels = resolved;
                 channel_runs = vec![Vec::new(); channels.len()];
                 bound = Some(b);
             }
             let Some(bindings) = &bound else { continue };
-            let (truth_name, measured_name) = plant.graded_probes();
-            let probe = |name: &str| {
-                signal_index(plant.probes(), name).ok_or_else(|| {
-                    RunError::Build(format!("plant `{}` has no probe `{name}`", plant.name()))
-                })
-            };
-            let truth = probe(truth_name)?;
-            let graded = match sc.grading.signal {
-                GradedSignal::Truth => truth,
-                GradedSignal::Measured => probe(measured_name)?,
-            };
+            let (truth, graded) = graded_indices(sc, plant.as_ref())?;
             let (reference, kind, duration) = trial_plan(sc, k);
             let cfg = TrialConfig {
                 duration,
