@@ -1045,12 +1045,7 @@ impl CpmMotion {
             report,
             cmd_report,
         };
-        let width = dbc
-            .messages()
-            .iter()
-            .map(|m| m.signals.len())
-            .max()
-            .unwrap_or(0);
+        let width = dbc.widest_message();
         let heartbeat = Heartbeat::from_dbc(dbc, WHO)?;
         let filter = PotFilter::design(
             params.pot_filter,

@@ -559,12 +559,7 @@ impl Io {
             )
         });
         let heartbeat = Heartbeat::from_dbc(dbc, who)?;
-        let width = dbc
-            .messages()
-            .iter()
-            .map(|m| m.signals.len())
-            .max()
-            .unwrap_or(0);
+        let width = dbc.widest_message();
         Ok(Io {
             fe: signal(&angles, "fe_inclinometer_deg", who)?,
             ps: signal(&angles, "ps_pot_deg", who)?,

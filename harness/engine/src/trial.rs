@@ -250,12 +250,7 @@ where
     let report_names: Vec<&str> = bindings.reports.iter().map(String::as_str).collect();
     let mut harness_now = vec![0.0; n_harness];
     let mut reports = vec![f64::NAN; n_reports];
-    let widest = dbc
-        .messages()
-        .iter()
-        .map(|m| m.signals.len())
-        .max()
-        .unwrap_or(0);
+    let widest = dbc.widest_message();
     let mut values = vec![0.0; widest];
     let mut inbox: Vec<TimedFrame> = Vec::new();
     let mut outbox: Vec<CanFrame> = Vec::new();

@@ -143,12 +143,7 @@ impl AvrDut {
                 ));
             }
         }
-        let width = dbc
-            .messages()
-            .iter()
-            .map(|m| m.signals.len())
-            .max()
-            .unwrap_or(0);
+        let width = dbc.widest_message();
         Ok(AvrDut {
             sim,
             decoder: PulseDecoder::new(

@@ -129,6 +129,16 @@ impl Dbc {
         &self.messages
     }
 
+    /// The most signals any one message has: the size of a scratch buffer that decodes or
+    /// encodes every message of this DBC.
+    pub fn widest_message(&self) -> usize {
+        self.messages
+            .iter()
+            .map(|m| m.signals.len())
+            .max()
+            .unwrap_or(0)
+    }
+
     /// The message called `name`.
     pub fn message(&self, name: &str) -> Option<&MessageDef> {
         self.messages.iter().find(|m| m.name == name)

@@ -652,12 +652,7 @@ pub fn replay_trial<C: Controller + ?Sized>(
     let position = |s: &Stream| dbc.message_index_by_id(s.id).unwrap_or(usize::MAX);
     streams.sort_by_key(|s| position(s));
 
-    let widest = dbc
-        .messages()
-        .iter()
-        .map(|m| m.signals.len())
-        .max()
-        .unwrap_or(0);
+    let widest = dbc.widest_message();
     let mut rec_v = vec![0.0; widest];
     let mut rep_v = vec![0.0; widest];
     let mut report = ReplayReport {
