@@ -665,13 +665,29 @@ pub struct Scenario {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        Scenario::load_with(path, &crate::files::read_text)
+    }
+
+    /// [`Scenario::load`], reading the files the scenario names (DBC, calibration, trace,
+    /// comparison), each by its resolved path, through `read` (the scenario file itself is
+    /// read as `load` reads it). `hilbench fit` serves its own output as an empty calibration
+    /// this way.
+    pub fn load_with(
+        path: &Path,
+        read: &dyn Fn(&Path) -> std::io::Result<String>,
+    ) -> Result<Scenario, ScenarioError> {
         let file = path.display().to_string();
         let text = crate::files::read_text(path).map_err(|source| ScenarioError::Read {
             file: file.clone(),
             source,
         })?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        Scenario::from_toml(&text, &file, dir)
+        let files = |rel: &str| {
+            let path = dir.join(rel);
+            let text = read(&path);
+            (path, text)
+        };
+        Scenario::from_toml_with(&text, &file, &files)
     }
 
     /// Validates scenario text; `file` names it in errors and `dir` resolves relative paths.

@@ -202,27 +202,16 @@ fn load_scenario(
     path: &Path,
     output: &Path,
 ) -> Result<Scenario, hilbench_core::scenario::ScenarioError> {
-    let file = path.display().to_string();
-    let text = hilbench_core::files::read_text(path).map_err(|source| {
-        hilbench_core::scenario::ScenarioError::Read {
-            file: file.clone(),
-            source,
-        }
-    })?;
-    let dir = path.parent().unwrap_or(Path::new("."));
     // The same file: same name in the same (existing) directory; the file itself may not exist.
     let canon_dir = |p: &Path| p.parent().and_then(|d| d.canonicalize().ok());
     let same = |p: &Path| p.file_name() == output.file_name() && canon_dir(p) == canon_dir(output);
-    let read = |rel: &str| {
-        let p = dir.join(rel);
-        if same(&p) {
-            (p, Ok("[plant_params]\n".to_string()))
+    Scenario::load_with(path, &|p| {
+        if same(p) {
+            Ok("[plant_params]\n".to_string())
         } else {
-            let text = hilbench_core::files::read_text(&p);
-            (p, text)
+            hilbench_core::files::read_text(p)
         }
-    };
-    Scenario::from_toml_with(&text, &file, &read)
+    })
 }
 
 /// Reads a regular file of at most [`hilbench_core::files::MAX_INPUT_BYTES`], as every input
