@@ -271,20 +271,7 @@ fn gain_label(p: &str) -> String {
         "ki" => "I gain".into(),
         "kd" => "D gain".into(),
         "kv" => "velocity feedback gain".into(),
-        other => {
-            for (suffix, unit) in [
-                ("_lbf", "lbf"),
-                ("_lb", "lb"),
-                ("_deg", "deg"),
-                ("_s", "s"),
-                ("_nm", "N·m"),
-            ] {
-                if let Some(stem) = other.strip_suffix(suffix) {
-                    return format!("{} ({unit})", stem.replace('_', " "));
-                }
-            }
-            other.replace('_', " ")
-        }
+        other => crate::thesis_table::words(other),
     }
 }
 

@@ -263,10 +263,16 @@ pub fn markdown(
 /// A variable or condition of 000's tables in words, as the thesis heads its columns:
 /// `fe_displacement_deg` → `F/E displacement (deg)`, `pt_load_lb` → `pronator teres load (lb)`.
 pub fn words(name: &str) -> String {
-    let (stem, unit) = [("_deg", "deg"), ("_lb", "lb"), ("_lbf", "lbf"), ("_s", "s")]
-        .iter()
-        .find_map(|(suffix, unit)| name.strip_suffix(suffix).map(|stem| (stem, Some(*unit))))
-        .unwrap_or((name, None));
+    let (stem, unit) = [
+        ("_deg", "deg"),
+        ("_lb", "lb"),
+        ("_lbf", "lbf"),
+        ("_s", "s"),
+        ("_nm", "N·m"),
+    ]
+    .iter()
+    .find_map(|(suffix, unit)| name.strip_suffix(suffix).map(|stem| (stem, Some(*unit))))
+    .unwrap_or((name, None));
     let stem = match stem {
         "fe_displacement" => "F/E displacement".to_string(),
         "ps_displacement" => "P/S displacement".to_string(),
