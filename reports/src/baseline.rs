@@ -103,6 +103,13 @@ impl Baseline {
         }
     }
 
+    /// Whether the baseline records case `label` of `scenario`.
+    pub fn records(&self, scenario: &str, label: &str) -> bool {
+        self.scenarios
+            .get(scenario)
+            .is_some_and(|s| s.contains_key(label))
+    }
+
     /// The tolerance for `metric`: its own, else `default`, else [`Tolerance::DEFAULT`].
     pub fn tolerance_for(&self, metric: &str) -> Tolerance {
         self.tolerance
@@ -506,12 +513,7 @@ pub fn known_failures(
             r.cases
                 .iter()
                 .filter(|c| !c.passed)
-                .filter(|c| {
-                    baseline
-                        .scenarios
-                        .get(&r.scenario)
-                        .is_some_and(|s| s.contains_key(&c.label))
-                })
+                .filter(|c| baseline.records(&r.scenario, &c.label))
                 .filter(|c| {
                     !changes.iter().any(|ch| {
                         ch.kind.is_regression() && ch.scenario == r.scenario && ch.case == c.label
@@ -543,11 +545,7 @@ pub fn suite_verdict(runs: &[RunResult], baseline: Option<(&Baseline, &[Change])
             r.cases
                 .iter()
                 .filter(|c| !c.passed)
-                .filter(|c| {
-                    b.scenarios
-                        .get(&r.scenario)
-                        .is_none_or(|s| !s.contains_key(&c.label))
-                })
+                .filter(|c| !b.records(&r.scenario, &c.label))
                 .map(|c| format!("{} / {}", r.scenario, c.label))
         })
         .collect();
