@@ -467,8 +467,7 @@ fn exit_code_terminal_junit_html_and_markdown_state_one_verdict() {
     );
     assert!(md.contains(&format!("**Verdict: {headline}**")), "{md}");
     // Every test case carries a time.
-    let cases = junit.matches("<testcase ").count();
-    assert!(cases > 0 && junit.matches("<testcase ").count() == cases);
+    assert!(junit.contains("<testcase "), "{junit}");
     assert_eq!(
         junit
             .lines()
