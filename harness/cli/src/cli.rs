@@ -81,9 +81,10 @@ pub struct TablesArgs {
     /// Directory for the Markdown and CSV files.
     #[arg(long, value_name = "DIR", default_value = "out/tables")]
     pub out: PathBuf,
-    /// Scenarios to run at once.
-    #[arg(long, short, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=1024))]
-    pub jobs: u32,
+    /// Scenarios to run at once (default: every core). The tables are the same whatever the
+    /// number.
+    #[arg(long, short, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub jobs: Option<u32>,
     /// Trials per case (overrides the scenarios'; precision needs at least 2).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
     pub trials: Option<u32>,
@@ -165,6 +166,11 @@ pub struct RunArgs {
     #[arg(long, value_name = "US", default_value_t = 200, requires = "realtime",
           value_parser = clap::value_parser!(u64).range(0..=100_000))]
     pub spin_us: u64,
+    /// Trials at once (default: every core). The result is the same whatever the number.
+    /// Trials run one at a time with --record or --candump (a recording is in trial order), with
+    /// an external controller, and with --realtime.
+    #[arg(long, short, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub jobs: Option<u32>,
     /// No progress on stderr.
     #[arg(long, short)]
     pub quiet: bool,
@@ -335,6 +341,10 @@ pub struct SearchArgs {
     /// Keep the scenario's initial angle instead of searching the plant's range.
     #[arg(long)]
     pub fixed_initial_angle: bool,
+    /// Trials of each perturbation run at once (default: every core). The search, its
+    /// reproducer and its output are the same whatever the number.
+    #[arg(long, short, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub jobs: Option<u32>,
     /// No progress on stderr.
     #[arg(long, short)]
     pub quiet: bool,

@@ -12,7 +12,7 @@ use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use hilbench_dut::DutError;
 use hilbench_engine::budget::{self, MemoryEstimate, OverBudget};
 use hilbench_engine::trial::Pacing;
-use hilbench_engine::{run_scenario, CaseSpec, Rig, RunError, RunOutput};
+use hilbench_engine::{run_scenario, run_scenario_parallel, CaseSpec, Rig, RunError, RunOutput};
 use hilbench_plants::cpm::{Cpm, CpmParams};
 use hilbench_plants::elbow::{Elbow, ElbowParams};
 use hilbench_plants::servo::{Servo, ServoParams};
@@ -587,6 +587,44 @@ impl Composed {
             rec,
             stop,
         )
+    }
+
+    /// Runs every case and trial on `jobs` threads, without recording, when the controller is
+    /// the in-process reference in virtual time (its trials share nothing); otherwise one at a
+    /// time, as [`Composed::run_recorded`] with nothing recorded. The result is the same, byte
+    /// for byte, whatever `jobs`.
+    pub fn run_parallel(
+        &self,
+        keep_traces: bool,
+        jobs: usize,
+        progress: &mut dyn FnMut(usize, usize),
+        stop: &AtomicBool,
+    ) -> Result<RunOutput, RunError> {
+        if jobs <= 1 || !self.runs_in_parallel() {
+            return self.run_recorded(keep_traces, progress, &mut (), stop);
+        }
+        self.check_memory(keep_traces)?;
+        let build = |case: usize, seed: u64| -> Result<Rig, String> {
+            Ok((self.plant(case, seed)?, self.reference(case)?))
+        };
+        run_scenario_parallel(
+            &self.scenario,
+            &self.dbc,
+            &self.cases,
+            &build,
+            jobs,
+            &self.pacing,
+            keep_traces,
+            progress,
+            stop,
+        )
+    }
+
+    /// Whether [`Composed::run_parallel`] can run trials at once: the reference controller, in
+    /// virtual time. An external controller is one process, library or connection, and the
+    /// wall clock is one clock.
+    pub fn runs_in_parallel(&self) -> bool {
+        matches!(self.dut_choice, DutChoice::Reference) && matches!(self.pacing, Pacing::Virtual)
     }
 
     /// The plant's reference controller with the gains of case `case`.

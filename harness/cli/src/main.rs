@@ -42,6 +42,11 @@ fn main() -> ExitCode {
 }
 
 /// `--dut SPEC` for clap.
+/// The default of every `--jobs`: the cores this process may use (1 if that cannot be told).
+fn every_core() -> usize {
+    std::thread::available_parallelism().map_or(1, usize::from)
+}
+
 fn dut_spec(s: &str) -> Result<hilbench_cli::dut::DutSpec, String> {
     hilbench_cli::dut::DutSpec::parse(s)
 }

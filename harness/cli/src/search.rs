@@ -33,6 +33,7 @@ use proptest::test_runner::{
 use std::cell::RefCell;
 use std::fmt::Write as _;
 use std::path::{Component, Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 
 /// Why a search could not be carried out (a found violation is not an error).
 #[derive(Debug, thiserror::Error)]
@@ -741,6 +742,8 @@ pub struct SearchOptions {
     pub out_dir: PathBuf,
     /// The ranges.
     pub space: Space,
+    /// Trials of a perturbation run at once (the result is the same whatever the number).
+    pub jobs: usize,
 }
 
 /// Where a search is.
@@ -974,7 +977,12 @@ impl Search {
     /// Runs the case under `p` and grades it.
     pub fn run(&self, p: &Perturbation) -> Result<CaseResult, SearchError> {
         let composed = self.prepare(p)?;
-        let out = composed.run(false, &mut |_, _| {})?;
+        let out = composed.run_parallel(
+            false,
+            self.options.jobs,
+            &mut |_, _| {},
+            &AtomicBool::new(false),
+        )?;
         out.result
             .cases
             .into_iter()
@@ -1033,7 +1041,12 @@ impl Search {
                     return Err(TestCaseError::reject(e.to_string()));
                 }
             };
-            let result = match composed.run(false, &mut |_, _| {}) {
+            let result = match composed.run_parallel(
+                false,
+                self.options.jobs,
+                &mut |_, _| {},
+                &AtomicBool::new(false),
+            ) {
                 Ok(out) => out.result,
                 Err(e) => {
                     st.error = Some(e.into());

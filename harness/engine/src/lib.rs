@@ -35,7 +35,7 @@ pub mod sched;
 pub mod trace;
 pub mod trial;
 
-pub use run::{run_scenario, CaseSpec, Rig, RunError, RunOutput};
+pub use run::{run_scenario, run_scenario_parallel, CaseSpec, Rig, RunError, RunOutput};
 
 /// The events the engine itself reports in a trial, by kind (beside each plant's own): what a
 /// scenario's `forbid_events` may name whatever the plant.

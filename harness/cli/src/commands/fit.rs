@@ -29,10 +29,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
         "--html and the calibration would be the same file ({})",
         output.display()
     );
-    let jobs = args.jobs.map_or_else(
-        || std::thread::available_parallelism().map_or(1, usize::from),
-        |j| j as usize,
-    );
+    let jobs = args.jobs.map_or_else(crate::every_core, |j| j as usize);
     let show = !args.quiet && std::io::stderr().is_terminal();
     let budget = spec.max_evaluations;
     let t0 = std::time::Instant::now();

@@ -132,7 +132,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     composed.check_memory(keep_traces)?;
     let mut sinks = open_sinks(&args, &composed)?;
     let started = std::time::Instant::now();
-    let ran = composed.run_recorded(keep_traces, &mut progress, &mut sinks, stop.flag());
+    let recording = args.record.is_some() || args.candump.is_some();
+    let ran = if recording {
+        composed.run_recorded(keep_traces, &mut progress, &mut sinks, stop.flag())
+    } else {
+        let jobs = args.jobs.map_or_else(crate::every_core, |j| j as usize);
+        composed.run_parallel(keep_traces, jobs, &mut progress, stop.flag())
+    };
     let wall_s = started.elapsed().as_secs_f64();
     // Finish the recordings whether or not the run succeeded, then report the run's own error
     // first if it had one.

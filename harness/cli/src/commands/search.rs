@@ -33,6 +33,7 @@ pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
         case: args.case.clone(),
         out_dir: args.out.clone(),
         space,
+        jobs: args.jobs.map_or_else(crate::every_core, |j| j as usize),
     };
     let search = Search::new(scenario, &args.scenario, options)?;
     let sc = search.scenario();

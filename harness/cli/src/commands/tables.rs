@@ -65,7 +65,7 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
     let t0 = std::time::Instant::now();
     let results = run_all(
         &composed,
-        args.jobs as usize,
+        args.jobs.map_or_else(crate::every_core, |j| j as usize),
         false,
         stop.flag(),
         &mut redraw,

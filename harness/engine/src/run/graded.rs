@@ -1,0 +1,203 @@
+//! One trial run and graded: the primary grade, the channels, the bus, event and heartbeat
+//! checks, and the result recorded.
+
+use super::setup::{graded_indices, record_error, trial_plan};
+use super::{RunError, Setup};
+use crate::channels::ResolvedChannel;
+use crate::grade::{checks, grade, TrialKind};
+use crate::trace::Trace;
+use crate::trial::{run_trial, TrialConfig};
+use hilbench_core::record::{RecordError, RecordSink};
+use hilbench_core::result::{metric, Check, EndReason, EventRecord, TrialResult};
+use hilbench_core::{Controller, Plant, SimTime};
+use std::sync::atomic::AtomicBool;
+
+/// What one trial gives its case.
+pub(super) struct Outcome {
+    /// The graded trial.
+    pub result: TrialResult,
+    /// Per graded channel, the trial's measurement (for the case's precision); `None` for a
+    /// trial that could not start.
+    pub measured: Option<Vec<Vec<f64>>>,
+    /// `(frequency, gain)` of a sweep point.
+    pub sweep_point: Option<(f64, f64)>,
+    /// The trace, when the run keeps them.
+    pub trace: Option<Trace>,
+}
+
+/// Trial `k` of case `ci` on a freshly built plant and controller, graded against the case's
+/// channels (`channels`, with the case's parameters in place), its result recorded in `rec`.
+#[allow(clippy::too_many_arguments)] // one trial's distinct inputs
+pub(super) fn trial<R: RecordSink + ?Sized>(
+    setup: &Setup<'_>,
+    channels: &[ResolvedChannel],
+    ci: usize,
+    k: u32,
+    plant: &mut dyn Plant,
+    dut: &mut dyn Controller,
+    rec: &mut R,
+    stop: &AtomicBool,
+) -> Result<Outcome, RunError> {
+    let sc = setup.sc;
+    let case = &setup.cases[ci];
+    let seed = hilbench_core::rng::trial_seed(sc.seed, k);
+    let (truth, graded) = graded_indices(sc, plant)?;
+    let (reference, kind, duration) = trial_plan(sc, k);
+    let cfg = TrialConfig {
+        duration,
+        bitrate: sc.bitrate,
+        loop_period: sc.loop_period,
+        loop_phase: sc.loop_phase,
+        jitter: sc.jitter,
+        pass_variation: sc.pass_variation,
+        trace_period: sc.trace_period,
+        seed,
+        watchdog: sc.watchdog,
+        faults: setup.faults.clone(),
+        harness_signals: sc.harness_signals.clone(),
+        pacing: setup.pacing.clone(),
+    };
+    let out = run_trial(
+        plant,
+        dut,
+        setup.dbc,
+        &setup.bindings,
+        &reference,
+        &cfg,
+        rec,
+        stop,
+    )
+    .map_err(|source| RunError::Trial {
+        file: sc.file.clone(),
+        case: case.label.clone(),
+        trial: k,
+        source: Box::new(source),
+    })?;
+    let (mut metrics, stability) = if sc.grading.primary {
+        grade(&out.trace, &reference, kind, &sc.grading, graded, truth)
+    } else {
+        (Vec::new(), hilbench_core::result::Stability::NotAssessed)
+    };
+    let mut checks = checks(&metrics, &stability, &sc.grading.pass);
+    let mut measured = Vec::with_capacity(channels.len());
+    for ch in channels {
+        let (m, c, x) = ch.grade_and_measure(&out.trace);
+        metrics.extend(m);
+        checks.extend(c);
+        measured.push(x);
+    }
+    // What the controller put on the bus that the rig could not use: a real drive rejects such
+    // frames, so a controller that sends them fails the trial, naming them.
+    for (name, n) in [
+        ("unknown_frames_from_dut", out.bus.unknown_frames),
+        ("bad_frames_from_dut", out.bus.bad_frames),
+        ("out_of_range_commands", out.bus.out_of_range_commands),
+    ] {
+        checks.push(at_most_zero(name.into(), n));
+    }
+    for kind in &sc.grading.pass.forbid_events {
+        let n = out
+            .events
+            .iter()
+            .filter(|e| e.kind == kind.as_str())
+            .count();
+        checks.push(at_most_zero(format!("events.{kind}"), n as u64));
+    }
+    if out.heartbeat_monitored {
+        checks.push(at_most_zero(
+            "dut_heartbeat_lapses".into(),
+            out.heartbeat_lapses,
+        ));
+    }
+    let finished = out.end == EndReason::Finished;
+    let sweep_point = match kind {
+        TrialKind::SweepPoint { freq_hz, .. } => metric(&metrics, "gain").map(|g| (freq_hz, g)),
+        _ => None,
+    };
+    let result = TrialResult {
+        trial: k,
+        seed,
+        passed: finished && checks.iter().all(|c| c.passed),
+        metrics,
+        stability,
+        checks,
+        end: out.end,
+        bus: out.bus,
+        dut_wakeups: out.dut_wakeups,
+        events: out
+            .events
+            .iter()
+            .map(|e| EventRecord {
+                t_s: e.t.as_secs_f64(),
+                kind: e.kind.into(),
+                detail: e.detail.clone(),
+            })
+            .collect(),
+        realtime: out.realtime,
+    };
+    record(setup, ci, &result, duration, rec)?;
+    Ok(Outcome {
+        result,
+        measured: Some(measured),
+        sweep_point,
+        trace: setup.keep_traces.then_some(out.trace),
+    })
+}
+
+/// Trial `k` of case `ci` whose controller could not be built, once the run's set-up is known
+/// to be sound: it fails on its own, and the run goes on, so the trials before and after it are
+/// kept and reported (issue 14).
+pub(super) fn could_not_start<R: RecordSink + ?Sized>(
+    setup: &Setup<'_>,
+    ci: usize,
+    k: u32,
+    message: &str,
+    rec: &mut R,
+) -> Result<Outcome, RunError> {
+    let result = TrialResult {
+        trial: k,
+        seed: hilbench_core::rng::trial_seed(setup.sc.seed, k),
+        passed: false,
+        metrics: Vec::new(),
+        stability: hilbench_core::result::Stability::NotAssessed,
+        checks: Vec::new(),
+        end: EndReason::ControllerFailed {
+            message: format!("the trial could not start: {message}"),
+        },
+        bus: Default::default(),
+        dut_wakeups: 0,
+        events: Vec::new(),
+        realtime: None,
+    };
+    record(setup, ci, &result, SimTime::ZERO, rec)?;
+    Ok(Outcome {
+        result,
+        measured: None,
+        sweep_point: None,
+        trace: None,
+    })
+}
+
+fn record<R: RecordSink + ?Sized>(
+    setup: &Setup<'_>,
+    ci: usize,
+    t: &TrialResult,
+    at: SimTime,
+    rec: &mut R,
+) -> Result<(), RunError> {
+    let label = &setup.cases[ci].label;
+    let json = serde_json::to_string(t)
+        .map_err(|e| record_error(setup.sc, label, t.trial, RecordError::Format(e.to_string())))?;
+    rec.result(at, &json)
+        .map_err(|e| record_error(setup.sc, label, t.trial, e))
+}
+
+fn at_most_zero(metric: String, n: u64) -> Check {
+    Check {
+        metric,
+        value: Some(n as f64),
+        op: "<=".into(),
+        limit: 0.0,
+        passed: n == 0,
+    }
+}

@@ -1,0 +1,432 @@
+//! Running a whole scenario: every case (gain set) × every trial, graded and summarised.
+//!
+//! The composition root (the CLI, or a test) supplies a factory that builds a fresh plant and
+//! controller for a case and a trial seed; this module never names a concrete plant. Trial `k`
+//! of every case uses the same seed, so gain sets are compared on the same noise realisations
+//! (common random numbers), and a scenario plus its seed reproduces every figure bit for bit.
+//!
+//! A trial depends only on its case, its seed and a fresh rig, so with a factory that can be
+//! shared across threads ([`run_scenario_parallel`]) the trials run on several cores and the
+//! result is the same, byte for byte, as one at a time ([`run_scenario`]).
+
+mod case;
+mod graded;
+mod setup;
+
+pub use setup::{preflight, trials_per_case};
+
+use crate::binding::{BindError, Bindings};
+use crate::bus::ResolvedFault;
+use crate::channels::ResolvedChannel;
+use crate::trace::Trace;
+use crate::trial::{Pacing, TrialError};
+use graded::Outcome;
+use hilbench_core::dbc::Dbc;
+use hilbench_core::record::{RecordError, RecordSink};
+use hilbench_core::result::{Metric, RunResult};
+use hilbench_core::rng::trial_seed;
+use hilbench_core::scenario::Scenario;
+use hilbench_core::{Controller, DutInfo, Plant, SimTime};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
+
+/// A case of a run: a label and the parameters that distinguish it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CaseSpec {
+    /// e.g. `Kp=2 Ki=0.5`.
+    pub label: String,
+    /// e.g. `kp = 2`, `ki = 0.5`.
+    pub params: Vec<Metric>,
+}
+
+/// A freshly built plant and controller for one trial.
+pub type Rig = (Box<dyn Plant>, Box<dyn Controller>);
+
+/// Builds the plant and controller of case `case` for a trial seeded `seed`.
+pub type Factory<'a> = dyn FnMut(usize, u64) -> Result<Rig, String> + 'a;
+
+/// A [`Factory`] that several threads may call at once (each builds its own rig).
+pub type SharedFactory<'a> = dyn Fn(usize, u64) -> Result<Rig, String> + Sync + 'a;
+
+/// A run's result and, when asked for, its traces.
+#[derive(Clone, Debug)]
+pub struct RunOutput {
+    /// The graded result.
+    pub result: RunResult,
+    /// `(case, trial, trace)` when traces were kept.
+    pub traces: Vec<(usize, u32, Trace)>,
+    /// The plant's probe names (the trace columns after `t_s` and `reference`).
+    pub probe_names: Vec<&'static str>,
+}
+
+/// Why a run could not be carried out (bad set-up, not a graded failure).
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The factory failed.
+    #[error("{0}")]
+    Build(String),
+    /// The DBC does not fit the plant.
+    #[error("{file}: bus description: {source}")]
+    Bind {
+        /// Scenario file.
+        file: String,
+        /// Cause (boxed: it carries the accepted names).
+        #[source]
+        source: Box<BindError>,
+    },
+    /// A trial hit a harness fault.
+    #[error("{file}: case {case}, trial {trial}: {source}")]
+    Trial {
+        /// Scenario file.
+        file: String,
+        /// Case label.
+        case: String,
+        /// Trial.
+        trial: u32,
+        /// Cause (boxed: it carries an encode error).
+        #[source]
+        source: Box<TrialError>,
+    },
+    /// The scenario asks for something this run cannot grade.
+    #[error("{file}: {message}")]
+    Unsupported {
+        /// Scenario file.
+        file: String,
+        /// What.
+        message: String,
+    },
+    /// The run would need more memory than [`crate::budget::MEMORY_BUDGET_BYTES`].
+    #[error(transparent)]
+    OverBudget(#[from] Box<crate::budget::OverBudget>),
+}
+
+/// What every trial of a run shares, known once its first plant is built.
+struct Setup<'a> {
+    sc: &'a Scenario,
+    dbc: &'a Dbc,
+    cases: &'a [CaseSpec],
+    pacing: &'a Pacing,
+    keep_traces: bool,
+    faults: Vec<ResolvedFault>,
+    bindings: Bindings,
+    /// The scenario's grading channels (for the cases' precision).
+    channels: Vec<ResolvedChannel>,
+    /// Per case, the channels with that case's parameters in place.
+    case_channels: Vec<Vec<ResolvedChannel>>,
+}
+
+/// A run in progress: its set-up once bound, and each case's trials so far.
+struct Run<'a> {
+    sc: &'a Scenario,
+    dbc: &'a Dbc,
+    cases: &'a [CaseSpec],
+    pacing: &'a Pacing,
+    keep_traces: bool,
+    faults: Vec<ResolvedFault>,
+    trials: u32,
+    setup: Option<Setup<'a>>,
+    /// The controller and the plant's probe names, from the first trial that ran.
+    dut: Option<(DutInfo, Vec<&'static str>)>,
+    /// Per case, its trials in trial order.
+    outcomes: Vec<Vec<Outcome>>,
+}
+
+impl<'a> Run<'a> {
+    fn new(
+        sc: &'a Scenario,
+        dbc: &'a Dbc,
+        cases: &'a [CaseSpec],
+        pacing: &'a Pacing,
+        keep_traces: bool,
+    ) -> Result<Self, RunError> {
+        setup::check_thresholds(sc)?;
+        Ok(Run {
+            sc,
+            dbc,
+            cases,
+            pacing,
+            keep_traces,
+            faults: setup::resolve_faults(sc, dbc)?,
+            trials: trials_per_case(sc),
+            setup: None,
+            dut: None,
+            outcomes: cases.iter().map(|_| Vec::new()).collect(),
+        })
+    }
+
+    fn total(&self) -> usize {
+        self.cases.len() * self.trials as usize
+    }
+
+    /// The set-up, bound to `plant` (the first one built: every plant the factory builds has
+    /// the same static signal tables).
+    fn bind(&mut self, plant: &dyn Plant) -> Result<&Setup<'a>, RunError> {
+        if self.setup.is_none() {
+            let (bindings, channels) = setup::bind_plant(self.sc, self.dbc, plant)?;
+            let case_channels = self
+                .cases
+                .iter()
+                .map(|case| {
+                    channels
+                        .iter()
+                        .map(|ch| ch.for_case(&case.params))
+                        .collect::<Result<Vec<_>, _>>()
+                })
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|message| RunError::Unsupported {
+                    file: self.sc.file.clone(),
+                    message,
+                })?;
+            self.setup = Some(Setup {
+                sc: self.sc,
+                dbc: self.dbc,
+                cases: self.cases,
+                pacing: self.pacing,
+                keep_traces: self.keep_traces,
+                faults: self.faults.clone(),
+                bindings,
+                channels,
+                case_channels,
+            });
+        }
+        self.setup
+            .as_ref()
+            .ok_or_else(|| RunError::Build("the run has no set-up".into()))
+    }
+
+    /// Trial `k` of case `ci`, built by `build` and recorded in `rec`.
+    fn step<R: RecordSink + ?Sized>(
+        &mut self,
+        ci: usize,
+        k: u32,
+        build: &mut Factory<'_>,
+        rec: &mut R,
+        stop: &AtomicBool,
+    ) -> Result<(), RunError> {
+        let label = &self.cases[ci].label;
+        rec.begin_trial(label, k)
+            .map_err(|e| setup::record_error(self.sc, label, k, e))?;
+        let outcome = match build(ci, trial_seed(self.sc.seed, k)) {
+            // Once a trial has run (the set-up is sound), a controller that cannot start fails
+            // its own trial. Before that, it is the run's set-up error.
+            Err(message) => match &self.setup {
+                Some(s) => graded::could_not_start(s, ci, k, &message, rec)?,
+                None => return Err(RunError::Build(message)),
+            },
+            Ok((mut plant, mut dut)) => {
+                let s = self.bind(plant.as_ref())?;
+                let o = graded::trial(
+                    s,
+                    &s.case_channels[ci],
+                    ci,
+                    k,
+                    plant.as_mut(),
+                    dut.as_mut(),
+                    rec,
+                    stop,
+                )?;
+                if self.dut.is_none() {
+                    let probes = plant.probes().iter().map(|s| s.name).collect();
+                    self.dut = Some((dut.info(), probes));
+                }
+                o
+            }
+        };
+        self.outcomes[ci].push(outcome);
+        Ok(())
+    }
+
+    /// The run's result from the trials that ran, recorded in `rec`.
+    fn finish<R: RecordSink + ?Sized>(
+        self,
+        rec: &mut R,
+        stop: &AtomicBool,
+    ) -> Result<RunOutput, RunError> {
+        let sc = self.sc;
+        let channels = self.setup.map(|s| s.channels).unwrap_or_default();
+        let mut out_cases = Vec::with_capacity(self.cases.len());
+        let mut traces = Vec::new();
+        for (ci, (case, outcomes)) in self.cases.iter().zip(self.outcomes).enumerate() {
+            if outcomes.is_empty() {
+                continue;
+            }
+            let mut trial_results = Vec::with_capacity(outcomes.len());
+            let mut sweep_points = Vec::new();
+            let mut runs: Vec<Vec<Vec<f64>>> = vec![Vec::new(); channels.len()];
+            for o in outcomes {
+                for (run, x) in runs.iter_mut().zip(o.measured.into_iter().flatten()) {
+                    run.push(x);
+                }
+                sweep_points.extend(o.sweep_point);
+                if let Some(t) = o.trace {
+                    traces.push((ci, o.result.trial, t));
+                }
+                trial_results.push(o.result);
+            }
+            let mut case = case::case_result(case, trial_results, &sweep_points, sc);
+            for (ch, runs) in channels.iter().zip(&runs) {
+                let (m, c) = ch.precision(runs);
+                case.case_metrics.push(m);
+                case.passed &= c.iter().all(|c| c.passed);
+                case.case_checks.extend(c);
+            }
+            out_cases.push(case);
+        }
+        let interrupted = stop.load(Ordering::Relaxed);
+        let passed = !interrupted && out_cases.iter().all(|c| c.passed);
+        let (dut, probe_names) = self.dut.unwrap_or_else(|| {
+            (
+                DutInfo {
+                    name: "none".into(),
+                    transport: "none".into(),
+                    version: None,
+                },
+                Vec::new(),
+            )
+        });
+        let result = RunResult {
+            hilbench_version: env!("CARGO_PKG_VERSION").into(),
+            scenario: sc.name.clone(),
+            file: sc.file.clone(),
+            plant: sc.plant.clone(),
+            dut,
+            seed: sc.seed,
+            trials: self.trials,
+            graded_signal: sc.grading.signal,
+            band_pct: sc.grading.band_frac * 100.0,
+            thresholds: sc.grading.pass.clone(),
+            cases: out_cases,
+            comparison: sc.compare.clone(),
+            interrupted,
+            passed,
+        };
+        let json = serde_json::to_string(&result)
+            .map_err(|e| setup::record_error(sc, "run", 0, RecordError::Format(e.to_string())))?;
+        rec.result(SimTime::ZERO, &json)
+            .map_err(|e| setup::record_error(sc, "run", 0, e))?;
+        Ok(RunOutput {
+            result,
+            traces,
+            probe_names,
+        })
+    }
+}
+
+/// Runs every case and trial of `sc`, one at a time. `progress(done, total)` is called after
+/// each trial.
+///
+/// Everything each trial does goes to `rec`, then the trial's result, then at the end the run's
+/// result; the caller finishes the sink on every way the run ends. When `stop` is set (SIGINT,
+/// SIGTERM or SIGHUP), the trial in progress ends as interrupted, no further trial starts, and
+/// the result says `interrupted`.
+#[allow(clippy::too_many_arguments)] // the run's distinct inputs; bundling them would hide that
+pub fn run_scenario<R: RecordSink + ?Sized>(
+    sc: &Scenario,
+    dbc: &Dbc,
+    cases: &[CaseSpec],
+    build: &mut Factory<'_>,
+    pacing: &Pacing,
+    keep_traces: bool,
+    progress: &mut dyn FnMut(usize, usize),
+    rec: &mut R,
+    stop: &AtomicBool,
+) -> Result<RunOutput, RunError> {
+    let mut run = Run::new(sc, dbc, cases, pacing, keep_traces)?;
+    let total = run.total();
+    'cases: for ci in 0..cases.len() {
+        for k in 0..run.trials {
+            if stop.load(Ordering::Relaxed) {
+                break 'cases;
+            }
+            run.step(ci, k, build, rec, stop)?;
+            progress(ci * run.trials as usize + k as usize + 1, total);
+        }
+    }
+    run.finish(rec, stop)
+}
+
+/// [`run_scenario`] on `jobs` threads, with nothing recorded: the first trial runs alone (it
+/// binds the set-up, and a set-up error is reported as it is one at a time), then the others
+/// `jobs` at a time. The result is the same, byte for byte, whatever `jobs`; on an error, the
+/// one of the earliest trial in case and trial order is returned. `progress(done, total)` is
+/// called on this thread as trials finish.
+#[allow(clippy::too_many_arguments)] // as run_scenario's
+pub fn run_scenario_parallel(
+    sc: &Scenario,
+    dbc: &Dbc,
+    cases: &[CaseSpec],
+    build: &SharedFactory<'_>,
+    jobs: usize,
+    pacing: &Pacing,
+    keep_traces: bool,
+    progress: &mut dyn FnMut(usize, usize),
+    stop: &AtomicBool,
+) -> Result<RunOutput, RunError> {
+    let mut run = Run::new(sc, dbc, cases, pacing, keep_traces)?;
+    let total = run.total();
+    if total == 0 || stop.load(Ordering::Relaxed) {
+        return run.finish(&mut (), stop);
+    }
+    run.step(0, 0, &mut |ci, seed| build(ci, seed), &mut (), stop)?;
+    progress(1, total);
+    let trials = run.trials as usize;
+    let rest: Vec<(usize, u32)> = (1..total)
+        .map(|i| (i / trials, (i % trials) as u32))
+        .collect();
+    let Some(setup) = &run.setup else {
+        return run.finish(&mut (), stop);
+    };
+    let next = AtomicUsize::new(0);
+    // Set on the first error: the trials not yet started are not run.
+    let failed = AtomicBool::new(false);
+    let mut slots: Vec<Option<Result<Outcome, RunError>>> = rest.iter().map(|_| None).collect();
+    let (tx, rx) = mpsc::channel::<(usize, Result<Outcome, RunError>)>();
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.clamp(1, rest.len().max(1)) {
+            let tx = tx.clone();
+            let (rest, next, failed) = (&rest, &next, &failed);
+            scope.spawn(move || {
+                while let Some(&(ci, k)) = rest.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    if stop.load(Ordering::Relaxed) || failed.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let outcome = match build(ci, trial_seed(sc.seed, k)) {
+                        Err(message) => graded::could_not_start(setup, ci, k, &message, &mut ()),
+                        Ok((mut plant, mut dut)) => graded::trial(
+                            setup,
+                            &setup.case_channels[ci],
+                            ci,
+                            k,
+                            plant.as_mut(),
+                            dut.as_mut(),
+                            &mut (),
+                            stop,
+                        ),
+                    };
+                    if outcome.is_err() {
+                        failed.store(true, Ordering::Relaxed);
+                    }
+                    let i = ci * trials + k as usize - 1;
+                    if tx.send((i, outcome)).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(tx);
+        let mut done = 1;
+        for (i, outcome) in rx {
+            slots[i] = Some(outcome);
+            done += 1;
+            progress(done, total);
+        }
+    });
+    for (&(ci, _), slot) in rest.iter().zip(slots) {
+        match slot {
+            Some(Ok(o)) => run.outcomes[ci].push(o),
+            Some(Err(e)) => return Err(e),
+            None => {}
+        }
+    }
+    run.finish(&mut (), stop)
+}
