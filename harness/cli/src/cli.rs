@@ -232,8 +232,12 @@ pub struct SuiteArgs {
     #[arg(long, short, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub jobs: u32,
     /// Run only shard K of N: the scenarios whose index i in path order has i % N == K - 1.
-    #[arg(long, value_name = "K/N", value_parser = parse_shard, conflicts_with = "update_baseline")]
-    pub shard: Option<(u32, u32)>,
+    /// `auto` reads K and N from a Slurm job array (SLURM_ARRAY_TASK_ID, _COUNT, _MIN, _MAX)
+    /// or from HILBENCH_SHARD_INDEX (0-based) and HILBENCH_SHARD_COUNT; `auto/N` also from a
+    /// Kubernetes indexed Job's JOB_COMPLETION_INDEX (0-based), N being its completions.
+    #[arg(long, value_name = "K/N|auto", value_parser = hilbench_cli::shard::parse,
+          conflicts_with = "update_baseline")]
+    pub shard: Option<hilbench_cli::shard::ShardArg>,
     /// Trials per gain set for every scenario (overrides the scenarios'; 1..=100000).
     #[arg(long)]
     pub trials: Option<u32>,
@@ -281,19 +285,6 @@ pub struct MergeArgs {
     /// Reports and the baseline.
     #[command(flatten)]
     pub report: SuiteReportArgs,
-}
-
-/// Parses `K/N` with 1 <= K <= N.
-fn parse_shard(s: &str) -> Result<(u32, u32), String> {
-    let err = || format!("`{s}`: expected K/N with 1 <= K <= N, e.g. 2/4");
-    let (k, n) = s.split_once('/').ok_or_else(err)?;
-    let k: u32 = k.trim().parse().map_err(|_| err())?;
-    let n: u32 = n.trim().parse().map_err(|_| err())?;
-    if (1..=n).contains(&k) {
-        Ok((k, n))
-    } else {
-        Err(err())
-    }
 }
 
 use hilbench_cli::search::Space;

@@ -14,3 +14,4 @@ pub mod dut;
 pub mod fit;
 pub mod outputs;
 pub mod search;
+pub mod shard;

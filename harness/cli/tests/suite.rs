@@ -506,3 +506,121 @@ fn exit_code_terminal_junit_html_and_markdown_state_one_verdict() {
     assert!(html.contains("<span class=\"badge fail\">REGRESSION (1)</span>"));
     assert!(md.contains("**Verdict: REGRESSION (1)**"), "{md}");
 }
+
+/// `suite` with these environment variables set (and the shard variables of this test's own
+/// environment cleared, so a CI runner's do not leak in).
+fn suite_env(args: &[&str], vars: &[(&str, &str)]) -> std::process::Output {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_hilbench"));
+    c.arg("suite").args(args).current_dir(repo());
+    for v in [
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_COUNT",
+        "SLURM_ARRAY_TASK_MIN",
+        "SLURM_ARRAY_TASK_MAX",
+        "JOB_COMPLETION_INDEX",
+        "HILBENCH_SHARD_INDEX",
+        "HILBENCH_SHARD_COUNT",
+    ] {
+        c.env_remove(v);
+    }
+    c.envs(vars.iter().copied());
+    c.output().expect("the hilbench binary runs")
+}
+
+#[test]
+fn shard_auto_takes_the_shard_from_a_slurm_array_kubernetes_or_a_ci_matrix() {
+    let dir = scratch("shard-auto");
+    let given = dir.join("given.json");
+    let o = suite_env(
+        &[
+            "scenarios/servo",
+            "--trials",
+            "1",
+            "--shard",
+            "2/3",
+            "--json",
+            s(&given),
+            "-q",
+        ],
+        &[],
+    );
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let slurm = [
+        ("SLURM_ARRAY_TASK_ID", "11"),
+        ("SLURM_ARRAY_TASK_COUNT", "3"),
+        ("SLURM_ARRAY_TASK_MIN", "10"),
+        ("SLURM_ARRAY_TASK_MAX", "12"),
+    ];
+    let k8s = [("JOB_COMPLETION_INDEX", "1")];
+    let matrix = [("HILBENCH_SHARD_INDEX", "1"), ("HILBENCH_SHARD_COUNT", "3")];
+    for (name, shard, vars) in [
+        ("slurm", "auto", &slurm[..]),
+        ("k8s", "auto/3", &k8s[..]),
+        ("matrix", "auto", &matrix[..]),
+    ] {
+        let out = dir.join(format!("{name}.json"));
+        let o = suite_env(
+            &[
+                "scenarios/servo",
+                "--trials",
+                "1",
+                "--shard",
+                shard,
+                "--json",
+                s(&out),
+                "-q",
+            ],
+            vars,
+        );
+        assert!(
+            matches!(o.status.code(), Some(0 | 3)),
+            "{name}: {}",
+            stderr(&o)
+        );
+        assert!(
+            stderr(&o).starts_with("shard 2/3 ("),
+            "{name}: {}",
+            stderr(&o)
+        );
+        assert!(
+            read(&out) == read(&given),
+            "{name}: not the result of --shard 2/3"
+        );
+    }
+    // Bad environments: exit 1 before anything runs, naming the variable.
+    for (vars, shard, needle) in [
+        (&[][..], "auto", "no scheduler's shard index"),
+        (
+            &[
+                ("SLURM_ARRAY_TASK_ID", "5"),
+                ("SLURM_ARRAY_TASK_COUNT", "4"),
+                ("SLURM_ARRAY_TASK_MIN", "1"),
+                ("SLURM_ARRAY_TASK_MAX", "4"),
+            ][..],
+            "auto",
+            "beyond the count",
+        ),
+        (
+            &[("JOB_COMPLETION_INDEX", "0")][..],
+            "auto",
+            "--shard auto/N",
+        ),
+        (
+            &[
+                ("HILBENCH_SHARD_INDEX", "one"),
+                ("HILBENCH_SHARD_COUNT", "2"),
+            ][..],
+            "auto",
+            "HILBENCH_SHARD_INDEX = `one`",
+        ),
+    ] {
+        let out = dir.join("refused.json");
+        let o = suite_env(
+            &["scenarios/servo", "--shard", shard, "--json", s(&out)],
+            vars,
+        );
+        assert_eq!(o.status.code(), Some(1), "{vars:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{vars:?}: {}", stderr(&o));
+        assert!(!out.exists(), "{vars:?}: nothing is written");
+    }
+}

@@ -388,7 +388,17 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
         let paths: Vec<String> = args.paths.iter().map(|p| p.display().to_string()).collect();
         anyhow::bail!("no *.toml scenario files in {}", paths.join(", "));
     }
-    if let Some((k, n)) = args.shard {
+    let shard = match args.shard {
+        None => None,
+        Some(arg) => {
+            let (shard, from) = hilbench_cli::shard::resolve(arg, |name| std::env::var(name).ok())
+                .map_err(anyhow::Error::msg)?;
+            // Said even with -q: a scheduler's log should show which shard a task ran.
+            eprintln!("shard {}/{} ({from})", shard.0, shard.1);
+            Some(shard)
+        }
+    };
+    if let Some((k, n)) = shard {
         let k = k as usize - 1;
         files = files
             .into_iter()
@@ -515,7 +525,7 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
 
     let suite = SuiteResult {
         hilbench_version: env!("CARGO_PKG_VERSION").into(),
-        shard: args.shard,
+        shard,
         runs,
     };
     if let Some(path) = &args.json {
