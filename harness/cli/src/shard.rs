@@ -176,7 +176,7 @@ mod tests {
     #[test]
     fn slurm_arrays_from_one_and_from_zero_give_shards_one_to_n() {
         for (min, max) in [("1", "4"), ("0", "3"), ("10", "13")] {
-            let lo: u32 = min.parse().unwrap();
+            let lo: u32 = min.parse().expect("a number");
             let got: Vec<(u32, u32)> = (0..4)
                 .map(|i| {
                     let id = (lo + i).to_string();
@@ -186,7 +186,9 @@ mod tests {
                         ("SLURM_ARRAY_TASK_MIN", min),
                         ("SLURM_ARRAY_TASK_MAX", max),
                     ];
-                    resolve(ShardArg::Auto(None), env(&vars)).unwrap().0
+                    resolve(ShardArg::Auto(None), env(&vars))
+                        .expect("resolves")
+                        .0
                 })
                 .collect();
             assert_eq!(
@@ -201,11 +203,18 @@ mod tests {
     fn kubernetes_and_the_generic_pair_are_zero_based() {
         let k8s = [("JOB_COMPLETION_INDEX", "2")];
         assert_eq!(
-            resolve(ShardArg::Auto(Some(3)), env(&k8s)).unwrap().0,
+            resolve(ShardArg::Auto(Some(3)), env(&k8s))
+                .expect("resolves")
+                .0,
             (3, 3)
         );
         let gha = [("HILBENCH_SHARD_INDEX", "0"), ("HILBENCH_SHARD_COUNT", "2")];
-        assert_eq!(resolve(ShardArg::Auto(None), env(&gha)).unwrap().0, (1, 2));
+        assert_eq!(
+            resolve(ShardArg::Auto(None), env(&gha))
+                .expect("resolves")
+                .0,
+            (1, 2)
+        );
         // Slurm wins over a stale generic pair.
         let both = [
             ("SLURM_ARRAY_TASK_ID", "2"),
@@ -215,7 +224,12 @@ mod tests {
             ("HILBENCH_SHARD_INDEX", "0"),
             ("HILBENCH_SHARD_COUNT", "5"),
         ];
-        assert_eq!(resolve(ShardArg::Auto(None), env(&both)).unwrap().0, (2, 2));
+        assert_eq!(
+            resolve(ShardArg::Auto(None), env(&both))
+                .expect("resolves")
+                .0,
+            (2, 2)
+        );
     }
 
     #[test]
@@ -272,7 +286,7 @@ mod tests {
             ),
         ];
         for (vars, count, needle) in cases {
-            let e = resolve(ShardArg::Auto(*count), env(vars)).unwrap_err();
+            let e = resolve(ShardArg::Auto(*count), env(vars)).expect_err("refused");
             assert!(e.contains(needle), "{vars:?}: {e}");
         }
     }
