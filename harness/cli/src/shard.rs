@@ -234,7 +234,9 @@ mod tests {
 
     #[test]
     fn bad_environments_are_refused_naming_the_variable() {
-        let cases: &[(&[(&str, &str)], Option<u32>, &str)] = &[
+        /// The environment, the count given with `auto/N`, and what the error must say.
+        type Case<'a> = (&'a [(&'a str, &'a str)], Option<u32>, &'a str);
+        let cases: &[Case] = &[
             (&[], None, "no scheduler's shard index"),
             (
                 &[("SLURM_ARRAY_TASK_ID", "3")],
