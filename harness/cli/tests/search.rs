@@ -159,30 +159,77 @@ fn bad_options_are_refused_with_what_is_allowed() {
 /// The elbow's specimen is searched too (000; the "mass and moment arms ±30 %"): with
 /// only the plant parameters free, a heavier forearm overloads a load cell on the Table 5
 /// trajectory, and the written reproducer fails under `run` the same way.
+/// `text` with its one occurrence of `from` replaced by `to`; panics when `from` is missing or
+/// repeated, so a shipped scenario that changes under the test cannot leave it unmodified.
+fn replace_once(text: &str, from: &str, to: &str) -> String {
+    assert_eq!(
+        text.matches(from).count(),
+        1,
+        "`{from}` occurs once in the scenario:\n{text}"
+    );
+    text.replacen(from, to, 1)
+}
+
+/// The indented lines under `heading` in the search's stdout, up to the next unindented line.
+fn section(text: &str, heading: &str) -> Vec<String> {
+    text.lines()
+        .skip_while(|l| *l != heading)
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .map(|l| l.trim().to_string())
+        .collect()
+}
+
+/// The failed checks of the first case of a `--json` result, as `metric (value)` in the search's
+/// own phrasing of the metric name.
+fn failed_checks(json: &Path) -> Vec<String> {
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(json).expect("json")).expect("valid json");
+    let case = &v["cases"][0];
+    assert_eq!(case["passed"], false, "{case}");
+    let mut out: Vec<String> = case["trials"]
+        .as_array()
+        .expect("trials")
+        .iter()
+        .flat_map(|t| t["checks"].as_array().expect("checks").iter())
+        .chain(case["case_checks"].as_array().into_iter().flatten())
+        .filter(|c| c["passed"] == false)
+        .map(|c| c["metric"].as_str().expect("metric").to_string())
+        .collect();
+    out.sort();
+    out.dedup();
+    out
+}
+
 #[test]
 fn search_on_the_elbow_varies_the_specimen_and_writes_a_failing_reproducer() {
     let dir = scratch("search-elbow");
     let text = std::fs::read_to_string(common::repo().join("scenarios/elbow/table5_ps_m90.toml"))
         .expect("shipped scenario");
     // Without the published table (its path is relative to scenarios/elbow), shorter, and
-    // without the slack check the model fails as written, so a failure needs a perturbation.
-    let start = text.find("[table]").expect("a [table]");
-    let end = start + text[start..].find("\n\n").expect("end of [table]");
-    let text = format!("{}{}", &text[..start], &text[end..])
-        .replace("duration_s = 33.3", "duration_s = 15.0")
-        .replace("\"cable_slack\", ", "")
-        .replace(
-            "calibration = \"elbow_000.cal.toml\"",
-            &format!(
-                "calibration = {:?}",
-                common::repo()
-                    .join("scenarios/elbow/elbow_000.cal.toml")
-                    .display()
-                    .to_string()
-            ),
-        );
+    // without the slack check, which the model fails as written: so a failure needs a
+    // perturbation. Each edit must find what it edits.
+    let start = text.find("\n[table]\n").expect("a [table]");
+    let end = start + 1 + text[start + 1..].find("\n\n").expect("end of [table]");
+    let text = format!("{}{}", &text[..start], &text[end..]);
+    assert!(!text.contains("[table]"), "{text}");
+    let text = replace_once(&text, "duration_s = 33.3", "duration_s = 15.0");
+    let text = replace_once(&text, "\"cable_slack\", ", "");
+    assert!(!text.contains("cable_slack"), "{text}");
+    let calibration = common::repo().join("scenarios/elbow/elbow_000.cal.toml");
+    let text = replace_once(
+        &text,
+        "calibration = \"elbow_000.cal.toml\"",
+        &format!("calibration = {:?}", s(&calibration)),
+    );
     let sc = dir.join("elbow.toml");
     std::fs::write(&sc, text).expect("write scenario");
+
+    // Unperturbed, the edited scenario passes: whatever fails below, the search's perturbation
+    // made it fail.
+    let as_written = hilbench(&["run", s(&sc), "-q"]);
+    assert_eq!(as_written.status.code(), Some(0), "{}", report(&as_written));
+
     let out = hilbench(&[
         "search",
         s(&sc),
@@ -202,14 +249,60 @@ fn search_on_the_elbow_varies_the_specimen_and_writes_a_failing_reproducer() {
         "-q",
     ]);
     let text = stdout(&out);
-    assert_eq!(out.status.code(), Some(3), "{text}");
+    assert_eq!(out.status.code(), Some(3), "{}", report(&out));
     assert!(
         text.contains("forearm_mass_scale, moment_arm_scale, passive_stiffness_scale"),
         "the elbow's knobs are listed: {text}"
     );
+    // The perturbation is of the specimen (delay, jitter, noise and drops are held off).
+    let minimal = section(&text, "minimal perturbation:");
+    assert!(!minimal.is_empty(), "{text}");
+    assert!(
+        minimal.iter().all(|l| !l.starts_with("none")),
+        "the scenario as written must not fail: {text}"
+    );
+    assert!(
+        minimal.iter().any(|l| l.contains("_scale")),
+        "a specimen knob was moved: {minimal:?}"
+    );
+    let reason = section(&text, "what failed:");
+    assert!(!reason.is_empty(), "{text}");
+
     let repro = dir.join("elbow-table5-ps-m90-repro-2008.toml");
     let written = std::fs::read_to_string(&repro).expect("reproducer written");
     assert!(written.contains("[plant_params]"), "{written}");
-    let run = hilbench(&["run", s(&repro), "-q"]);
+    // The file says why it fails, in the search's words.
+    let said: Vec<String> = written
+        .lines()
+        .skip_while(|l| *l != "# What failed:")
+        .skip(1)
+        .take_while(|l| l.starts_with("#   "))
+        .map(|l| l.trim_start_matches('#').trim().to_string())
+        .collect();
+    assert_eq!(said, reason, "{written}");
+
+    // And `run` on it fails those same checks, and only those.
+    let json = dir.join("repro.json");
+    let run = hilbench(&["run", s(&repro), "-q", "--json", s(&json)]);
     assert_eq!(run.status.code(), Some(3), "the reproducer fails under run");
+    let failed = failed_checks(&json);
+    assert!(!failed.is_empty(), "{}", report(&run));
+    let mut found: Vec<String> = reason
+        .iter()
+        // `[trial N: ]metric = value (must be …)`, or `[trial N: ]stability: … (must be
+        // stable)`.
+        .map(|l| {
+            let l = match l.strip_prefix("trial ") {
+                Some(rest) => rest.split_once(": ").expect("trial N: ").1,
+                None => l,
+            };
+            l.split([' ', ':']).next().expect("a metric").to_string()
+        })
+        .collect();
+    found.sort();
+    found.dedup();
+    assert_eq!(
+        failed, found,
+        "the reproducer fails for the search's reason"
+    );
 }
