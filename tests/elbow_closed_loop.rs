@@ -252,10 +252,18 @@ fn print(what: &str, f: &Figures) {
     );
 }
 
-/// Loose physical bounds for a trial that tracks (the sine's own SD is 32°).
+/// A trial that tracks, on the uncalibrated plant at P/S −90° (the sine's own SD is 32°).
+///
+/// The F/E error SD window, 2.15–3.6°, is this hand loop's own figure on `ElbowParams::default()`
+/// (2.86° at triceps 8 lbf and minimum loads 0.75 lbf; 2.86–3.06° over the triceps and
+/// minimum-load variations below) ± 25 %. It is not 000's 1.06° (Table 5 at −90°, p. 89): the
+/// default specimen and rig are design values that `hilbench fit` calibrates (the calibrated
+/// scenario gives 1.28°, `rig_scenarios.rs`). 25 % is the spread 000 itself shows between trials
+/// it calls equivalent: Table 1's F/E SDs over triceps loads 4–16 lb, "no appreciable impact"
+/// (section 4.3.1, p. 54), are 1.04–1.49° about their mean 1.17°, i.e. −11 %/+27 %.
 fn assert_tracks(f: &Figures) {
     assert!(
-        (0.3..4.0).contains(&f.fe_sd) && f.fe_mean.abs() < 2.0 && f.fe_max < 10.0,
+        (2.15..3.6).contains(&f.fe_sd) && f.fe_mean.abs() < 2.0 && f.fe_max < 10.0,
         "F/E {f:?}"
     );
     assert!((0.1..1.0).contains(&f.lag), "lag {f:?}");
@@ -311,6 +319,7 @@ fn triceps_load_has_little_effect() {
 
 #[test]
 fn minimum_loads_and_held_angle_sweeps() {
+    use crate::util::{case, load, mean, run};
     // 000 Figure 28 / Table 4 (minimum loads 0.75 → 1.25 lbf: P/S SD 0.09 → 0.55°) and
     // Table 5 (P/S held at −90 … 15°: F/E SD 1.06 → 3.78°, P/S SD 0.09 → 0.41°).
     for min in [0.75, 1.0, 1.25] {
@@ -327,12 +336,58 @@ fn minimum_loads_and_held_angle_sweeps() {
         print(&format!("hybrid, minimum loads {min} lbf"), &f);
         assert_tracks(&f);
     }
-    // Printed, not asserted: away from the supination stop the plant's P/S hold is much worse
-    // than 000's (at −60° and −30° it oscillates by tens of degrees with the default P/S
-    // friction; see the plant's notes, "Why the P/S loop oscillates away from −90°").
+    // The trend of section 4.3.1 (p. 54, Figure 28; Table 4, p. 89): the held P/S angle's
+    // error SD "went up as the minimum load was increased", 0.09° at 0.75 lbf to 0.55° at
+    // 1.25 lbf. On the uncalibrated plant of the hand loop above it does not (0.16, 0.16,
+    // 0.15°), so the trend is asserted on the calibrated rig, through the engine, as `hilbench
+    // run` runs the shipped Table 4 scenario. There it holds from end to end but weakly (0.536°
+    // → 0.605°, +13 % against 000's ×6) and not in the middle (1 lbf: 0.533°), so only the end
+    // points are compared.
+    let out = run(&load("elbow/table4_min_loads.toml", None), false);
+    let ps_sd = |lbf: &str| {
+        mean(
+            case(
+                &out.result,
+                &format!(
+                    "biceps_min_lbf={lbf} min_tension0_lbf={lbf} pronator_teres_min_lbf={lbf}"
+                ),
+            ),
+            "ps_displacement_deg.error_sd",
+        )
+    };
+    let (low, high) = (ps_sd("0.75"), ps_sd("1.25"));
+    println!(
+        "table4_min_loads.toml: held P/S error SD {low:.3}° at 0.75 lbf, {high:.3}° at 1.25 lbf"
+    );
+    assert!(
+        high > low,
+        "000 Table 4: the held P/S error SD rises with the minimum loads; {low} → {high}"
+    );
+
+    // Section 4.3.1 (p. 54): "The system was tuned at a P/S angle of −90°", and Table 5 (p. 89)
+    // bears it out: the held P/S error SD is smallest there (0.09° against 0.16–0.60°), and the
+    // F/E error SD at 15°, the far end of the sweep, is the largest (3.78° against 1.06° at
+    // −90°). The plant holds P/S far worse than 000 away from −90° (at −60° and −30° it
+    // oscillates by tens of degrees with the default P/S friction; see the plant's notes, "Why
+    // the P/S loop oscillates away from −90°"), so only this ordering is asserted.
+    let at_m90 = hybrid_trial(&ElbowParams::default(), &HybridParams::default(), -90.0);
     for ps in [-60.0, -30.0, 0.0, 15.0] {
         let f = hybrid_trial(&ElbowParams::default(), &HybridParams::default(), ps);
         print(&format!("hybrid, P/S held at {ps}"), &f);
+        assert!(
+            f.ps_sd > at_m90.ps_sd,
+            "P/S held at {ps}: SD {} is not above −90°'s {}",
+            f.ps_sd,
+            at_m90.ps_sd
+        );
+        if ps == 15.0 {
+            assert!(
+                f.fe_sd > at_m90.fe_sd,
+                "F/E SD at P/S 15° {} is not above −90°'s {}",
+                f.fe_sd,
+                at_m90.fe_sd
+            );
+        }
     }
 }
 
@@ -373,8 +428,11 @@ fn fe_only_controller_tracks_its_sine() {
         lag as f64 * 0.01,
         tr.events.iter().map(|e| e.kind).collect::<Vec<_>>()
     );
+    // The hand loop's own F/E-only figure on the uncalibrated plant, 2.03°, ± 25 % (the spread
+    // of Table 1's SDs over triceps loads, 1.04–1.49° about 1.17°, p. 88; see `assert_tracks`).
+    // 000's 1.49° at 8 lb is not the window: the default specimen is not the calibrated one.
     assert!(
-        (0.3..4.0).contains(&fe_sd) && fe_mean.abs() < 2.0,
+        (1.5..2.55).contains(&fe_sd) && fe_mean.abs() < 2.0,
         "F/E SD {fe_sd}, mean {fe_mean}"
     );
     assert!((0.1..1.0).contains(&(lag as f64 * 0.01)), "lag {lag}");

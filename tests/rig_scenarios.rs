@@ -15,7 +15,11 @@ fn elbow_table5_at_minus_90_tracks_fe_and_holds_ps_within_the_goal() {
     let sd = mean(c, "fe_displacement_deg.error_sd");
     let max = mean(c, "fe_displacement_deg.max_abs_error");
     assert!((0.1..1.0).contains(&lag), "lag {lag} s (thesis 0.38)");
-    assert!((0.3..3.0).contains(&sd), "F/E error SD {sd} (thesis 1.06)");
+    // 000 Table 5 at −90°: 1.06° (p. 89). The window is the span of 000's F/E SDs over the
+    // triceps loads of Table 3 at this P/S angle (8/12/16 lb: 1.07, 1.72, 1.06°, p. 88), which
+    // section 4.3.1 says had "no appreciable impact" (p. 54), rounded out to 0.1°. The
+    // calibrated rig gives 1.28°.
+    assert!((1.0..1.8).contains(&sd), "F/E error SD {sd} (thesis 1.06)");
     assert!(max < 10.0, "F/E max error {max} (thesis 4.49)");
     // The goal checks on the held degree of freedom pass.
     for t in &c.trials {
