@@ -29,7 +29,21 @@ fn the_datasheet_step_has_the_character_of_table_8() {
             assert!((0.195..0.26).contains(&rise), "{}: rise {rise}", c.label);
         }
         assert!(mean(c, "steady_state_error_deg") < 1.0, "{}", c.label);
-        assert!(mean(c, "overshoot_pct") < 15.0, "{}", c.label);
+        // Overshoot, by I gain. The datasheet servo slews at 364 °/s for 0.2 s, so its
+        // integrator winds up further than on 003's rig and it overshoots more than Table 8
+        // (1.4-3.9 %) for I >= 0.5: the windows are this model's figures (seed 2014, 4 trials:
+        // I = 0.2: 3.40-3.70 %, I = 0.5: 5.91-6.75 %, I = 0.8: 8.19-11.00 % over the four P
+        // gains) widened by 1 percentage point, about one Table 8 SD of overshoot (0.77-2.03 %),
+        // the rig's own trial-to-trial spread.
+        let ki = c.label.split("Ki=").nth(1).expect("Ki in the label");
+        let (lo, hi) = match ki {
+            "0.2" => (2.4, 4.7),
+            "0.5" => (4.9, 7.75),
+            "0.8" => (7.2, 12.0),
+            other => panic!("unexpected Ki={other}"),
+        };
+        let os = mean(c, "overshoot_pct");
+        assert!((lo..hi).contains(&os), "{}: overshoot {os} %", c.label);
     }
     for kp in ["2", "1.5", "1.2", "1"] {
         let os = |ki: &str| mean(case(r, &format!("Kp={kp} Ki={ki}")), "overshoot_pct");
@@ -87,6 +101,28 @@ fn the_calibrated_step_rises_as_fast_as_table_8() {
             c.trials[0].checks
         );
     }
+    // Every gain pair's overshoot within 3 SD of Table 8's (mean and SD over 10 trials, from
+    // scenarios/servo/data/003_table8.csv, transcribed from 003): the calibration was fitted on
+    // these tables, so the model must be of the rig's spread, not merely under a loose ceiling.
+    let table8 =
+        std::fs::read_to_string(crate::util::repo().join("scenarios/servo/data/003_table8.csv"))
+            .expect("Table 8");
+    let mut checked = 0;
+    for line in table8.lines().filter(|l| !l.starts_with('#')).skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let [kp, ki, "overshoot_pct", published, sd] = f[..] else {
+            continue;
+        };
+        let (published, sd): (f64, f64) =
+            (published.parse().expect("mean"), sd.parse().expect("sd"));
+        let os = mean(case(r, &format!("Kp={kp} Ki={ki}")), "overshoot_pct");
+        assert!(
+            (os - published).abs() <= 3.0 * sd,
+            "Kp={kp} Ki={ki}: overshoot {os} %, Table 8 {published} ± {sd}"
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 12, "Table 8 has 12 gain pairs");
 }
 
 /// 003 Figure 39: P = 6, I = 0 is unstable; the harness says so and fails the run.
@@ -136,12 +172,20 @@ fn tracking_improves_with_the_gains_as_in_tables_10_and_11() {
 
 /// The sweep finds a -3 dB bandwidth: 0 dB and little phase at low frequency, falling off
 /// within the sweep.
+///
+/// 003 reports -3 dB at 97.87 Hz (section 9) and puts it down to the 200 Hz sampling; no
+/// slew-limited hobby servo follows that (see `sweep.toml`), so the window comes from 003's step
+/// instead. For a linear loop the 10-90 % rise time and the -3 dB bandwidth satisfy
+/// bw·t_r ≈ 0.35 (first order; 0.31-0.36 for a second-order loop with damping 0.5-1, and Table
+/// 8's overshoots of 1.4-3.9 % mean damping of about 0.7-0.8). Table 8's rise at these gains
+/// (Kp = 2, Ki = 0.8) is 0.052 ± 0.004 s; with t_r within 2 SD (0.044-0.060 s) and bw·t_r in
+/// 0.30-0.40: bw in 0.30/0.060 = 5.0 Hz to 0.40/0.044 = 9.1 Hz. The model gives 6.48 Hz.
 #[test]
 fn sweep_measures_a_closed_loop_bandwidth() {
     let out = run(&load("servo/sweep.toml", None), false);
     let c = &out.result.cases[0];
     let bw = c.case_metrics[0].value.expect("bandwidth found");
-    assert!((2.0..20.0).contains(&bw), "bandwidth {bw}");
+    assert!((5.0..9.1).contains(&bw), "bandwidth {bw} Hz");
     let low = &c.trials[0];
     let gain_db = hilbench_core::result::metric(&low.metrics, "gain_db").expect("fit");
     let phase = hilbench_core::result::metric(&low.metrics, "phase_deg").expect("fit");
