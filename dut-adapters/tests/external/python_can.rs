@@ -1,7 +1,7 @@
 //! python-can's `socketcand` interface against the server: the interop proof of the protocol,
 //! and the Python servo PI in lockstep against the in-process one.
 
-use crate::util::{python_can, repo, server, servo_dbc, servo_step};
+use crate::util::{python, repo, server, servo_dbc, servo_step};
 use hilbench_core::result::EndReason;
 use hilbench_core::{CanFrame, Controller, ExtendedId, SimTime, TimedFrame};
 use hilbench_dut::external::{Mode, SyncIds};
@@ -32,7 +32,10 @@ bus.shutdown()
 /// sends frames that arrive exactly.
 #[test]
 fn python_can_connects_sends_and_receives() {
-    if !python_can() {
+    if !python(
+        Some(("can", "python-can")),
+        "python_can_connects_sends_and_receives",
+    ) {
         return;
     }
     let srv = server(|_| {});
@@ -99,7 +102,10 @@ fn shaft(out: &hilbench_engine::trial::TrialOutput) -> Vec<u64> {
 /// metrics.
 #[test]
 fn the_python_pi_in_lockstep_matches_the_in_process_pi_bit_for_bit() {
-    if !python_can() {
+    if !python(
+        Some(("can", "python-can")),
+        "the_python_pi_in_lockstep_matches_the_in_process_pi_bit_for_bit",
+    ) {
         return;
     }
     let duration = SimTime::from_secs(2);

@@ -1,7 +1,7 @@
 //! The stdio child-process adapter: the protocol byte for byte, the Python PI against the
 //! in-process one, and children that crash, print garbage or fall silent.
 
-use crate::util::{python_can, repo, servo_dbc, servo_step};
+use crate::util::{python, repo, servo_dbc, servo_step};
 use hilbench_core::result::EndReason;
 use hilbench_core::{CanFrame, Controller, ControllerError, ExtendedId, SimTime, TimedFrame};
 use hilbench_dut::external::StdioDut;
@@ -171,13 +171,11 @@ fn a_silent_child_times_out_and_is_killed() {
 /// in-process controller, twice.
 #[test]
 fn the_python_pi_over_stdio_matches_the_in_process_pi_bit_for_bit() {
-    // Only python3 is needed; python_can() doubles as "is python3 here at all".
-    if std::process::Command::new("python3")
-        .arg("-V")
-        .output()
-        .is_err()
-    {
-        let _ = python_can();
+    // Only python3 is needed (the script uses the standard library alone).
+    if !python(
+        None,
+        "the_python_pi_over_stdio_matches_the_in_process_pi_bit_for_bit",
+    ) {
         return;
     }
     let duration = SimTime::from_secs(2);

@@ -126,18 +126,35 @@ impl Client {
     }
 }
 
-/// Whether python-can is importable; prints a notice when it is not.
-pub fn python_can() -> bool {
-    let ok = std::process::Command::new("python3")
-        .args(["-c", "import can"])
-        .status()
-        .is_ok_and(|s| s.success());
-    if !ok {
-        eprintln!(
-            "SKIPPED: `python3 -c \"import can\"` fails (pip install -r tests/requirements.txt)"
-        );
+/// Whether the Python these tests need is here: `python3`, and in it `import {module}` of pip
+/// package `package` when `need` names one (`Some(("can", "python-can"))`). When it is not, the test fails saying what is missing and how to install
+/// it, unless `HILBENCH_SKIP_PYTHON=1` explicitly skips it (CI never sets it); then this prints
+/// a SKIP line and returns `false`.
+pub fn python(need: Option<(&str, &str)>, test: &str) -> bool {
+    let code = need.map_or(String::new(), |(m, _)| format!("import {m}"));
+    let probe = std::process::Command::new("python3")
+        .args(["-c", &code])
+        .output();
+    if probe.as_ref().is_ok_and(|o| o.status.success()) {
+        return true;
     }
-    ok
+    let what = need.map_or("python3".to_string(), |(_, p)| {
+        format!("the Python package {p}")
+    });
+    if std::env::var("HILBENCH_SKIP_PYTHON").as_deref() == Ok("1") {
+        println!("SKIP {test}: {what} is missing; HILBENCH_SKIP_PYTHON=1");
+        return false;
+    }
+    let why = match &probe {
+        Ok(o) => String::from_utf8_lossy(&o.stderr).into_owned(),
+        Err(e) => e.to_string(),
+    };
+    panic!(
+        "{test} needs {what}: install Python 3 (`apt-get install python3 python3-pip`), then \
+         `python3 -m pip install -r tests/requirements.txt` from the workspace root, or run \
+         `scripts/test.sh`, which does both (or set HILBENCH_SKIP_PYTHON=1 to skip it). \
+         `python3 -c \"{code}\"` said: {why}"
+    );
 }
 
 /// The shipped servo DBC.

@@ -36,11 +36,35 @@ fn graded(json_path: &std::path::Path) -> serde_json::Value {
     v
 }
 
-fn python_can_available() -> bool {
-    Command::new("python3")
-        .args(["-c", "import can"])
-        .status()
-        .is_ok_and(|s| s.success())
+/// Whether the Python these tests need is here: `python3`, and in it `import {module}` of pip
+/// package `package` when `need` names one (`Some(("can", "python-can"))`). When it is not, the test fails saying what is missing and how to install
+/// it, unless `HILBENCH_SKIP_PYTHON=1` explicitly skips it (CI never sets it); then this prints
+/// a SKIP line and returns `false`.
+fn python(need: Option<(&str, &str)>, test: &str) -> bool {
+    let code = need.map_or(String::new(), |(m, _)| format!("import {m}"));
+    let probe = std::process::Command::new("python3")
+        .args(["-c", &code])
+        .output();
+    if probe.as_ref().is_ok_and(|o| o.status.success()) {
+        return true;
+    }
+    let what = need.map_or("python3".to_string(), |(_, p)| {
+        format!("the Python package {p}")
+    });
+    if std::env::var("HILBENCH_SKIP_PYTHON").as_deref() == Ok("1") {
+        println!("SKIP {test}: {what} is missing; HILBENCH_SKIP_PYTHON=1");
+        return false;
+    }
+    let why = match &probe {
+        Ok(o) => String::from_utf8_lossy(&o.stderr).into_owned(),
+        Err(e) => e.to_string(),
+    };
+    panic!(
+        "{test} needs {what}: install Python 3 (`apt-get install python3 python3-pip`), then \
+         `python3 -m pip install -r tests/requirements.txt` from the workspace root, or run \
+         `scripts/test.sh`, which does both (or set HILBENCH_SKIP_PYTHON=1 to skip it). \
+         `python3 -c \"{code}\"` said: {why}"
+    );
 }
 
 /// A free loopback port (bound and released: a small race other tests do not share).
@@ -106,8 +130,7 @@ fn serve_python(tag: &str) -> std::path::PathBuf {
 
 #[test]
 fn a_python_can_controller_over_serve_gets_the_same_grade_to_the_bit_twice_and_as_the_reference() {
-    if !python_can_available() {
-        eprintln!("SKIPPED: python-can is not installed (pip install -r tests/requirements.txt)");
+    if !python(Some(("can", "python-can")), "a_python_can_controller_over_serve_gets_the_same_grade_to_the_bit_twice_and_as_the_reference") {
         return;
     }
     let a = graded(&serve_python("serve-a"));
@@ -136,8 +159,10 @@ fn a_python_can_controller_over_serve_gets_the_same_grade_to_the_bit_twice_and_a
 /// (Wall-clock figures vary with the machine; the bounds here are what the chain allows.)
 #[test]
 fn a_python_can_controller_in_real_time_gets_its_command_to_motion_latency_measured() {
-    if !python_can_available() {
-        eprintln!("SKIPPED: python-can is not installed (pip install -r tests/requirements.txt)");
+    if !python(
+        Some(("can", "python-can")),
+        "a_python_can_controller_in_real_time_gets_its_command_to_motion_latency_measured",
+    ) {
         return;
     }
     let dir = scratch("realtime");
@@ -204,6 +229,9 @@ fn a_python_can_controller_in_real_time_gets_its_command_to_motion_latency_measu
 
 #[test]
 fn a_python_child_over_stdio_matches_the_reference() {
+    if !python(None, "a_python_child_over_stdio_matches_the_reference") {
+        return;
+    }
     let dir = scratch("stdio");
     let (ext, reference) = (dir.join("ext.json"), dir.join("ref.json"));
     let run = |json: &std::path::Path, dut: &str| {
