@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs every test of the workspace, on a fresh machine too. Installs first what the interop tests
 # check our formats against: the Python packages of tests/requirements.txt (cantools, mcap,
-# junitparser), and Chromium for the HTML report's render test when it can (root with apt-get);
+# junitparser, python-can, scipy), and Chromium for the HTML report's render test when it can (root with apt-get);
 # without Chromium that one test is skipped, and says so. Then the AVR adapter's tests, where
 # simavr and avr-gcc are installed.
 set -euo pipefail

@@ -434,6 +434,97 @@ mod tests {
         assert!(db(b.gain(100.0)) < -75.0, "{}", db(b.gain(100.0)));
     }
 
+    /// Group delay of `f` at `f_hz`, in samples: Σ over sections of the delays of numerator
+    /// and denominator, τ_c(ω) = Re(Σ k c_k e^{−jωk} / Σ c_k e^{−jωk}).
+    fn group_delay_samples(f: &PotFilter, f_hz: f64) -> f64 {
+        let w = std::f64::consts::TAU * f_hz / FS;
+        let tau = |c: &[f64]| {
+            let (mut num, mut den) = (C::new(0.0, 0.0), C::new(0.0, 0.0));
+            for (k, &ck) in c.iter().enumerate() {
+                let e = C::new((w * k as f64).cos(), -(w * k as f64).sin()).scale(ck);
+                num = num.add(e.scale(k as f64));
+                den = den.add(e);
+            }
+            num.div(den).re
+        };
+        f.sections
+            .iter()
+            .map(|s| tau(&s.b) - tau(&[1.0, s.a[0], s.a[1]]))
+            .sum()
+    }
+
+    /// What tells a Bessel from a Butterworth: its group delay, predicted here from the design
+    /// equations alone. The reverse Bessel polynomial θ₄(s) = Σ a_k s^k with
+    /// a_k = (2n−k)!/(2^{n−k} k! (n−k)!) (n = 4: 105, 105, 45, 10, 1) has unit delay at DC;
+    /// normalised to −3 dB at 1 rad/s it is P(s) = θ₄(w₃·s), w₃ found here by bisection on
+    /// |θ₄(jω)|, with analog delay τ_a(Ω) = Re(P′(jΩ)/P(jΩ)). The bilinear transform prewarped
+    /// at the cutoff maps ω (rad/sample) to Ω = c·tan(ω/2), c = 1/tan(π·fc/fs), exactly, so the
+    /// digital filter's delay is τ_a(Ω)·(c/2)·sec²(ω/2) samples. A Butterworth is 14 % slower
+    /// at fc/2 than at DC; this Bessel is flat there to 0.02 %.
+    #[test]
+    fn bessel_has_the_group_delay_of_the_bessel_polynomial_and_butterworth_does_not() {
+        let n = 4u32;
+        let fact = |m: u32| (1..=m).map(f64::from).product::<f64>();
+        let theta: Vec<f64> = (0..=n)
+            .map(|k| fact(2 * n - k) / (2f64.powi((n - k) as i32) * fact(k) * fact(n - k)))
+            .collect();
+        assert_eq!(theta, [105.0, 105.0, 45.0, 10.0, 1.0]);
+        let at = |coef: &[f64], s: C| {
+            coef.iter()
+                .rev()
+                .fold(C::new(0.0, 0.0), |acc, &a| acc.mul(s).add(C::new(a, 0.0)))
+        };
+        let (mut lo, mut hi) = (0.0, 10.0);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if at(&theta, C::new(0.0, mid)).abs() < std::f64::consts::SQRT_2 * theta[0] {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let w3 = 0.5 * (lo + hi);
+        // P(s) = θ₄(w₃ s) and P′.
+        let p: Vec<f64> = theta
+            .iter()
+            .enumerate()
+            .map(|(k, a)| a * w3.powi(k as i32))
+            .collect();
+        let dp: Vec<f64> = p
+            .iter()
+            .enumerate()
+            .skip(1)
+            .map(|(k, a)| a * k as f64)
+            .collect();
+        let c = 1.0 / (std::f64::consts::PI * FC / FS).tan();
+        let predicted = |f_hz: f64| {
+            let w = std::f64::consts::TAU * f_hz / FS;
+            let s = C::new(0.0, c * (w / 2.0).tan());
+            at(&dp, s).div(at(&p, s)).re * c / 2.0 / (w / 2.0).cos().powi(2)
+        };
+        let bessel = design(PotFilterKind::Bessel);
+        let butterworth = design(PotFilterKind::Butterworth);
+        for f_hz in [0.0, FC / 4.0, FC / 2.0, FC, 2.0 * FC] {
+            let (want, got) = (predicted(f_hz), group_delay_samples(&bessel, f_hz));
+            assert!(
+                (got - want).abs() <= 1e-9 * want,
+                "Bessel at {f_hz} Hz: {got} samples, θ₄ predicts {want}"
+            );
+        }
+        // Flat delay where a Butterworth's rises.
+        let ratio = |f: &PotFilter| group_delay_samples(f, FC / 2.0) / group_delay_samples(f, 0.0);
+        assert!((ratio(&bessel) - 1.0).abs() < 1e-3, "{}", ratio(&bessel));
+        assert!(ratio(&butterworth) > 1.1, "{}", ratio(&butterworth));
+        let (want, got) = (
+            predicted(FC / 2.0),
+            group_delay_samples(&butterworth, FC / 2.0),
+        );
+        assert!(
+            (got - want).abs() > 0.1 * want,
+            "a Butterworth must not pass for a Bessel: {got} vs {want}"
+        );
+    }
+
     #[test]
     fn chebyshev_ripple_edge_and_inverse_chebyshev_stopband_edge() {
         let c = design(PotFilterKind::Chebyshev);
