@@ -145,6 +145,9 @@ fn main() -> ExitCode {
         let wall = Instant::now();
         let pacing = Pacing::WallClock {
             spin: Duration::from_micros(200),
+            // Half the 0.1 s watchdog: a stall of the emulated VM longer than that ends the
+            // trial as the host's fault before the watchdog could blame the controller.
+            max_stall: Duration::from_millis(50),
         };
         let out = trial(&mut dut, duration_s, pacing)?;
         let wall_s = wall.elapsed().as_secs_f64();

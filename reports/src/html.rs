@@ -23,7 +23,7 @@
 
 use crate::table::{is_sweep, rows};
 use crate::text::{stability_phrase, sweep_table, verdict, BLOCK};
-use hilbench_core::result::{BusSummary, CaseResult, EndReason, RunResult, TrialResult};
+use hilbench_core::result::{BusSummary, CaseResult, RunResult, TrialResult};
 use hilbench_core::scenario::GradedSignal;
 use plotters::prelude::{
     ChartBuilder, Color, IntoDrawingArea, LineSeries, RGBColor, SVGBackend, WHITE,
@@ -528,21 +528,7 @@ fn trial_summary(tr: &TrialResult) -> String {
         format!("seed {}", tr.seed),
         stability_phrase(&tr.stability),
     ];
-    parts.push(match &tr.end {
-        EndReason::Finished => "ran its full length".into(),
-        EndReason::Interrupted => "interrupted (Ctrl-C) before its end".into(),
-        EndReason::ControllerFailed { message } => format!("controller failed: {message}"),
-        e @ (EndReason::DutExited { .. } | EndReason::DutTimedOut { .. }) => {
-            crate::text::end_phrase(e).unwrap_or_default()
-        }
-        EndReason::WatchdogExpired {
-            last_command_s,
-            timeout_s,
-        } => format!(
-            "watchdog: no valid command for {timeout_s:.3} s after {last_command_s:.3} s; \
-             the harness stopped the actuators"
-        ),
-    });
+    parts.push(crate::text::end_phrase(&tr.end).unwrap_or_else(|| "ran its full length".into()));
     let failed: Vec<&str> = tr
         .checks
         .iter()

@@ -65,12 +65,25 @@ pub fn render_suite(
     let regressed: Vec<&crate::baseline::Change> = regressions
         .map(|(_, c)| c.iter().filter(|c| c.kind.is_regression()).collect())
         .unwrap_or_default();
-    let (tests, failures, skipped) = runs
-        .iter()
-        .map(|r| counts(r, known))
-        .fold((regressed.len(), regressed.len(), 0), |a, b| {
-            (a.0 + b.0, a.1 + b.1, a.2 + b.2)
-        });
+    let totals = runs.iter().map(|r| counts(r, known)).fold(
+        Counts {
+            tests: regressed.len(),
+            failures: regressed.len(),
+            ..Counts::default()
+        },
+        |a, b| Counts {
+            tests: a.tests + b.tests,
+            failures: a.failures + b.failures,
+            errors: a.errors + b.errors,
+            skipped: a.skipped + b.skipped,
+        },
+    );
+    let Counts {
+        tests,
+        failures,
+        errors,
+        skipped,
+    } = totals;
     let time: Option<f64> = if walls.len() == runs.len() && walls.iter().all(Option::is_some) {
         Some(walls.iter().flatten().sum())
     } else {
@@ -79,7 +92,7 @@ pub fn render_suite(
     let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let _ = writeln!(
         s,
-        "<testsuites name=\"hilbench\" tests=\"{tests}\" failures=\"{failures}\" skipped=\"{skipped}\"{}>",
+        "<testsuites name=\"hilbench\" tests=\"{tests}\" failures=\"{failures}\" errors=\"{errors}\" skipped=\"{skipped}\"{}>",
         time_attr(time)
     );
     for (i, run) in runs.iter().enumerate() {
@@ -137,9 +150,29 @@ fn is_known(run: &RunResult, label: &str, known: &Known) -> bool {
     known.contains(&(run.scenario.clone(), label.to_string()))
 }
 
-/// (tests, failures, skipped) of a run: one test per trial and per case-level check; the
-/// failing ones of a known failure are skipped.
-fn counts(run: &RunResult, known: &Known) -> (usize, usize, usize) {
+/// A run's test cases by outcome.
+#[derive(Clone, Copy, Default)]
+struct Counts {
+    tests: usize,
+    failures: usize,
+    /// Trials the host, not the controller, ended (a harness overrun): `<error>`.
+    errors: usize,
+    skipped: usize,
+}
+
+/// What a failing test case is.
+enum Failing {
+    /// A graded failure: `<failure>`.
+    Graded,
+    /// A failure the baseline records: `<skipped>`.
+    Known,
+    /// An environment error (the harness overran in real time): `<error>`.
+    Environment,
+}
+
+/// The counts of a run: one test per trial and per case-level check; the failing ones of a
+/// known failure are skipped, and trials the host ended are errors.
+fn counts(run: &RunResult, known: &Known) -> Counts {
     let cases = trial_cases(run);
     let case_checks: Vec<(&str, bool)> = run
         .cases
@@ -153,24 +186,37 @@ fn counts(run: &RunResult, known: &Known) -> (usize, usize, usize) {
     let tests = cases.len() + case_checks.len();
     let failing = cases
         .iter()
-        .map(|(l, t)| (*l, t.passed))
-        .chain(case_checks.iter().copied())
-        .filter(|(_, passed)| !passed);
-    let (mut failures, mut skipped) = (0, 0);
-    for (label, _) in failing {
-        if is_known(run, label, known) {
-            skipped += 1;
+        .map(|(l, t)| (*l, t.passed, t.end.is_environment_error()))
+        .chain(case_checks.iter().map(|(l, p)| (*l, *p, false)))
+        .filter(|(_, passed, _)| !passed);
+    let mut n = Counts {
+        tests,
+        ..Counts::default()
+    };
+    for (label, _, environment) in failing {
+        if environment {
+            n.errors += 1;
+        } else if is_known(run, label, known) {
+            n.skipped += 1;
         } else {
-            failures += 1;
+            n.failures += 1;
         }
     }
-    (tests, failures, skipped)
+    n
 }
 
-/// A failing test case: `<failure>`, or `<skipped>` for a known failure.
-fn write_failing(s: &mut String, open: &str, known: bool, first: &str, body: &str) {
+/// A failing test case: `<failure>`, `<skipped>` for a known failure, `<error>` for one the
+/// host ended.
+fn write_failing(s: &mut String, open: &str, kind: Failing, first: &str, body: &str) {
     let _ = writeln!(s, "{open}>");
-    if known {
+    if let Failing::Environment = kind {
+        let _ = writeln!(
+            s,
+            "      <error message=\"{}\" type=\"harness_overrun\">{}</error>",
+            esc(first),
+            esc(body)
+        );
+    } else if let Failing::Known = kind {
         let _ = writeln!(
             s,
             "      <skipped message=\"{}\"/>",
@@ -192,13 +238,18 @@ fn write_failing(s: &mut String, open: &str, known: bool, first: &str, body: &st
 /// One `<testsuite>` element for the run.
 fn write_testsuite(s: &mut String, run: &RunResult, wall_s: Option<f64>, known: &Known) {
     let cases = trial_cases(run);
-    let (tests, failures, skipped) = counts(run, known);
+    let Counts {
+        tests,
+        failures,
+        errors,
+        skipped,
+    } = counts(run, known);
     // Trials are not timed one by one (results hold no wall-clock figures, so that they are
     // reproducible bit for bit): each test case carries an even share of the run's time.
     let share = wall_s.map(|w| w / tests.max(1) as f64);
     let _ = writeln!(
         s,
-        "  <testsuite name=\"{}\" tests=\"{tests}\" failures=\"{failures}\" errors=\"0\" skipped=\"{skipped}\"{}>",
+        "  <testsuite name=\"{}\" tests=\"{tests}\" failures=\"{failures}\" errors=\"{errors}\" skipped=\"{skipped}\"{}>",
         esc(&run.scenario),
         time_attr(wall_s)
     );
@@ -226,7 +277,14 @@ fn write_testsuite(s: &mut String, run: &RunResult, wall_s: Option<f64>, known: 
             let lines = failure_lines(t);
             let first = lines.first().cloned().unwrap_or_else(|| "failed".into());
             let body = format!("{}\nseed {}", lines.join("\n"), t.seed);
-            write_failing(s, &open, is_known(run, label, known), &first, &body);
+            let kind = if t.end.is_environment_error() {
+                Failing::Environment
+            } else if is_known(run, label, known) {
+                Failing::Known
+            } else {
+                Failing::Graded
+            };
+            write_failing(s, &open, kind, &first, &body);
         }
     }
     // Case-level checks (a sweep's bandwidth) are test cases of their own.
@@ -245,7 +303,12 @@ fn write_testsuite(s: &mut String, run: &RunResult, wall_s: Option<f64>, known: 
                     Some(v) => format!("{} = {v} violates {} {}", ch.metric, ch.op, ch.limit),
                     None => format!("{}: not found (required {} {})", ch.metric, ch.op, ch.limit),
                 };
-                write_failing(s, &open, is_known(run, &c.label, known), &msg, &msg);
+                let kind = if is_known(run, &c.label, known) {
+                    Failing::Known
+                } else {
+                    Failing::Graded
+                };
+                write_failing(s, &open, kind, &msg, &msg);
             }
         }
     }
@@ -266,9 +329,9 @@ mod tests {
         );
         let xml = render_suite(&[a.clone(), b], &[], &Known::new(), None);
         assert_eq!(xml.matches("<testsuite ").count(), 2, "{xml}");
-        assert!(
-            xml.contains("<testsuites name=\"hilbench\" tests=\"3\" failures=\"1\" skipped=\"0\">")
-        );
+        assert!(xml.contains(
+            "<testsuites name=\"hilbench\" tests=\"3\" failures=\"1\" errors=\"0\" skipped=\"0\">"
+        ));
         assert!(xml.contains("<testsuite name=\"a\" tests=\"1\" failures=\"0\""));
         assert!(xml.contains("<testsuite name=\"b\" tests=\"2\" failures=\"1\""));
         // One run as a suite is the run's own document.
@@ -289,7 +352,7 @@ mod tests {
         // One failure left (the case the baseline does not know), one skipped.
         assert!(
             xml.contains(
-                "<testsuites name=\"hilbench\" tests=\"2\" failures=\"1\" skipped=\"1\" time=\"3.000\">"
+                "<testsuites name=\"hilbench\" tests=\"2\" failures=\"1\" errors=\"0\" skipped=\"1\" time=\"3.000\">"
             ),
             "{xml}"
         );
@@ -303,5 +366,32 @@ mod tests {
         assert_eq!(xml.matches(" time=\"1.500\"").count(), 2, "{xml}");
         // Without a wall time, no time attribute (nothing made up).
         assert!(!render(&b, None).contains("time="));
+    }
+
+    #[test]
+    fn a_trial_the_host_ended_is_an_error_not_a_failure_even_when_known() {
+        let mut b = run(
+            "b",
+            vec![case("Kp=2 Ki=0", &[], false), case("Kp=3 Ki=0", &[], false)],
+        );
+        b.cases[0].trials[0].end = hilbench_core::result::EndReason::HarnessOverrun {
+            t_s: 1.0,
+            late_s: 0.15,
+            tolerance_s: 0.02,
+        };
+        // Known or not, a harness overrun is not the controller's: never skipped as recorded.
+        let known = Known::from([("b".to_string(), "Kp=2 Ki=0".to_string())]);
+        let xml = render_suite(std::slice::from_ref(&b), &[None], &known, None);
+        assert!(
+            xml.contains("<testsuites name=\"hilbench\" tests=\"2\" failures=\"1\" errors=\"1\" skipped=\"0\">"),
+            "{xml}"
+        );
+        assert_eq!(
+            xml.matches("<error message=\"harness overrun:").count(),
+            1,
+            "{xml}"
+        );
+        assert_eq!(xml.matches("<failure ").count(), 1, "{xml}");
+        assert_eq!(xml.matches("<skipped ").count(), 0, "{xml}");
     }
 }

@@ -278,6 +278,18 @@ pub fn end_phrase(end: &EndReason) -> Option<String> {
             "watchdog: no valid command for {timeout_s:.3} s after {last_command_s:.3} s; the harness stopped the actuators"
         )),
         EndReason::Interrupted => Some("interrupted (Ctrl-C) before the trial's end".into()),
+        EndReason::HarnessOverrun {
+            t_s,
+            late_s,
+            tolerance_s,
+        } => Some(format!(
+            "harness overrun: the harness reached t = {t_s:.3} s {:.1} ms late (tolerance \
+             {:.1} ms), so the host, not the controller, stopped this trial; the actuators were \
+             stopped. An environment error, not a graded result: rerun on a quieter host or \
+             raise [realtime] max_harness_stall_s",
+            late_s * 1e3,
+            tolerance_s * 1e3
+        )),
     }
 }
 

@@ -19,7 +19,7 @@
 //! reproducer, byte for byte.
 
 use crate::compose::{compose, ComposeError, Composed};
-use hilbench_core::result::{CaseResult, EndReason, Stability};
+use hilbench_core::result::{CaseResult, Stability};
 use hilbench_core::scenario::{Jitter, ReferencePlan, Scenario, ScenarioError};
 use hilbench_core::Id;
 use hilbench_engine::RunError;
@@ -1236,23 +1236,8 @@ pub fn failures(case: &CaseResult) -> Vec<String> {
                 ));
             }
         }
-        match &t.end {
-            EndReason::Finished => {}
-            EndReason::Interrupted => out.push(format!("{at}end: interrupted")),
-            EndReason::ControllerFailed { message } => {
-                out.push(format!("{at}end: the controller failed: {message}"))
-            }
-            e @ (EndReason::DutExited { .. } | EndReason::DutTimedOut { .. }) => out.push(format!(
-                "{at}end: {}",
-                hilbench_reports::text::end_phrase(e).unwrap_or_default()
-            )),
-            EndReason::WatchdogExpired {
-                last_command_s,
-                timeout_s,
-            } => out.push(format!(
-                "{at}end: watchdog expired (no valid command for {timeout_s} s after \
-                 {last_command_s:.3} s)"
-            )),
+        if let Some(why) = hilbench_reports::text::end_phrase(&t.end) {
+            out.push(format!("{at}end: {why}"));
         }
     }
     for c in case.case_checks.iter().filter(|c| !c.passed) {

@@ -101,6 +101,26 @@ pub enum EndReason {
         /// The timeout, s.
         timeout_s: f64,
     },
+    /// Real time only: the harness itself fell behind the wall clock by more than the scenario
+    /// tolerates (`[realtime] max_harness_stall_s`), so what followed would grade the host, not
+    /// the controller. The trial ends here with the plant's actuators stopped, and the run is
+    /// an environment error (exit 1), not a graded failure.
+    HarnessOverrun {
+        /// The virtual time of the event the harness reached late, s.
+        t_s: f64,
+        /// How late it reached it, s.
+        late_s: f64,
+        /// The tolerance, s.
+        tolerance_s: f64,
+    },
+}
+
+impl EndReason {
+    /// Whether the trial ended for a reason of the host running the harness, not of the
+    /// controller or the plant: its result grades neither.
+    pub fn is_environment_error(&self) -> bool {
+        matches!(self, EndReason::HarnessOverrun { .. })
+    }
 }
 
 /// Something that happened during a trial: a safety event of the plant, the watchdog, a lost

@@ -125,6 +125,9 @@ pub struct RawScenario {
     /// The harness's command watchdog.
     #[serde(default)]
     pub watchdog: RawWatchdog,
+    /// Real-time runs (`--realtime`): what the harness tolerates of its own lateness.
+    #[serde(default)]
+    pub realtime: RawRealtime,
     /// The published table this scenario regenerates a part of (`hilbench tables`).
     pub table: Option<RawTable>,
 }
@@ -184,6 +187,17 @@ pub struct RawWatchdog {
     /// Longest time without a valid command from the controller before the harness stops the
     /// actuators and ends the trial, s (default 0.1: twenty 200 Hz loop periods; 0 turns it off).
     pub timeout_s: Option<f64>,
+}
+
+/// `[realtime]` as written.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRealtime {
+    /// In a real-time run, the most the harness may reach an event after its wall-clock time
+    /// before the trial ends as a harness overrun (an environment error, exit 1), s. Default:
+    /// 20 ms, or half the watchdog timeout when that is shorter, so a stall of the harness is
+    /// caught before the watchdog could blame the controller for it.
+    pub max_harness_stall_s: Option<f64>,
 }
 
 /// `[compare]` as written.
@@ -650,6 +664,8 @@ pub struct Scenario {
     pub compare: Option<crate::result::Comparison>,
     /// Command watchdog timeout (`None`: off).
     pub watchdog: Option<SimTime>,
+    /// Real time: the harness's own lateness past which a trial ends as a harness overrun.
+    pub max_harness_stall: SimTime,
     /// Bus faults to inject, validated (ids and nodes are resolved against the DBC when run).
     pub faults: Vec<crate::faults::FaultSpec>,
     /// The DBC signal that carries the reference.
@@ -1024,6 +1040,13 @@ impl Scenario {
             0.0..=3600.0,
         )?;
         let watchdog = SimTime::from_secs_f64(watchdog_s).filter(|t| *t > SimTime::ZERO);
+        let default_stall = watchdog.map_or(0.02, |w| (w.as_secs_f64() / 2.0).min(0.02));
+        let stall_s = v.in_range(
+            "realtime.max_harness_stall_s",
+            raw.realtime.max_harness_stall_s.unwrap_or(default_stall),
+            1e-4..=10.0,
+        )?;
+        let max_harness_stall = SimTime::from_secs_f64(stall_s).unwrap_or(SimTime::ZERO);
         let as_text = |field: &str, x: toml::Value| match x {
             toml::Value::String(s) => Ok(s),
             toml::Value::Integer(i) => Ok(i.to_string()),
@@ -1074,6 +1097,7 @@ impl Scenario {
             trace_period,
             compare,
             watchdog,
+            max_harness_stall,
             faults: raw.bus.faults,
             reference_signal,
             harness_signals,

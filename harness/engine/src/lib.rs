@@ -39,4 +39,9 @@ pub use run::{run_scenario, run_scenario_parallel, CaseSpec, Rig, RunError, RunO
 
 /// The events the engine itself reports in a trial, by kind (beside each plant's own): what a
 /// scenario's `forbid_events` may name whatever the plant.
-pub const EVENTS: &[&str] = &["watchdog", "dut_heartbeat_lost", "bus_fault"];
+pub const EVENTS: &[&str] = &[
+    "watchdog",
+    "dut_heartbeat_lost",
+    "bus_fault",
+    "harness_overrun",
+];

@@ -78,7 +78,24 @@ pub enum Pacing {
     WallClock {
         /// Spin margin.
         spin: std::time::Duration,
+        /// The most the harness may reach an event after its wall-clock time before the trial
+        /// ends as [`EndReason::HarnessOverrun`] (the scenario's `[realtime]
+        /// max_harness_stall_s`).
+        max_stall: std::time::Duration,
     },
+}
+
+/// A stall forced on the harness for tests: `HILBENCH_TEST_HARNESS_STALL="T_S,STALL_S"` makes a
+/// real-time trial sleep STALL_S seconds of wall time when it reaches virtual time T_S, as a
+/// loaded host would stall it. Read only in real time; malformed values are ignored.
+const TEST_STALL_VAR: &str = "HILBENCH_TEST_HARNESS_STALL";
+
+fn test_stall() -> Option<(SimTime, std::time::Duration)> {
+    let v = std::env::var(TEST_STALL_VAR).ok()?;
+    let (t, d) = v.split_once(',')?;
+    let t = SimTime::from_secs_f64(t.trim().parse().ok()?)?;
+    let d: f64 = d.trim().parse().ok()?;
+    (d.is_finite() && (0.0..=60.0).contains(&d)).then(|| (t, std::time::Duration::from_secs_f64(d)))
 }
 
 /// Sleeps, then spins, until `deadline`.
@@ -263,17 +280,50 @@ where
     let wall_start = std::time::Instant::now();
     let mut lateness_ns: Vec<u64> = Vec::new();
     let mut overruns = 0u64;
+    let mut stall = match cfg.pacing {
+        Pacing::Virtual => None,
+        Pacing::WallClock { .. } => test_stall(),
+    };
 
     while let Some((slot, now)) = cal.peek() {
         if stop.load(Ordering::Relaxed) {
             end = EndReason::Interrupted;
             break;
         }
-        if let Pacing::WallClock { spin } = cfg.pacing {
+        if let Pacing::WallClock { spin, max_stall } = cfg.pacing {
             let deadline = wall_start + std::time::Duration::from_nanos(now.as_nanos());
+            if let Some((at, d)) = stall {
+                if now >= at {
+                    std::thread::sleep(d);
+                    stall = None;
+                }
+            }
             pace_until(deadline, spin);
+            let late = std::time::Instant::now().saturating_duration_since(deadline);
+            // The harness's own lateness, at every event: past the tolerance, whatever happens
+            // next (a watchdog that sees no command, a controller answering "late") is the
+            // host's doing, and the trial ends before it is graded as the controller's.
+            if late > max_stall {
+                plant.safe_stop(now);
+                events.push(PlantEvent {
+                    t: now,
+                    kind: "harness_overrun",
+                    detail: format!(
+                        "the harness reached t = {:.3} s {:.1} ms late (tolerance {:.1} ms): \
+                         actuators stopped, the trial ends as the host's fault",
+                        now.as_secs_f64(),
+                        late.as_secs_f64() * 1e3,
+                        max_stall.as_secs_f64() * 1e3
+                    ),
+                });
+                end = EndReason::HarnessOverrun {
+                    t_s: now.as_secs_f64(),
+                    late_s: late.as_secs_f64(),
+                    tolerance_s: max_stall.as_secs_f64(),
+                };
+                break;
+            }
             if slot == slot_dut {
-                let late = std::time::Instant::now().saturating_duration_since(deadline);
                 let late_ns = u64::try_from(late.as_nanos()).unwrap_or(u64::MAX);
                 if late_ns >= wake_period.as_nanos() {
                     overruns += 1;
@@ -527,7 +577,7 @@ where
     }
     let realtime = match cfg.pacing {
         Pacing::Virtual => None,
-        Pacing::WallClock { spin } => Some(RealtimeStats {
+        Pacing::WallClock { spin, .. } => Some(RealtimeStats {
             period_error: Latency::of(&mut lateness_ns).unwrap_or_default(),
             overruns,
             pacer: if spin.is_zero() {

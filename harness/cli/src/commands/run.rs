@@ -109,6 +109,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     if args.realtime {
         composed.pacing = Pacing::WallClock {
             spin: std::time::Duration::from_micros(args.spin_us),
+            max_stall: std::time::Duration::from_nanos(
+                composed.scenario.max_harness_stall.as_nanos(),
+            ),
         };
     }
     let show_progress = !args.quiet && std::io::stderr().is_terminal();
@@ -213,6 +216,25 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
             );
         }
         print!("{report}");
+    }
+    // A trial the host ended (the harness fell behind the wall clock) grades nothing: the run is
+    // an environment error, after every output above is written.
+    let overran: Vec<String> = result
+        .cases
+        .iter()
+        .flat_map(|c| c.trials.iter().map(move |t| (c, t)))
+        .filter(|(_, t)| t.end.is_environment_error())
+        .map(|(c, t)| format!("{} trial {}", c.label, t.trial))
+        .collect();
+    if !overran.is_empty() {
+        anyhow::bail!(
+            "harness overrun in {} trial(s) ({}): the harness fell behind the wall clock by more \
+             than [realtime] max_harness_stall_s ({:.1} ms), so those trials grade the host, not \
+             the controller. An environment error: rerun on a quieter host, or raise the tolerance",
+            overran.len(),
+            overran.join(", "),
+            composed.scenario.max_harness_stall.as_secs_f64() * 1e3
+        );
     }
     Ok(if result.interrupted {
         Outcome::Interrupted {

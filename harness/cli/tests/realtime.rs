@@ -1,0 +1,124 @@
+//! Honest real time (issue 16): a stall of the harness itself, forced by the test hook
+//! `HILBENCH_TEST_HARNESS_STALL`, ends the trial as a harness overrun (an environment error,
+//! exit 1, `<error>` in JUnit), never as a controller failure; a stall within the scenario's
+//! `[realtime] max_harness_stall_s` does not end it.
+
+mod common;
+use common::*;
+
+use std::path::{Path, PathBuf};
+use std::process::Output;
+
+/// The servo step test, one 2 s trial, with `extra` appended (a `[realtime]` section).
+fn short_step(dir: &Path, extra: &str) -> PathBuf {
+    let servo = repo().join("scenarios/servo");
+    let text = std::fs::read_to_string(servo.join("step.toml")).expect("read step.toml");
+    let mut text = text;
+    for (from, to) in [
+        ("\nduration_s = 15.0\n", "\nduration_s = 2.0\n".to_string()),
+        ("\ntrials = 10\n", "\ntrials = 1\n".to_string()),
+        (
+            "\"servo_003.cal.toml\"",
+            format!("{:?}", s(&servo.join("servo_003.cal.toml"))),
+        ),
+        (
+            "\"data/003_table8.csv\"",
+            format!("{:?}", s(&servo.join("data/003_table8.csv"))),
+        ),
+    ] {
+        assert_eq!(text.matches(from).count(), 1, "step.toml has {from:?} once");
+        text = text.replace(from, &to);
+    }
+    text.push_str(extra);
+    let path = dir.join("short.toml");
+    std::fs::write(&path, text).expect("write the scenario");
+    path
+}
+
+fn realtime_run(scenario: &Path, dir: &Path, stall: &str) -> Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_hilbench"))
+        .args(["run", s(scenario), "--realtime", "--case", "0", "-q"])
+        .args(["--json", s(&dir.join("run.json"))])
+        .args(["--junit", s(&dir.join("run.xml"))])
+        .env("HILBENCH_TEST_HARNESS_STALL", stall)
+        .current_dir(repo())
+        .output()
+        .expect("the hilbench binary runs")
+}
+
+fn report(o: &Output) -> String {
+    format!(
+        "stdout:\n{}\nstderr:\n{}",
+        stdout(o),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn a_harness_stall_beyond_the_tolerance_is_a_harness_overrun_not_a_controller_failure() {
+    let dir = scratch("stall");
+    let sc = short_step(&dir, "");
+    // 150 ms at t = 1 s: beyond the default 20 ms, and longer than the 0.1 s watchdog.
+    let o = realtime_run(&sc, &dir, "1.0,0.15");
+    assert_eq!(o.status.code(), Some(1), "{}", report(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("harness overrun in 1 trial(s)"), "{err}");
+    assert!(err.contains("environment error"), "{err}");
+    // Every output is still written, and says why the trial ended.
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).expect("JSON"))
+            .expect("JSON parses");
+    let trial = &json["cases"][0]["trials"][0];
+    assert_eq!(trial["end"]["kind"], "harness_overrun", "{trial}");
+    let t_s = trial["end"]["t_s"].as_f64().expect("t_s");
+    let late_s = trial["end"]["late_s"].as_f64().expect("late_s");
+    assert!((1.0..1.01).contains(&t_s), "{t_s}");
+    // The sleep was 150 ms; the event it delayed was due at most one trace period after 1 s.
+    assert!((0.13..1.0).contains(&late_s), "{late_s}");
+    assert_eq!(trial["end"]["tolerance_s"].as_f64(), Some(0.02));
+    let kinds: Vec<&str> = trial["events"]
+        .as_array()
+        .expect("events")
+        .iter()
+        .filter_map(|e| e["kind"].as_str())
+        .collect();
+    assert_eq!(
+        kinds,
+        ["harness_overrun"],
+        "no watchdog, no controller event"
+    );
+    let xml = std::fs::read_to_string(dir.join("run.xml")).expect("JUnit");
+    assert!(xml.contains("failures=\"0\" errors=\"1\""), "{xml}");
+    assert!(xml.contains("<error message=\"harness overrun:"), "{xml}");
+    assert!(!xml.contains("<failure"), "{xml}");
+}
+
+#[test]
+fn a_stall_within_the_tolerance_leaves_the_trial_to_run_and_be_graded() {
+    let dir = scratch("within");
+    let sc = short_step(&dir, "\n[realtime]\nmax_harness_stall_s = 0.5\n");
+    let o = realtime_run(&sc, &dir, "1.0,0.05");
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", report(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).expect("JSON"))
+            .expect("JSON parses");
+    assert_eq!(json["cases"][0]["trials"][0]["end"]["kind"], "finished");
+}
+
+#[test]
+fn the_tolerance_is_range_checked_naming_the_field() {
+    let dir = scratch("range");
+    for bad in ["0.0", "-1.0", "11.0"] {
+        let sc = short_step(
+            &dir,
+            &format!("\n[realtime]\nmax_harness_stall_s = {bad}\n"),
+        );
+        let o = hilbench(&["validate", s(&sc)]);
+        assert_eq!(o.status.code(), Some(1), "{bad}: {}", report(&o));
+        let text = format!("{}{}", stdout(&o), String::from_utf8_lossy(&o.stderr));
+        assert!(
+            text.contains("realtime.max_harness_stall_s"),
+            "{bad}: {text}"
+        );
+    }
+}
