@@ -58,7 +58,8 @@ fn report(o: &Output) -> String {
 fn a_harness_stall_beyond_the_tolerance_is_a_harness_overrun_not_a_controller_failure() {
     let dir = scratch("stall");
     let sc = short_step(&dir, "");
-    // 150 ms at t = 1 s: beyond the default 20 ms, and longer than the 0.1 s watchdog.
+    // 150 ms at t = 1 s: beyond the default 50 ms (half the 0.1 s watchdog), and longer than
+    // the watchdog itself.
     let o = realtime_run(&sc, &dir, "1.0,0.15");
     assert_eq!(o.status.code(), Some(1), "{}", report(&o));
     let err = String::from_utf8_lossy(&o.stderr);
@@ -75,7 +76,7 @@ fn a_harness_stall_beyond_the_tolerance_is_a_harness_overrun_not_a_controller_fa
     assert!((1.0..1.01).contains(&t_s), "{t_s}");
     // The sleep was 150 ms; the event it delayed was due at most one trace period after 1 s.
     assert!((0.13..1.0).contains(&late_s), "{late_s}");
-    assert_eq!(trial["end"]["tolerance_s"].as_f64(), Some(0.02));
+    assert_eq!(trial["end"]["tolerance_s"].as_f64(), Some(0.05));
     let kinds: Vec<&str> = trial["events"]
         .as_array()
         .expect("events")
@@ -96,8 +97,10 @@ fn a_harness_stall_beyond_the_tolerance_is_a_harness_overrun_not_a_controller_fa
 #[test]
 fn a_stall_within_the_tolerance_leaves_the_trial_to_run_and_be_graded() {
     let dir = scratch("within");
+    // 100 ms within a 0.5 s tolerance: the trial runs on (the in-process controller keeps its
+    // virtual-time schedule through the stall, so the watchdog sees its commands).
     let sc = short_step(&dir, "\n[realtime]\nmax_harness_stall_s = 0.5\n");
-    let o = realtime_run(&sc, &dir, "1.0,0.05");
+    let o = realtime_run(&sc, &dir, "1.0,0.1");
     assert!(matches!(o.status.code(), Some(0 | 3)), "{}", report(&o));
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).expect("JSON"))

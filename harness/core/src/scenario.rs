@@ -195,8 +195,8 @@ pub struct RawWatchdog {
 pub struct RawRealtime {
     /// In a real-time run, the most the harness may reach an event after its wall-clock time
     /// before the trial ends as a harness overrun (an environment error, exit 1), s. Default:
-    /// 20 ms, or half the watchdog timeout when that is shorter, so a stall of the harness is
-    /// caught before the watchdog could blame the controller for it.
+    /// half the watchdog's timeout (50 ms for the default 0.1 s; 50 ms with the watchdog off),
+    /// so a stall of the harness is caught before the watchdog could blame the controller.
     pub max_harness_stall_s: Option<f64>,
 }
 
@@ -1040,7 +1040,9 @@ impl Scenario {
             0.0..=3600.0,
         )?;
         let watchdog = SimTime::from_secs_f64(watchdog_s).filter(|t| *t > SimTime::ZERO);
-        let default_stall = watchdog.map_or(0.02, |w| (w.as_secs_f64() / 2.0).min(0.02));
+        // Half the watchdog's timeout: a stall that long is caught before the watchdog could
+        // see "no command" for it. 50 ms (half the default timeout) with the watchdog off.
+        let default_stall = watchdog.map_or(0.05, |w| w.as_secs_f64() / 2.0);
         let stall_s = v.in_range(
             "realtime.max_harness_stall_s",
             raw.realtime.max_harness_stall_s.unwrap_or(default_stall),
