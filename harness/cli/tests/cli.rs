@@ -627,3 +627,37 @@ fn outputs_that_collide_or_cannot_be_written_are_refused_before_the_run() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--json and --junit"));
 }
+
+/// `hilbench run --json - | head`: the reader closes the pipe after a few bytes. The harness
+/// neither panics ("failed printing to stdout") nor stops early: it exits with the run's own
+/// verdict (3: the default scenario has failing cases) and writes its other outputs.
+#[test]
+fn a_reader_that_closes_stdout_early_does_not_crash_the_run() {
+    use std::io::Read;
+    let dir = scratch("epipe");
+    let csv = dir.join("summary.csv");
+    // The JSON of the default run (about 440 kB) is far bigger than a pipe's buffer: its write
+    // is still going when the reader closes, so it meets the closed pipe (with `println!` this
+    // panicked). A short report would fit the buffer whole and prove nothing.
+    let args = ["run", "--json", "-", "--csv", s(&csv)];
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_hilbench"))
+        .args(args)
+        .current_dir(repo())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("hilbench runs");
+    let mut first = [0u8; 16];
+    child
+        .stdout
+        .take()
+        .expect("stdout piped")
+        .read_exact(&mut first)
+        .expect("some output");
+    // The read end is dropped here, as `head -c 16` would close it.
+    let out = child.wait_with_output().expect("hilbench ends");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    assert_eq!(out.status.code(), Some(3), "{args:?}: {err}");
+    assert!(csv.exists(), "{args:?}: the CSV is still written");
+}

@@ -77,8 +77,8 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
         std::fs::write(page, overlay::html_page(&spec, &report))
             .with_context(|| format!("{}: cannot write the page", page.display()))?;
     }
-    print!("{}", overlay::text_report(&spec, &report, args.verbose));
-    println!(
+    out!("{}", overlay::text_report(&spec, &report, args.verbose));
+    outln!(
         "\nwrote {} in {:.1} s",
         output.display(),
         t0.elapsed().as_secs_f64()

@@ -142,7 +142,7 @@ pub fn run(args: MergeArgs) -> anyhow::Result<Outcome> {
         .max()
         .unwrap_or(0);
     for run in &merged.runs {
-        println!("{}", scenario_line(run, width, None));
+        outln!("{}", scenario_line(run, width, None));
     }
     report(&merged, &args.report, None, 0, &[], None)
 }

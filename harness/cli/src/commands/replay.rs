@@ -220,7 +220,7 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<Outcome> {
         } else {
             String::new()
         };
-        println!("{} trial {}{with}: {}", t.case, t.trial, describe(&report));
+        outln!("{} trial {}{with}: {}", t.case, t.trial, describe(&report));
     }
     Ok(if all_identical {
         Outcome::Pass

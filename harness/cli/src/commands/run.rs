@@ -154,7 +154,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     if let Some(path) = &args.json {
         let json = serde_json::to_string_pretty(result)?;
         if json_to_stdout {
-            println!("{json}");
+            outln!("{json}");
         } else {
             write_file(path, "JSON result", &json)?;
         }
@@ -215,7 +215,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
                 ),
             );
         }
-        print!("{report}");
+        out!("{report}");
     }
     // A trial the host ended (the harness fell behind the wall clock) grades nothing: the run is
     // an environment error, after every output above is written.

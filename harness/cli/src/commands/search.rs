@@ -42,7 +42,7 @@ pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
     } else {
         " (the scenario's; --seed to change)"
     };
-    println!(
+    outln!(
         "search: {} ({}), case \"{}\", {} case(s), seed {seed}{seed_note}",
         sc.name,
         args.scenario.display(),
@@ -50,11 +50,11 @@ pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
         args.cases
     );
     if is_sweep(sc) {
-        println!("  a sweep: each perturbation runs every frequency point");
+        outln!("  a sweep: each perturbation runs every frequency point");
     }
-    println!("perturbation space:");
+    outln!("perturbation space:");
     for line in search.describe_space() {
-        println!("  {line}");
+        outln!("  {line}");
     }
 
     let show = !args.quiet && std::io::stderr().is_terminal();
@@ -80,28 +80,30 @@ pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
             } else {
                 String::new()
             };
-            println!(
+            outln!(
                 "PASS: {cases} case(s) ran, no violation of the contract (seed {seed}, \
                  {elapsed:.1} s{refused})"
             );
             Ok(Outcome::Pass)
         }
         SearchOutcome::Violated(v) => {
-            println!(
+            outln!(
                 "VIOLATION: case {} of {} failed; shrunk in {} step(s) ({elapsed:.1} s)",
-                v.found_at_case, args.cases, v.shrink_steps
+                v.found_at_case,
+                args.cases,
+                v.shrink_steps
             );
-            println!("minimal perturbation:");
+            outln!("minimal perturbation:");
             let minimal = v.minimal.describe(search.baseline());
             if minimal.is_empty() {
-                println!("  none: the scenario as written fails");
+                outln!("  none: the scenario as written fails");
             }
             for line in minimal {
-                println!("  {line}");
+                outln!("  {line}");
             }
-            println!("what failed:");
+            outln!("what failed:");
             for line in failures(&v.result) {
-                println!("  {line}");
+                outln!("  {line}");
             }
             std::fs::write(&v.path, &v.reproducer)
                 .with_context(|| format!("cannot write the reproducer {}", v.path.display()))?;
@@ -119,7 +121,7 @@ pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
                     v.path.display()
                 );
             }
-            println!(
+            outln!(
                 "wrote {} (hilbench run on it fails the same checks: exit 3)",
                 v.path.display()
             );

@@ -132,9 +132,9 @@ pub(super) fn report(
     let base = load_baseline(args)?;
     let runs = &suite.runs;
     for run in runs.iter().filter(|r| !r.passed) {
-        println!("\n{} ({}):", run.scenario, run.file);
+        outln!("\n{} ({}):", run.scenario, run.file);
         for line in text::verdict(run).lines() {
-            println!("  {line}");
+            outln!("  {line}");
         }
     }
     let changes: Option<Vec<Change>> = base.as_ref().map(|b| baseline::diff(b, runs));
@@ -144,18 +144,18 @@ pub(super) fn report(
         .map(|p| p.display().to_string())
         .unwrap_or_default();
     if let (Some(b), Some(changes)) = (&base, &changes) {
-        println!();
+        outln!();
         if changes.is_empty() {
-            println!("baseline {base_name}: no changes");
+            outln!("baseline {base_name}: no changes");
         } else {
-            println!("baseline {base_name}:");
+            outln!("baseline {base_name}:");
             for c in changes {
-                println!("  {c}");
+                outln!("  {c}");
             }
         }
         let skipped = baseline::not_run(b, runs);
         if !skipped.is_empty() {
-            println!(
+            outln!(
                 "  ({} scenario(s) of the baseline not run: {})",
                 skipped.len(),
                 skipped.join(", ")
@@ -201,9 +201,9 @@ pub(super) fn report(
     let failed = runs.iter().filter(|r| !r.passed).count();
     let took = elapsed.map_or(String::new(), |d| format!(" in {:.2} s", d.as_secs_f64()));
     let counts = format!("{cases_passed}/{cases} cases passed{took}");
-    println!();
+    outln!();
     if runs.iter().any(|r| r.interrupted) {
-        println!("INTERRUPTED: stopped by the user; {counts}");
+        outln!("INTERRUPTED: stopped by the user; {counts}");
         // Results read back (merged shards) do not say which signal stopped them.
         return Ok(Outcome::Interrupted {
             signal: DEFAULT_SIGNAL,
@@ -211,7 +211,7 @@ pub(super) fn report(
     }
     if errors > 0 {
         // The scenarios that ran are reported and compared above; the baseline is left alone.
-        println!("ERROR: {errors} scenario(s) could not run; {counts}");
+        outln!("ERROR: {errors} scenario(s) could not run; {counts}");
         anyhow::bail!("{errors} scenario(s) could not run");
     }
     if args.update_baseline {
@@ -224,7 +224,7 @@ pub(super) fn report(
             .map(|b| baseline::not_run(b, runs).join(", "))
             .unwrap_or_default();
         if !dropped.is_empty() {
-            println!("dropped from the baseline (not run): {dropped}");
+            outln!("dropped from the baseline (not run): {dropped}");
         }
         let tolerance = base.map(|b| b.tolerance);
         let new = Baseline::from_runs(runs, tolerance);
@@ -233,7 +233,7 @@ pub(super) fn report(
             "baseline",
             &(serde_json::to_string_pretty(&new)? + "\n"),
         )?;
-        println!(
+        outln!(
             "UPDATED: {} now records {} scenario(s), {cases} case(s); {counts}",
             path.display(),
             new.scenarios.len()
@@ -242,10 +242,10 @@ pub(super) fn report(
     }
     let Some(changes) = &changes else {
         return Ok(if verdict.passed() {
-            println!("PASS: all {} scenario(s) passed; {counts}", runs.len());
+            outln!("PASS: all {} scenario(s) passed; {counts}", runs.len());
             Outcome::Pass
         } else {
-            println!(
+            outln!(
                 "FAIL: {failed} of {} scenario(s) failed; {counts}",
                 runs.len()
             );
@@ -263,13 +263,13 @@ pub(super) fn report(
     );
     match &verdict {
         baseline::SuiteVerdict::Regression { regressions } => {
-            println!(
+            outln!(
                 "REGRESSION: {regressions} regression(s) against {base_name} ({moved}); {counts}"
             );
             Ok(Outcome::Fail)
         }
         baseline::SuiteVerdict::Unrecorded { cases } => {
-            println!(
+            outln!(
                 "FAIL: {} failing case(s) not in the baseline {base_name}: {}; {counts}",
                 cases.len(),
                 cases.join(", ")
@@ -277,7 +277,7 @@ pub(super) fn report(
             Ok(Outcome::Fail)
         }
         _ => {
-            println!(
+            outln!(
                 "PASS: {} against {base_name} ({moved}); {failed} scenario(s) fail their thresholds as recorded; {counts}",
                 verdict.headline()
             );
@@ -493,10 +493,10 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
     let mut done = |i: usize, r: &anyhow::Result<RunResult>, wall: Duration| {
         clear();
         match r {
-            Ok(run) => println!("{}", scenario_line(run, width, Some(wall))),
+            Ok(run) => outln!("{}", scenario_line(run, width, Some(wall))),
             Err(e) => {
                 errors += 1;
-                println!(
+                outln!(
                     "ERROR {:<width$}  {e:#}",
                     composed[i].scenario.name,
                     width = width + 1
@@ -532,7 +532,7 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
         write_file(path, "suite JSON", &suite_json(&suite)?)?;
     }
     if stop.requested() {
-        println!("\nINTERRUPTED: stopped by the user; {not_started} scenario(s) not started");
+        outln!("\nINTERRUPTED: stopped by the user; {not_started} scenario(s) not started");
         if let Some(path) = &args.report.junit {
             write_file(
                 path,

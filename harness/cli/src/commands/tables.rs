@@ -250,7 +250,7 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
         }
         md.push_str(&scored);
     }
-    print!("{md}");
+    out!("{md}");
     if !args.quiet {
         eprintln!(
             "{n} scenarios, {total} trials in {:.1} s; wrote {}",

@@ -40,7 +40,7 @@ pub fn run(args: ValidateArgs) -> anyhow::Result<Outcome> {
             .map_err(anyhow::Error::from)
             .and_then(|s| compose(s).map_err(anyhow::Error::from))
         {
-            Ok(c) => println!(
+            Ok(c) => outln!(
                 "ok      {} ({}, {} case(s))",
                 f.display(),
                 c.scenario.name,
@@ -48,7 +48,7 @@ pub fn run(args: ValidateArgs) -> anyhow::Result<Outcome> {
             ),
             Err(e) => {
                 bad += 1;
-                println!("invalid {e}");
+                outln!("invalid {e}");
             }
         }
     }

@@ -1,0 +1,46 @@
+//! Standard output that a closed reader does not crash: `hilbench run --json - | head` ends
+//! `head`'s input, and the write that finds the pipe closed (EPIPE) ends our output instead of
+//! panicking as `println!` does. Every later write is dropped; the run itself goes on and exits
+//! with its own verdict, its files written.
+//!
+//! SIGPIPE stays ignored (Rust's default): restoring its default action would also kill the
+//! harness when a stdio controller dies while the harness writes to it, losing the recording.
+
+use std::io::Write;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set once a write to stdout failed: its reader is gone.
+static CLOSED: AtomicBool = AtomicBool::new(false);
+
+/// Writes `args` to stdout, or nothing once stdout's reader has gone.
+pub fn write(args: std::fmt::Arguments<'_>) {
+    if CLOSED.load(Ordering::Relaxed) {
+        return;
+    }
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_fmt(args).and_then(|()| out.flush()) {
+        CLOSED.store(true, Ordering::Relaxed);
+        // A closed pipe is the reader's choice; anything else (a full disk) the user must hear
+        // of, once.
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            eprintln!("warning: cannot write to standard output ({e}); the rest of it is dropped");
+        }
+    }
+}
+
+/// `print!` to [`write`].
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::stdout::write(format_args!($($arg)*))
+    };
+}
+
+/// `println!` to [`write`].
+macro_rules! outln {
+    () => {
+        $crate::stdout::write(format_args!("\n"))
+    };
+    ($($arg:tt)*) => {
+        $crate::stdout::write(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
