@@ -332,6 +332,15 @@ pub struct SearchArgs {
     /// Keep the scenario's initial angle instead of searching the plant's range.
     #[arg(long)]
     pub fixed_initial_angle: bool,
+    /// Search only shard K of N of the campaign: ⌈cases / N⌉ perturbations from the shard's own
+    /// seed (shard 1: the campaign's). `auto` as for `suite`. `hilbench merge` combines the
+    /// shards' --json findings.
+    #[arg(long, value_name = "K/N|auto", value_parser = hilbench_cli::shard::parse)]
+    pub shard: Option<hilbench_cli::shard::ShardArg>,
+    /// Write what the search found (the violation, or how many perturbations passed) as JSON
+    /// to this file (what `hilbench merge` reads for a sharded campaign).
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<std::path::PathBuf>,
     /// Trials of each perturbation run at once (default: every core). The search, its
     /// reproducer and its output are the same whatever the number.
     #[arg(long, short, value_parser = clap::value_parser!(u32).range(1..=1024))]

@@ -9,6 +9,7 @@
 //! assert_eq!(composed.cases.len(), 12); // the twelve gain pairs of 003 Table 8
 //! ```
 
+pub mod campaign;
 pub mod compose;
 pub mod dut;
 pub mod fit;

@@ -306,3 +306,82 @@ fn search_on_the_elbow_varies_the_specimen_and_writes_a_failing_reproducer() {
         "the reproducer fails for the search's reason"
     );
 }
+
+/// A campaign split in shards (`search --shard K/N --json`): each shard searches its own
+/// perturbations, the same shard gives the same finding byte for byte, and `merge` combines
+/// the findings, PASS only when no shard found a violation and refusing a missing shard.
+#[test]
+fn a_sharded_campaign_merges_its_findings() {
+    let dir = scratch("campaign");
+    let clamped = reference_copy(&dir);
+    let shard = |scenario: &Path, k: u32, file: &str| {
+        let json = dir.join(file);
+        let o = hilbench(&[
+            "search",
+            s(scenario),
+            "--cases",
+            "4",
+            "--shard",
+            &format!("{k}/2"),
+            "--json",
+            s(&json),
+            "-q",
+            "--out",
+            s(&dir),
+            // As above: any PI of this loop overshoots with about 20 ms of delay.
+            "--max-delay-s",
+            "0.005",
+            "--seed",
+            "1",
+        ]);
+        (o, json)
+    };
+    // The anti-windup PI survives both shards; the merged campaign passes.
+    let (o1, f1) = shard(&clamped, 1, "clamped1.json");
+    let (o2, f2) = shard(&clamped, 2, "clamped2.json");
+    for o in [&o1, &o2] {
+        assert_eq!(o.status.code(), Some(0), "{}", report(o));
+    }
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&f2).expect("finding")).expect("JSON");
+    assert_eq!(v["shard"], serde_json::json!([2, 2]));
+    assert_eq!(v["cases"], 2, "shard 2/2 of 4 cases tries 2");
+    assert_ne!(
+        v["seed"], v["campaign_seed"],
+        "shard 2 searches from its own seed"
+    );
+    let merged = dir.join("clamped.json");
+    let m = hilbench(&["merge", s(&merged), s(&f2), s(&f1)]);
+    assert_eq!(m.status.code(), Some(0), "{}", report(&m));
+    assert!(
+        stdout(&m).contains("PASS: 4 perturbation(s) over 2 shard(s)"),
+        "{}",
+        report(&m)
+    );
+
+    // The broken PI: a shard finds its violation, the same shard again finds the same, and the
+    // campaign fails.
+    let broken = repo().join(BROKEN);
+    let (b1, g1) = shard(&broken, 1, "broken1.json");
+    assert_eq!(b1.status.code(), Some(3), "{}", report(&b1));
+    let first = std::fs::read(&g1).expect("finding");
+    let (_, g1) = shard(&broken, 1, "broken1.json");
+    assert!(
+        std::fs::read(&g1).expect("finding") == first,
+        "not reproducible"
+    );
+    let (_, g2) = shard(&broken, 2, "broken2.json");
+    let merged = dir.join("broken.json");
+    let m = hilbench(&["merge", s(&merged), s(&g1), s(&g2)]);
+    assert_eq!(m.status.code(), Some(3), "{}", report(&m));
+    let c: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&merged).expect("campaign")).expect("JSON");
+    assert_eq!(c["kind"], "search_campaign");
+    assert!(c["violations"].as_u64() >= Some(1), "{c}");
+    // A missing shard is refused, and writes nothing.
+    let lone = dir.join("lone.json");
+    let m = hilbench(&["merge", s(&lone), s(&g1)]);
+    assert_eq!(m.status.code(), Some(1), "{}", report(&m));
+    assert!(String::from_utf8_lossy(&m.stderr).contains("2/2 not given"));
+    assert!(!lone.exists());
+}

@@ -109,6 +109,11 @@ pub fn run(args: MergeArgs) -> anyhow::Result<Outcome> {
             p.display()
         );
     }
+    if let Some(first) = args.inputs.first() {
+        if is_finding(first)? {
+            return merge_campaign(&args);
+        }
+    }
     let inputs = args
         .inputs
         .iter()
@@ -145,4 +150,83 @@ pub fn run(args: MergeArgs) -> anyhow::Result<Outcome> {
         outln!("{}", scenario_line(run, width, None));
     }
     report(&merged, &args.report, None, 0, &[], None)
+}
+
+/// Whether `path` holds a search finding (`search --json`) rather than a suite result.
+fn is_finding(path: &Path) -> anyhow::Result<bool> {
+    let text = hilbench_core::files::read_text(path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    Ok(v.get("kind").and_then(|k| k.as_str()) == Some("search"))
+}
+
+/// Merges the findings of a sharded search campaign; exit 3 when any shard found a violation.
+fn merge_campaign(args: &MergeArgs) -> anyhow::Result<Outcome> {
+    let r = &args.report;
+    if r.junit.is_some() || r.markdown.is_some() || r.baseline.is_some() {
+        anyhow::bail!(
+            "--junit, --markdown and --baseline apply to suite results; these are search findings"
+        );
+    }
+    let mut inputs = Vec::with_capacity(args.inputs.len());
+    for p in &args.inputs {
+        let text = hilbench_core::files::read_text(p)
+            .with_context(|| format!("cannot read the finding {}", p.display()))?;
+        let f: hilbench_cli::campaign::Finding =
+            serde_json::from_str(&text).with_context(|| {
+                format!(
+                    "{}: not a search finding (hilbench search --json)",
+                    p.display()
+                )
+            })?;
+        inputs.push((p.display().to_string(), f));
+    }
+    let campaign = hilbench_cli::campaign::merge(&inputs).map_err(anyhow::Error::msg)?;
+    let json = serde_json::to_string_pretty(&campaign)? + "\n";
+    std::fs::write(&args.out, json)
+        .with_context(|| format!("cannot write the campaign to {}", args.out.display()))?;
+    outln!(
+        "search campaign: {}, case \"{}\", seed {}, {} shard(s)",
+        campaign.scenario,
+        campaign.case,
+        campaign.campaign_seed,
+        campaign.shards
+    );
+    for f in &campaign.findings {
+        let (k, n) = f.shard.unwrap_or((1, 1));
+        match &f.violation {
+            None => outln!(
+                "  shard {k}/{n} (seed {}): PASS, {} perturbation(s)",
+                f.seed,
+                f.passed
+            ),
+            Some(v) => {
+                outln!(
+                    "  shard {k}/{n} (seed {}): VIOLATION at case {}: {}",
+                    f.seed,
+                    v.found_at_case,
+                    v.reproducer
+                );
+                for line in &v.failed {
+                    outln!("      {line}");
+                }
+            }
+        }
+    }
+    if campaign.violations > 0 {
+        outln!(
+            "FAIL: {} of {} shard(s) found a violation",
+            campaign.violations,
+            campaign.shards
+        );
+        Ok(Outcome::Fail)
+    } else {
+        outln!(
+            "PASS: {} perturbation(s) over {} shard(s), no violation",
+            campaign.passed,
+            campaign.shards
+        );
+        Ok(Outcome::Pass)
+    }
 }

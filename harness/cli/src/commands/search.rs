@@ -4,6 +4,7 @@
 use crate::cli::SearchArgs;
 use crate::Outcome;
 use anyhow::Context;
+use hilbench_cli::campaign::{shard_cases, shard_seed, Finding, ViolationFound};
 use hilbench_cli::compose::compose;
 use hilbench_cli::search::{
     failures, is_sweep, Progress, Search, SearchOptions, SearchOutcome, Space,
@@ -15,7 +16,20 @@ use std::time::Instant;
 /// Runs the search; exit code 3 when a violation is found.
 pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
     let scenario = Scenario::load(&args.scenario)?;
-    let seed = args.seed.unwrap_or(scenario.seed);
+    let campaign_seed = args.seed.unwrap_or(scenario.seed);
+    let shard = match args.shard {
+        None => None,
+        Some(arg) => {
+            let (shard, from) = hilbench_cli::shard::resolve(arg, |name| std::env::var(name).ok())
+                .map_err(anyhow::Error::msg)?;
+            eprintln!("shard {}/{} ({from})", shard.0, shard.1);
+            Some(shard)
+        }
+    };
+    let (seed, cases) = match shard {
+        None => (campaign_seed, args.cases),
+        Some((k, n)) => (shard_seed(campaign_seed, k), shard_cases(args.cases, n)),
+    };
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create the output directory {}", args.out.display()))?;
     let space = Space {
@@ -28,7 +42,7 @@ pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
         vary_initial_angle: !args.fixed_initial_angle,
     };
     let options = SearchOptions {
-        cases: args.cases,
+        cases,
         seed,
         case: args.case.clone(),
         out_dir: args.out.clone(),
@@ -47,8 +61,14 @@ pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
         sc.name,
         args.scenario.display(),
         search.label(),
-        args.cases
+        cases
     );
+    if let Some((k, n)) = shard {
+        outln!(
+            "  shard {k}/{n} of a campaign of {} case(s), seed {campaign_seed}",
+            args.cases
+        );
+    }
     if is_sweep(sc) {
         outln!("  a sweep: each perturbation runs every frequency point");
     }
@@ -73,6 +93,28 @@ pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
         eprint!("\r\x1b[K");
     }
     let elapsed = started.elapsed().as_secs_f64();
+    let mut finding = Finding {
+        kind: "search".into(),
+        hilbench_version: env!("CARGO_PKG_VERSION").into(),
+        scenario: sc.name.clone(),
+        file: args.scenario.display().to_string(),
+        case: search.label().to_string(),
+        campaign_seed,
+        seed,
+        shard,
+        cases,
+        passed: 0,
+        rejected: 0,
+        violation: None,
+    };
+    let write_finding = |f: &Finding| -> anyhow::Result<()> {
+        if let Some(path) = &args.json {
+            let json = serde_json::to_string_pretty(f)?;
+            std::fs::write(path, json + "\n")
+                .with_context(|| format!("cannot write the finding {}", path.display()))?;
+        }
+        Ok(())
+    };
     match outcome? {
         SearchOutcome::Passed { cases, rejected } => {
             let refused = if rejected > 0 {
@@ -84,13 +126,16 @@ pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
                 "PASS: {cases} case(s) ran, no violation of the contract (seed {seed}, \
                  {elapsed:.1} s{refused})"
             );
+            finding.passed = cases;
+            finding.rejected = rejected;
+            write_finding(&finding)?;
             Ok(Outcome::Pass)
         }
         SearchOutcome::Violated(v) => {
             outln!(
                 "VIOLATION: case {} of {} failed; shrunk in {} step(s) ({elapsed:.1} s)",
                 v.found_at_case,
-                args.cases,
+                cases,
                 v.shrink_steps
             );
             outln!("minimal perturbation:");
@@ -125,6 +170,15 @@ pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
                 "wrote {} (hilbench run on it fails the same checks: exit 3)",
                 v.path.display()
             );
+            finding.passed = v.found_at_case.saturating_sub(1);
+            finding.violation = Some(ViolationFound {
+                found_at_case: v.found_at_case,
+                shrink_steps: v.shrink_steps,
+                minimal: v.minimal.describe(search.baseline()),
+                failed: failures(&v.result),
+                reproducer: v.path.display().to_string(),
+            });
+            write_finding(&finding)?;
             Ok(Outcome::Fail)
         }
     }
