@@ -150,6 +150,16 @@ pub fn resolve(
     )
 }
 
+/// `--shard` as given to a command: `None`, or the shard resolved from this process's
+/// environment, said on stderr with where it came from (even with `-q`: a scheduler's log
+/// should show which shard a task ran).
+pub fn from_args(arg: Option<ShardArg>) -> Result<Option<(u32, u32)>, String> {
+    let Some(arg) = arg else { return Ok(None) };
+    let (shard, from) = resolve(arg, |name| std::env::var(name).ok())?;
+    eprintln!("shard {}/{} ({from})", shard.0, shard.1);
+    Ok(Some(shard))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -17,15 +17,7 @@ use std::time::Instant;
 pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
     let scenario = Scenario::load(&args.scenario)?;
     let campaign_seed = args.seed.unwrap_or(scenario.seed);
-    let shard = match args.shard {
-        None => None,
-        Some(arg) => {
-            let (shard, from) = hilbench_cli::shard::resolve(arg, |name| std::env::var(name).ok())
-                .map_err(anyhow::Error::msg)?;
-            eprintln!("shard {}/{} ({from})", shard.0, shard.1);
-            Some(shard)
-        }
-    };
+    let shard = hilbench_cli::shard::from_args(args.shard).map_err(anyhow::Error::msg)?;
     let (seed, cases) = match shard {
         None => (campaign_seed, args.cases),
         Some((k, n)) => (shard_seed(campaign_seed, k), shard_cases(args.cases, n)),

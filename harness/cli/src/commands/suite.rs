@@ -388,16 +388,7 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
         let paths: Vec<String> = args.paths.iter().map(|p| p.display().to_string()).collect();
         anyhow::bail!("no *.toml scenario files in {}", paths.join(", "));
     }
-    let shard = match args.shard {
-        None => None,
-        Some(arg) => {
-            let (shard, from) = hilbench_cli::shard::resolve(arg, |name| std::env::var(name).ok())
-                .map_err(anyhow::Error::msg)?;
-            // Said even with -q: a scheduler's log should show which shard a task ran.
-            eprintln!("shard {}/{} ({from})", shard.0, shard.1);
-            Some(shard)
-        }
-    };
+    let shard = hilbench_cli::shard::from_args(args.shard).map_err(anyhow::Error::msg)?;
     if let Some((k, n)) = shard {
         let k = k as usize - 1;
         files = files
