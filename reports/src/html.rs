@@ -64,7 +64,10 @@ pub struct TrialPlot<'a> {
     pub extra: Vec<Series<'a>>,
 }
 
-/// `s` with `&`, `<`, `>`, `"` and `'` replaced by entities, safe in text and attribute values.
+/// `s` with `&`, `<`, `>`, `"` and `'` replaced by entities, safe in text and attribute values
+/// of HTML and XML alike (JUnit's writer uses it too). The control characters XML 1.0 forbids
+/// even as entities (all below U+0020 but tab, newline and carriage return), which HTML does
+/// not allow in text either, become `?`.
 pub fn escape(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     for c in s.chars() {
@@ -74,6 +77,7 @@ pub fn escape(s: &str) -> String {
             '>' => out.push_str("&gt;"),
             '"' => out.push_str("&quot;"),
             '\'' => out.push_str("&#39;"),
+            c if (c as u32) < 0x20 && !matches!(c, '\t' | '\n' | '\r') => out.push('?'),
             c => out.push(c),
         }
     }

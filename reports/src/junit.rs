@@ -6,23 +6,7 @@ use crate::text::{end_phrase, stability_phrase};
 use hilbench_core::result::{RunResult, TrialResult};
 use std::fmt::Write;
 
-/// Escapes text for XML attributes and content.
-fn esc(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
-            // XML 1.0 forbids most control characters even when escaped.
-            c if (c as u32) < 0x20 && !matches!(c, '\t' | '\n' | '\r') => out.push('?'),
-            c => out.push(c),
-        }
-    }
-    out
-}
+use crate::html::escape as esc;
 
 /// Why a trial failed, one line per reason.
 fn failure_lines(t: &TrialResult) -> Vec<String> {
