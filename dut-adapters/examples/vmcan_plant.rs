@@ -148,6 +148,7 @@ fn main() -> ExitCode {
             // Half the 0.1 s watchdog: a stall of the emulated VM longer than that ends the
             // trial as the host's fault before the watchdog could blame the controller.
             max_stall: Duration::from_millis(50),
+            scheduling: "normal scheduler".into(),
         };
         let out = trial(&mut dut, duration_s, pacing)?;
         let wall_s = wall.elapsed().as_secs_f64();

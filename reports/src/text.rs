@@ -96,8 +96,12 @@ pub fn realtime_line(run: &RunResult) -> Option<String> {
         ),
         None => ("controller wake-up".to_string(), "loop period", "wake-ups"),
     };
+    let scheduling = first
+        .scheduling
+        .as_deref()
+        .map_or(String::new(), |s| format!(", {s}"));
     Some(format!(
-        "real time ({}): {what} lateness p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs \
+        "real time ({}{scheduling}): {what} lateness p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs \
          (worst trial); {overruns} overrun(s) of a {period} in {wakeups} {wakes}",
         first.pacer, late.p50_us, late.p99_us, late.max_us,
     ))

@@ -166,6 +166,12 @@ pub struct RunArgs {
     #[arg(long, value_name = "US", default_value_t = 200, requires = "realtime",
           value_parser = clap::value_parser!(u64).range(0..=100_000))]
     pub spin_us: u64,
+    /// With --realtime: run the pacer under SCHED_FIFO at this priority (1..=99) with the
+    /// process's memory locked; refused, naming what is missing, where the kernel does not
+    /// permit it. The result says how the pacer was scheduled.
+    #[arg(long, value_name = "N", requires = "realtime",
+          value_parser = clap::value_parser!(u8).range(1..=99))]
+    pub rt_priority: Option<u8>,
     /// Trials at once (default: every core). The result is the same whatever the number.
     /// Trials run one at a time with --record or --candump (a recording is in trial order), with
     /// an external controller, and with --realtime.

@@ -8,6 +8,7 @@
 mod stdout;
 mod cli;
 mod commands;
+mod rt;
 mod signals;
 
 use clap::Parser;

@@ -125,3 +125,93 @@ fn the_tolerance_is_range_checked_naming_the_field() {
         );
     }
 }
+
+/// `--rt-priority N` gets SCHED_FIFO and locked memory where the kernel permits them, and the
+/// result says so; where it does not (here: the same run as user `nobody`), the run is refused
+/// before it starts, naming what is missing, and writes nothing.
+#[test]
+fn rt_priority_is_granted_and_reported_or_refused_clearly() {
+    let dir = scratch("rt-priority");
+    let sc = short_step(&dir, "");
+    let permitted = std::process::Command::new("chrt")
+        .args(["-f", "10", "true"])
+        .status()
+        .is_ok_and(|s| s.success());
+    let json = dir.join("fifo.json");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_hilbench"))
+        .args([
+            "run",
+            s(&sc),
+            "--realtime",
+            "--case",
+            "0",
+            "-q",
+            "--rt-priority",
+            "10",
+        ])
+        .args(["--json", s(&json)])
+        .current_dir(repo())
+        .output()
+        .expect("the hilbench binary runs");
+    if permitted {
+        assert!(matches!(o.status.code(), Some(0 | 3)), "{}", report(&o));
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).expect("JSON")).expect("JSON");
+        assert_eq!(
+            v["cases"][0]["trials"][0]["realtime"]["scheduling"],
+            "SCHED_FIFO priority 10, memory locked"
+        );
+        assert!(
+            stdout(&o).contains("SCHED_FIFO priority 10, memory locked"),
+            "{}",
+            report(&o)
+        );
+    } else {
+        assert_eq!(o.status.code(), Some(1), "{}", report(&o));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("SCHED_FIFO refused"));
+    }
+    // Refused as an unprivileged user (root can drop to `nobody` with setpriv).
+    let is_root = std::process::Command::new("id")
+        .arg("-u")
+        .output()
+        .is_ok_and(|o| o.stdout.trim_ascii() == b"0");
+    // `nobody` must reach the binary and the files (a clone under a private home cannot be).
+    let nobody_reaches = |args: &[&str]| {
+        std::process::Command::new("setpriv")
+            .args(["--reuid=65534", "--regid=65534", "--clear-groups", "test"])
+            .args(args)
+            .status()
+            .is_ok_and(|s| s.success())
+    };
+    let calibration = repo().join("scenarios/servo/servo_003.cal.toml");
+    let reachable = nobody_reaches(&["-x", env!("CARGO_BIN_EXE_hilbench")])
+        && nobody_reaches(&["-r", s(&sc)])
+        && nobody_reaches(&["-r", s(&calibration)]);
+    if is_root && permitted && reachable {
+        let out = std::env::temp_dir().join(format!("hilbench-nobody-{}.json", std::process::id()));
+        let o = std::process::Command::new("setpriv")
+            .args(["--reuid=65534", "--regid=65534", "--clear-groups"])
+            .arg(env!("CARGO_BIN_EXE_hilbench"))
+            .args([
+                "run",
+                s(&sc),
+                "--realtime",
+                "--case",
+                "0",
+                "--rt-priority",
+                "10",
+            ])
+            .args(["--json", s(&out)])
+            .current_dir(repo())
+            .output()
+            .expect("setpriv runs");
+        assert_eq!(o.status.code(), Some(1), "{}", report(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("--rt-priority 10: SCHED_FIFO refused (Operation not permitted"),
+            "{err}"
+        );
+        assert!(err.contains("CAP_SYS_NICE"), "{err}");
+        assert!(!out.exists(), "nothing is written");
+    }
+}

@@ -280,6 +280,10 @@ pub struct RealtimeStats {
     /// frames, µs (`None`: the harness woke the controller on its loop period).
     #[serde(default)]
     pub poll_us: Option<f64>,
+    /// How the pacer's thread was scheduled: `SCHED_FIFO priority N, memory locked` with
+    /// `--rt-priority N`, else the normal scheduler (`None` in results of older builds).
+    #[serde(default)]
+    pub scheduling: Option<String>,
 }
 
 /// Mean and sample SD of one metric over a case's trials.

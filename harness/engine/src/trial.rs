@@ -82,6 +82,9 @@ pub enum Pacing {
         /// ends as [`EndReason::HarnessOverrun`] (the scenario's `[realtime]
         /// max_harness_stall_s`).
         max_stall: std::time::Duration,
+        /// How the pacing thread is scheduled, in words, for the result (see
+        /// [`RealtimeStats::scheduling`]).
+        scheduling: String,
     },
 }
 
@@ -290,7 +293,10 @@ where
             end = EndReason::Interrupted;
             break;
         }
-        if let Pacing::WallClock { spin, max_stall } = cfg.pacing {
+        if let Pacing::WallClock {
+            spin, max_stall, ..
+        } = cfg.pacing
+        {
             let deadline = wall_start + std::time::Duration::from_nanos(now.as_nanos());
             if let Some((at, d)) = stall {
                 if now >= at {
@@ -577,7 +583,11 @@ where
     }
     let realtime = match cfg.pacing {
         Pacing::Virtual => None,
-        Pacing::WallClock { spin, .. } => Some(RealtimeStats {
+        Pacing::WallClock {
+            spin,
+            ref scheduling,
+            ..
+        } => Some(RealtimeStats {
             period_error: Latency::of(&mut lateness_ns).unwrap_or_default(),
             overruns,
             pacer: if spin.is_zero() {
@@ -586,6 +596,7 @@ where
                 format!("sleep+spin ({} µs)", spin.as_micros())
             },
             poll_us: poll.map(|p| p.as_nanos() as f64 / 1000.0),
+            scheduling: Some(scheduling.clone()),
         }),
     };
     Ok(TrialOutput {

@@ -107,7 +107,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
         args.case,
     )?;
     if args.realtime {
+        // Asked for before anything is written: a refusal leaves no files.
+        let scheduling = match args.rt_priority {
+            Some(p) => crate::rt::request(p).map_err(anyhow::Error::msg)?,
+            None => "normal scheduler (no --rt-priority)".into(),
+        };
         composed.pacing = Pacing::WallClock {
+            scheduling,
             spin: std::time::Duration::from_micros(args.spin_us),
             max_stall: std::time::Duration::from_nanos(
                 composed.scenario.max_harness_stall.as_nanos(),
