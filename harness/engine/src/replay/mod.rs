@@ -336,6 +336,110 @@ pub fn read_recording(path: &Path) -> Result<Recording, ReplayError> {
     parse_recording(&bytes, path)
 }
 
+/// The most a recording's chunks may decompress to, in all: 4 GiB, 16 times the largest input
+/// file read ([`hilbench_core::files::MAX_INPUT_BYTES`]); hilbench's own chunks compress
+/// about 5:1.
+pub const MAX_DECOMPRESSED_BYTES: u64 = 16 * hilbench_core::files::MAX_INPUT_BYTES;
+
+/// Every chunk's header checked before anything is decompressed: the `mcap` crate sizes its
+/// buffer from the header's `uncompressed_size`, so one flipped byte there asked for 3.4e18
+/// bytes and aborted the process (issue 14). A chunk must name a compression this build reads
+/// ("" or "zstd"), an uncompressed chunk must be as long as it says, and the chunks together
+/// may decompress to at most [`MAX_DECOMPRESSED_BYTES`].
+fn check_chunks(bytes: &[u8]) -> Result<(), String> {
+    let mut total = 0u64;
+    for (i, record) in ::mcap::read::LinearReader::new(bytes)
+        .map_err(|e| format!("corrupt or truncated MCAP: {e}"))?
+        .enumerate()
+    {
+        let record = record.map_err(|e| format!("corrupt or truncated MCAP: {e}"))?;
+        let ::mcap::records::Record::Chunk { header, data } = record else {
+            continue;
+        };
+        let size = header.uncompressed_size;
+        match header.compression.as_str() {
+            "zstd" => {}
+            "" if size == data.len() as u64 => {}
+            "" => {
+                return Err(format!(
+                    "record {i}: an uncompressed chunk of {} bytes claims {size}",
+                    data.len()
+                ))
+            }
+            other => {
+                return Err(format!(
+                    "record {i}: chunk compression `{other}` (this build reads zstd and none)"
+                ))
+            }
+        }
+        total = total.saturating_add(size);
+        if total > MAX_DECOMPRESSED_BYTES {
+            return Err(format!(
+                "record {i}: the chunks decompress to more than {MAX_DECOMPRESSED_BYTES} bytes \
+                 (this one claims {size}): corrupt, or not a hilbench recording"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The longest record a recording may hold, in or out of a chunk: hilbench's are a few hundred
+/// bytes (the attached scenario a few kB).
+pub const MAX_RECORD_BYTES: usize = 64 << 20;
+
+/// A recording's records, chunks unpacked, as the `mcap` crate's `ChunkFlattener` reads them
+/// but bounded: every record's length is checked against [`MAX_RECORD_BYTES`] before a buffer
+/// is sized for it (a corrupted length inside a chunk made `ChunkFlattener` ask for 6.9e18
+/// bytes), and each chunk's CRC is checked. After an error it yields nothing more (the crate's
+/// reader may repeat its error forever).
+struct BoundedRecords<'a> {
+    buf: &'a [u8],
+    reader: ::mcap::sans_io::LinearReader,
+    failed: bool,
+}
+
+impl<'a> BoundedRecords<'a> {
+    fn new(buf: &'a [u8]) -> Self {
+        BoundedRecords {
+            buf,
+            reader: ::mcap::sans_io::LinearReader::new_with_options(
+                ::mcap::sans_io::LinearReaderOptions::default()
+                    .with_record_length_limit(MAX_RECORD_BYTES)
+                    .with_validate_chunk_crcs(true),
+            ),
+            failed: false,
+        }
+    }
+}
+
+impl Iterator for BoundedRecords<'_> {
+    type Item = Result<Record<'static>, ::mcap::McapError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.failed {
+            return None;
+        }
+        while let Some(event) = self.reader.next_event() {
+            let out = match event {
+                Ok(::mcap::sans_io::LinearReadEvent::ReadRequest(need)) => {
+                    let len = need.min(self.buf.len());
+                    self.reader.insert(len).copy_from_slice(&self.buf[..len]);
+                    self.reader.notify_read(len);
+                    self.buf = &self.buf[len..];
+                    continue;
+                }
+                Ok(::mcap::sans_io::LinearReadEvent::Record { data, opcode }) => {
+                    ::mcap::parse_record(opcode, data).map(Record::into_owned)
+                }
+                Err(e) => Err(e),
+            };
+            self.failed = out.is_err();
+            return Some(out);
+        }
+        None
+    }
+}
+
 /// [`read_recording`] on the file's bytes; `path` names it in the result and in errors.
 pub fn parse_recording(bytes: &[u8], path: &Path) -> Result<Recording, ReplayError> {
     let malformed = |detail: String| ReplayError::Malformed {
@@ -347,8 +451,8 @@ pub fn parse_recording(bytes: &[u8], path: &Path) -> Result<Recording, ReplayErr
             path: path.to_path_buf(),
         });
     }
-    let reader = ::mcap::read::ChunkFlattener::new(bytes)
-        .map_err(|e| malformed(format!("corrupt or truncated MCAP: {e}")))?;
+    check_chunks(bytes).map_err(malformed)?;
+    let reader = BoundedRecords::new(bytes);
     let mut schemas: HashMap<u16, String> = HashMap::new();
     // Channel id → (kind, index into `order`).
     let mut channels: HashMap<u16, (Kind, Option<usize>)> = HashMap::new();

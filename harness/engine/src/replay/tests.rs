@@ -418,3 +418,88 @@ fn files_that_are_not_recordings_are_refused() {
     let e = parse_recording(&bytes[..bytes.len() / 2], p).expect_err("truncated");
     assert!(matches!(e, ReplayError::Malformed { .. }), "{e}");
 }
+
+/// A short real recording's bytes, as `McapSink` writes them.
+fn small_recording() -> Vec<u8> {
+    let d = dbc();
+    let mut file = Cursor::new(Vec::new());
+    {
+        let mut sink = McapSink::new(&mut file, "s.toml", "name = \"s\"\n", &[]).expect("sink");
+        for k in 0..2 {
+            sink.begin_trial("a", k).expect("begin");
+            for n in 0..50 {
+                sink.frame(ms(n), "PLANT", &fb(&d, n as f64))
+                    .expect("frame");
+                sink.frame(ms(n), "DUT", &cmd(&d, 1.0)).expect("frame");
+            }
+            sink.result(ms(60), r#"{"seed":1,"end":{"kind":"finished"}}"#)
+                .expect("result");
+        }
+        sink.result(SimTime::ZERO, "{}").expect("run result");
+        sink.finish().expect("finish");
+    }
+    file.into_inner()
+}
+
+/// The byte offsets of every chunk record's `uncompressed_size` field: after the opcode (1),
+/// the record length (8) and the message start and end times (8 + 8).
+fn chunk_size_fields(bytes: &[u8]) -> Vec<usize> {
+    let mut at = ::mcap::MAGIC.len();
+    let mut out = Vec::new();
+    while at + 9 <= bytes.len() {
+        let op = bytes[at];
+        let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().expect("8 bytes")) as usize;
+        if op == 0x06 {
+            out.push(at + 9 + 16);
+        }
+        if op == 0x02 {
+            break; // the footer
+        }
+        at += 9 + len;
+    }
+    out
+}
+
+#[test]
+fn a_chunk_claiming_an_absurd_size_is_refused_before_it_is_decompressed() {
+    let bytes = small_recording();
+    assert!(parse_recording(&bytes, Path::new("r.mcap")).is_ok());
+    let fields = chunk_size_fields(&bytes);
+    assert!(!fields.is_empty(), "the recording has chunks");
+    for claim in [u64::MAX / 5, 1 << 62, MAX_DECOMPRESSED_BYTES + 1] {
+        let mut bad = bytes.clone();
+        bad[fields[0]..fields[0] + 8].copy_from_slice(&claim.to_le_bytes());
+        let e = parse_recording(&bad, Path::new("r.mcap")).expect_err("refused");
+        assert!(matches!(e, ReplayError::Malformed { .. }), "{e}");
+        assert!(e.to_string().contains("decompress to more than"), "{e}");
+    }
+}
+
+/// 300 seeded mutants of one to eight bytes each: every one reads or is refused with an
+/// error; none panics, aborts on an allocation, or takes unbounded memory.
+#[test]
+fn corrupted_recordings_are_errors_not_crashes() {
+    let bytes = small_recording();
+    let mut state = 0x2014_u64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    let (mut refused, mut read) = (0, 0);
+    for _ in 0..300 {
+        let mut m = bytes.clone();
+        for _ in 0..1 + next() % 8 {
+            let i = (next() % m.len() as u64) as usize;
+            m[i] = next() as u8;
+        }
+        match parse_recording(&m, Path::new("m.mcap")) {
+            Ok(_) => read += 1,
+            Err(_) => refused += 1,
+        }
+    }
+    assert_eq!(read + refused, 300);
+    // Not vacuous: most mutants hit a checksum, a length or a magic and are refused.
+    assert!(refused > 150, "{refused} refused, {read} read");
+}
