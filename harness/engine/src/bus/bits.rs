@@ -131,11 +131,10 @@ fn packed_sof_to_crc(frame: &CanFrame) -> (u128, u32) {
     let message_len = header_len + data_bits;
 
     // CRC over whole bytes; the zero padding in front of SOF leaves a zero register unchanged.
+    // The bytes are read from one big-endian copy (a shift of a u128 per byte costs more).
+    let bytes = message.to_be_bytes();
     let mut crc = 0u16;
-    let mut byte = message_len.div_ceil(8);
-    while byte > 0 {
-        byte -= 1;
-        let b = (message >> (8 * byte)) as u8;
+    for &b in &bytes[16 - message_len.div_ceil(8) as usize..] {
         crc = ((crc << 8) ^ CRC_TABLE[usize::from(((crc >> 7) as u8) ^ b)]) & 0x7FFF;
     }
     (message << 15 | u128::from(crc), message_len + 15)
@@ -153,10 +152,8 @@ pub fn stuffed_bit_count(frame: &CanFrame) -> u32 {
     let bits = bits | (0x55 & ((1u128 << pad) - 1)) << len;
     let mut state = STUFF_START;
     let mut stuffed = 0u32;
-    let mut byte = total / 8;
-    while byte > 0 {
-        byte -= 1;
-        let entry = STUFF_TABLE[usize::from(state)][usize::from((bits >> (8 * byte)) as u8)];
+    for &b in &bits.to_be_bytes()[16 - (total / 8) as usize..] {
+        let entry = STUFF_TABLE[usize::from(state)][usize::from(b)];
         stuffed += u32::from(entry >> 3);
         state = entry & 7;
     }
