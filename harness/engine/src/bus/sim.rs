@@ -37,7 +37,7 @@
 //! a bus without faults too (it is then `complete`). Without faults every method behaves as
 //! before, at the cost of one `is_none` check.
 
-use super::bits::{bits_to_time, BitCountCache, INTERFRAME_BITS};
+use super::bits::{bits_to_time, BitCountCache, INTERFRAME_BITS, MAX_FRAME_BITS};
 use super::faults::Faults;
 use hilbench_core::{CanFrame, Frame, Id, SimTime};
 
@@ -177,6 +177,10 @@ pub struct SimBus {
     pub(super) faults: Option<Box<Faults>>,
     /// Stuffed lengths of recently seen frames.
     bit_counts: BitCountCache,
+    /// `wire_times[bits]`: the wire time of a frame of `bits` bits and its occupancy with the
+    /// interframe space, [`bits_to_time`] at this bitrate for every possible length (two
+    /// divisions per frame saved).
+    wire_times: Box<[(SimTime, SimTime)]>,
 }
 
 /// Arbitration key, ordered exactly like `Id`'s `Ord`: (base id, IDE, id extension).
@@ -231,6 +235,14 @@ impl SimBus {
             },
             faults: None,
             bit_counts: BitCountCache::default(),
+            wire_times: (0..=MAX_FRAME_BITS as u64)
+                .map(|bits| {
+                    (
+                        bits_to_time(bits, bitrate_bps),
+                        bits_to_time(bits + u64::from(INTERFRAME_BITS), bitrate_bps),
+                    )
+                })
+                .collect(),
         })
     }
 
@@ -438,8 +450,15 @@ impl SimBus {
         self.pending -= 1;
         let bits = self.bit_counts.get(&q.frame);
         let t_start = now.max(self.free_at);
-        let t_end = t_start + bits_to_time(u64::from(bits), self.bitrate);
-        let t_free = t_start + bits_to_time(u64::from(bits + INTERFRAME_BITS), self.bitrate);
+        let (wire, occupied) = match self.wire_times.get(bits as usize) {
+            Some(&times) => times,
+            None => (
+                bits_to_time(u64::from(bits), self.bitrate),
+                bits_to_time(u64::from(bits + INTERFRAME_BITS), self.bitrate),
+            ),
+        };
+        let t_end = t_start + wire;
+        let t_free = t_start + occupied;
         let mut flight = InFlight {
             delivered: Delivered {
                 from: node,
