@@ -66,14 +66,12 @@ impl LoopPeriod {
 
     /// The next wake-up time.
     pub fn next_wake(&mut self) -> SimTime {
-        if self.k > 0 {
+        // Without a variation (or a jitter) there is nothing to draw or add: zero is skipped.
+        if let (true, Some(variation)) = (self.k > 0, self.variation) {
             // The pass that ends here lasted its nominal length plus this draw.
-            let change_s = match self.variation {
-                None => 0.0,
-                Some(PassVariation::Uniform { max_s }) => {
-                    self.variation_rng.uniform_in(-max_s, max_s)
-                }
-                Some(PassVariation::Normal { sd_s }) => {
+            let change_s = match variation {
+                PassVariation::Uniform { max_s } => self.variation_rng.uniform_in(-max_s, max_s),
+                PassVariation::Normal { sd_s } => {
                     (self.variation_rng.normal() * sd_s).clamp(-3.0 * sd_s, 3.0 * sd_s)
                 }
             };
@@ -85,12 +83,12 @@ impl LoopPeriod {
         let grid = self.phase + self.period.saturating_mul(self.k);
         let nominal = SimTime::from_nanos(grid.as_nanos().saturating_add_signed(self.drift_ns));
         self.k += 1;
-        let latency_s = match self.jitter {
-            None => 0.0,
-            Some(Jitter::Uniform { max_s }) => self.rng.uniform() * max_s,
-            Some(Jitter::Normal { sd_s }) => (self.rng.normal() * sd_s).abs(),
+        let latency = match self.jitter {
+            None => None,
+            Some(Jitter::Uniform { max_s }) => SimTime::from_secs_f64(self.rng.uniform() * max_s),
+            Some(Jitter::Normal { sd_s }) => SimTime::from_secs_f64((self.rng.normal() * sd_s).abs()),
         };
-        let mut t = nominal + SimTime::from_secs_f64(latency_s).unwrap_or(SimTime::ZERO);
+        let mut t = nominal + latency.unwrap_or(SimTime::ZERO);
         if let Some(last) = self.last {
             if t <= last {
                 t = last + SimTime::from_nanos(1);
