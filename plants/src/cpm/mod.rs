@@ -203,6 +203,9 @@ pub struct Cpm {
     loads: Loads,
     linkage: Linkage,
     hint: usize,
+    /// The linkage at the slider position the last step ended at, with that position: the next
+    /// step starts from it, so it is not evaluated twice (`None` until the first step).
+    linkage_at_slider: Option<(f64, LinkagePoint)>,
     // Constants.
     kt: f64,
     ke: f64,
@@ -360,6 +363,7 @@ impl Cpm {
             loads,
             linkage,
             hint,
+            linkage_at_slider: None,
             kt: p.kt_nm_per_a(),
             ke: p.ke_v_s_per_rad(),
             r_ohm: p.resistance_ohm,
@@ -452,6 +456,20 @@ impl Cpm {
                 - self.loads.slider_force_n * self.r_m * self.phi_l;
         }
         (kinetic, spring, potential)
+    }
+
+    /// The linkage at slider position `s_in`, kept for the next call: the same position (bit
+    /// for bit) gives the kept point, which `Linkage::eval` would recompute exactly.
+    #[inline]
+    fn linkage_at(&mut self, s_in: f64) -> LinkagePoint {
+        if let Some((s, pt)) = self.linkage_at_slider {
+            if s.to_bits() == s_in.to_bits() {
+                return pt;
+            }
+        }
+        let pt = self.linkage.eval(s_in, &mut self.hint);
+        self.linkage_at_slider = Some((s_in, pt));
+        pt
     }
 
     #[inline]
@@ -617,7 +635,7 @@ impl Plant for Cpm {
                 0.0
             };
         } else {
-            let pt = self.linkage.eval(s_old, &mut self.hint);
+            let pt = self.linkage_at(s_old);
             let dth = pt.deg_per_in.to_radians() * self.r_in; // dθ/dφ, rad/rad
             let d2th = pt.deg_per_in2.to_radians() * self.r_in * self.r_in;
             let (sh, ch) = (0.5 * pt.knee_deg.to_radians()).sin_cos();
@@ -653,7 +671,7 @@ impl Plant for Cpm {
                 self.at_stop = false;
             }
             self.slider_in = s;
-            let pt = self.linkage.eval(s, &mut self.hint);
+            let pt = self.linkage_at(s);
             self.knee_deg = pt.knee_deg;
             self.knee_vel = pt.deg_per_in * self.r_in * self.w_l;
         }
