@@ -86,7 +86,9 @@ impl LoopPeriod {
         let latency = match self.jitter {
             None => None,
             Some(Jitter::Uniform { max_s }) => SimTime::from_secs_f64(self.rng.uniform() * max_s),
-            Some(Jitter::Normal { sd_s }) => SimTime::from_secs_f64((self.rng.normal() * sd_s).abs()),
+            Some(Jitter::Normal { sd_s }) => {
+                SimTime::from_secs_f64((self.rng.normal() * sd_s).abs())
+            }
         };
         let mut t = nominal + latency.unwrap_or(SimTime::ZERO);
         if let Some(last) = self.last {
