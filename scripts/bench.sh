@@ -4,7 +4,7 @@
 # The machine should be otherwise idle: medians on a busy 2-core machine are not comparable.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo bench -p hilbench-plants -p hilbench-engine -p hilbench-dut -- "$@" >&2
+cargo bench -p hilbench-plants -p hilbench-engine -p hilbench-dut -p hilbench-cli -- "$@" >&2
 cargo build --release -q --bin hilbench >&2
 python3 - <<'PY'
 import json, pathlib
@@ -19,6 +19,7 @@ rows = [
     ("bus_route/encode_arbitrate_decode_20000", "bus: encode, arbitrate (exact stuffed length), decode", 20_000, "frames/s", None),
     ("scenario_servo_step/trial_15s", "whole 15 s servo step trial (bus, codec, controller)", None, None, 15.0),
     ("scenario_servo_step/trial_recorded_mcap_candump_15s", "the same trial recorded to MCAP + candump", None, None, 15.0),
+    ("scenario_cpm_10_cycles/run_115s", "a 10-cycle CPM run (harness/cli/benches/data/cpm_10_cycles.toml)", None, None, 115.0),
 ]
 base = pathlib.Path("target/criterion")
 print("| bench | median | rate |")
@@ -43,6 +44,15 @@ t0 = time.time()
 subprocess.run(["target/release/hilbench", "tables", "-q", "--out", "target/bench-tables"],
                capture_output=True, check=True)
 print(f"| the whole 000 Appendix B matrix (hilbench tables, 2 jobs) | {time.time() - t0:.2f} s wall | |")
+# The CPM's 10-cycle run as a whole process (parse, compose, run, grade, report): median of 5.
+walls = []
+for _ in range(5):
+    t0 = time.time()
+    subprocess.run(["target/release/hilbench", "run", "-q", "harness/cli/benches/data/cpm_10_cycles.toml"],
+                   capture_output=True, check=True)
+    walls.append(time.time() - t0)
+cpm_wall = sorted(walls)[2]
+print(f"| a 10-cycle CPM run (hilbench run, 115 s, median of 5) | {cpm_wall:.3f} s wall | {115.0 / cpm_wall:,.0f}× real time |")
 a = medians.get("scenario_servo_step/trial_15s")
 b = medians.get("scenario_servo_step/trial_recorded_mcap_candump_15s")
 if a and b:
