@@ -19,7 +19,7 @@ new = "target/release/hilbench"
 old = sys.argv[1] or None
 tmp = tempfile.mkdtemp(prefix="hilbench-whole-runs-")
 rec = os.path.join(tmp, "r.mcap")
-cpm = "harness/engine/benches/data/cpm_10_cycles.toml"
+cpm = "harness/cli/benches/data/cpm_10_cycles.toml"
 
 # (label, simulated seconds, argv); argv None: not available in this build
 jobs = [
