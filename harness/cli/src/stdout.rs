@@ -12,8 +12,27 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// Set once a write to stdout failed: its reader is gone.
 static CLOSED: AtomicBool = AtomicBool::new(false);
 
-/// Writes `args` to stdout, or nothing once stdout's reader has gone.
+/// Set when an output flag names `-`: stdout carries that output alone, and the report
+/// (`out!`/`outln!`) goes to stderr so the two never interleave.
+static TAKEN: AtomicBool = AtomicBool::new(false);
+
+/// Gives stdout to an output (`--json -`, `--markdown -`, …): the report goes to stderr from
+/// here on.
+pub fn take_for_output() {
+    TAKEN.store(true, Ordering::Relaxed);
+}
+
+/// Writes the report text `args`: to stdout, or to stderr once an output has taken stdout.
 pub fn write(args: std::fmt::Arguments<'_>) {
+    if TAKEN.load(Ordering::Relaxed) {
+        let _ = std::io::stderr().lock().write_fmt(args);
+        return;
+    }
+    write_stdout(args);
+}
+
+/// Writes `args` to stdout, or nothing once stdout's reader has gone.
+pub fn write_stdout(args: std::fmt::Arguments<'_>) {
     if CLOSED.load(Ordering::Relaxed) {
         return;
     }

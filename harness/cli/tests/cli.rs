@@ -661,3 +661,65 @@ fn a_reader_that_closes_stdout_early_does_not_crash_the_run() {
     assert_eq!(out.status.code(), Some(3), "{args:?}: {err}");
     assert!(csv.exists(), "{args:?}: the CSV is still written");
 }
+
+/// `-` is standard output for every text output of `run` and `suite`, not a file named `-`:
+/// the output then has stdout to itself and the report goes to stderr. Two outputs on stdout,
+/// or a recording there, are refused before anything runs.
+#[test]
+fn a_dash_is_standard_output_for_every_text_output() {
+    let stderr = |o: &std::process::Output| String::from_utf8_lossy(&o.stderr).into_owned();
+    let o = hilbench(&["run", "--trials", "1", "--markdown", "-"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let md = stdout(&o);
+    assert!(md.starts_with("### servo-step"), "{md}");
+    assert!(
+        !md.contains("Trials passed   "),
+        "the terminal table is not mixed in: {md}"
+    );
+    assert!(
+        stderr(&o).contains("Trials passed"),
+        "the table went to stderr"
+    );
+    let o = hilbench(&[
+        "suite",
+        "scenarios/servo",
+        "--trials",
+        "1",
+        "--junit",
+        "-",
+        "-q",
+    ]);
+    let xml = stdout(&o);
+    assert!(xml.starts_with("<?xml"), "{xml}");
+    assert!(
+        stderr(&o).contains("servo-step "),
+        "the scenario lines went to stderr"
+    );
+    let o = hilbench(&[
+        "suite",
+        "scenarios/servo",
+        "--trials",
+        "1",
+        "--json",
+        "-",
+        "-q",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("stdout is the JSON");
+    assert!(v["runs"].as_array().is_some_and(|r| !r.is_empty()));
+    assert!(!repo().join("-").exists(), "no file named -");
+    for args in [
+        &["run", "--json", "-", "--csv", "-"][..],
+        &["run", "--record", "-"],
+        &["run", "--candump", "-"],
+        &["suite", "scenarios/servo", "--json", "-", "--markdown", "-"],
+    ] {
+        let o = hilbench(args);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("standard output"),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+        assert!(stdout(&o).is_empty(), "{args:?}: nothing ran");
+    }
+}

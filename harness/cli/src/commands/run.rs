@@ -13,10 +13,7 @@ use hilbench_reports::{csv, markdown, text};
 use std::io::{IsTerminal, Write};
 use std::path::Path;
 
-fn write_file(path: &Path, what: &str, contents: &str) -> anyhow::Result<()> {
-    std::fs::write(path, contents)
-        .with_context(|| format!("cannot write the {what} to {}", path.display()))
-}
+use super::write_output as write_file;
 
 /// The recordings asked for: MCAP and/or candump, either possibly absent.
 type Sinks = (
@@ -94,6 +91,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
             ins.push(("scenario's calibration", c));
         }
         hilbench_cli::outputs::check(&outs, &ins)?;
+        let outs: Vec<(&str, Option<&Path>)> = outs.iter().map(|(f, p)| (*f, Some(*p))).collect();
+        super::take_stdout(&outs, &["--record", "--candump"])?;
     }
     hilbench_cli::dut::install(
         &mut composed,
@@ -156,14 +155,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     finished.context("cannot finish the recording")?;
     let result = &out.result;
 
-    let json_to_stdout = args.json.as_deref() == Some(Path::new("-"));
     if let Some(path) = &args.json {
-        let json = serde_json::to_string_pretty(result)?;
-        if json_to_stdout {
-            outln!("{json}");
-        } else {
-            write_file(path, "JSON result", &json)?;
-        }
+        write_file(path, "JSON result", &serde_json::to_string_pretty(result)?)?;
     }
     if let Some(path) = &args.csv {
         write_file(path, "CSV summary", &csv::summary(result))?;
@@ -208,7 +201,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     if let Some(path) = &args.html {
         write_file(path, "HTML report", &html_report(&out, &composed))?;
     }
-    if !json_to_stdout {
+    {
         let mut report = text::render(result);
         // Say which plant parameters ran: a calibrated rig is not the datasheet one.
         if let Some(cal) = &composed.scenario.calibration {

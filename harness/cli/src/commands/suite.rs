@@ -56,10 +56,7 @@ pub(super) fn by_file(a: &RunResult, b: &RunResult) -> std::cmp::Ordering {
     Path::new(&a.file).cmp(Path::new(&b.file))
 }
 
-fn write_file(path: &Path, what: &str, contents: &str) -> anyhow::Result<()> {
-    std::fs::write(path, contents)
-        .with_context(|| format!("cannot write the {what} to {}", path.display()))
-}
+use super::write_output as write_file;
 
 /// The suite as pretty JSON with a final newline.
 pub(super) fn suite_json(suite: &SuiteResult) -> anyhow::Result<String> {
@@ -458,6 +455,8 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
             .into_iter()
             .collect();
         hilbench_cli::outputs::check(&outs, &ins)?;
+        let outs: Vec<(&str, Option<&Path>)> = outs.iter().map(|(f, p)| (*f, Some(*p))).collect();
+        super::take_stdout(&outs, &[])?;
     }
     let stop = Stop::install();
     let show_progress = !args.quiet && std::io::stderr().is_terminal();
