@@ -104,7 +104,8 @@ pub struct RunArgs {
     /// Trials per gain set (overrides the scenario's; 1..=100000).
     #[arg(long)]
     pub trials: Option<u32>,
-    /// Write the full result as JSON to this file (`-` for stdout, replacing the table).
+    /// Write the full result as JSON to this file. For this and every other text output, `-`
+    /// is stdout, and the report then goes to stderr.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
     /// Write the summary table (mean, SD per case and metric) as CSV to this file.
