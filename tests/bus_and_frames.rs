@@ -76,18 +76,8 @@ fn one_second_servo() -> (Dbc, Servo, hilbench_engine::binding::Bindings, TrialC
     let plant = Servo::new(&ServoParams::default(), 1).expect("plant");
     let bindings = bind(&dbc, plant.inputs(), plant.outputs()).expect("binds");
     let cfg = TrialConfig {
-        duration: SimTime::from_secs(1),
-        bitrate: 500_000,
-        loop_period: SimTime::from_millis(5),
-        loop_phase: SimTime::from_millis(1),
-        jitter: None,
-        pass_variation: None,
-        trace_period: SimTime::from_millis(5),
-        seed: 1,
         watchdog: None,
-        faults: Vec::new(),
-        harness_signals: Vec::new(),
-        pacing: Pacing::Virtual,
+        ..TrialConfig::new(SimTime::from_secs(1))
     };
     (dbc, plant, bindings, cfg)
 }

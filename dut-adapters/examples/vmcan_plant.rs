@@ -36,19 +36,10 @@ fn trial(dut: &mut dyn Controller, duration_s: f64, pacing: Pacing) -> Result<Tr
     let mut plant = Servo::new(&ServoParams::default(), 1).map_err(|e| e.to_string())?;
     let bindings = bind(&dbc, plant.inputs(), plant.outputs()).map_err(|e| e.to_string())?;
     let cfg = TrialConfig {
-        duration: SimTime::from_secs_f64(duration_s).ok_or("bad duration")?,
-        bitrate: 500_000,
-        loop_period: SimTime::from_millis(5),
-        loop_phase: SimTime::from_millis(1),
-        jitter: None,
-        pass_variation: None,
-        trace_period: SimTime::from_millis(5),
-        seed: 1,
         // Generous for an emulated VM: the command must come back through another process.
         watchdog: Some(SimTime::from_millis(250)),
-        faults: Vec::new(),
-        harness_signals: Vec::new(),
         pacing,
+        ..TrialConfig::new(SimTime::from_secs_f64(duration_s).ok_or("bad duration")?)
     };
     let reference = Reference::Step {
         t_s: STEP_T_S,

@@ -6,7 +6,7 @@ use hilbench_core::{Controller, Plant, SimTime};
 use hilbench_dut::external::socketcand::{Chunk, Framer};
 use hilbench_dut::external::{ServerConfig, SocketcandServer};
 use hilbench_engine::binding::{bind, Bindings};
-use hilbench_engine::trial::{run_trial, Pacing, TrialConfig, TrialOutput};
+use hilbench_engine::trial::{run_trial, TrialConfig, TrialOutput};
 use hilbench_plants::servo::{Servo, ServoParams};
 use std::collections::VecDeque;
 use std::io::{Read, Write};
@@ -168,20 +168,7 @@ pub fn servo_rig(duration: SimTime) -> (Dbc, Servo, Bindings, TrialConfig) {
     let dbc = servo_dbc();
     let plant = Servo::new(&ServoParams::default(), 1).unwrap();
     let bindings = bind(&dbc, plant.inputs(), plant.outputs()).unwrap();
-    let cfg = TrialConfig {
-        duration,
-        bitrate: 500_000,
-        loop_period: SimTime::from_millis(5),
-        loop_phase: SimTime::from_millis(1),
-        jitter: None,
-        pass_variation: None,
-        trace_period: SimTime::from_millis(5),
-        seed: 1,
-        watchdog: Some(SimTime::from_millis(100)),
-        faults: Vec::new(),
-        harness_signals: Vec::new(),
-        pacing: Pacing::Virtual,
-    };
+    let cfg = TrialConfig::new(duration);
     (dbc, plant, bindings, cfg)
 }
 

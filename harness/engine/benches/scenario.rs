@@ -12,7 +12,7 @@ use hilbench_core::SimTime;
 use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use hilbench_engine::binding::bind;
 use hilbench_engine::record::{CandumpSink, McapSink};
-use hilbench_engine::trial::{run_trial, Pacing, TrialConfig};
+use hilbench_engine::trial::{run_trial, TrialConfig};
 use hilbench_plants::servo::{Servo, ServoParams};
 use std::hint::black_box;
 use std::io::Cursor;
@@ -29,20 +29,7 @@ fn step_trial(c: &mut Criterion) {
         from: 0.0,
         to: 90.0,
     };
-    let cfg = TrialConfig {
-        duration: SimTime::from_secs(15),
-        bitrate: 500_000,
-        loop_period: SimTime::from_millis(5),
-        loop_phase: SimTime::from_millis(1),
-        jitter: None,
-        pass_variation: None,
-        trace_period: SimTime::from_millis(5),
-        seed: 1,
-        watchdog: Some(SimTime::from_millis(100)),
-        faults: Vec::new(),
-        harness_signals: Vec::new(),
-        pacing: Pacing::Virtual,
-    };
+    let cfg = TrialConfig::new(SimTime::from_secs(15));
     let mut g = c.benchmark_group("scenario/servo_step");
     g.sample_size(50);
     g.bench_function("trial/15s", |b| {

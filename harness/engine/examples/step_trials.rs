@@ -7,7 +7,7 @@ use hilbench_core::reference::Reference;
 use hilbench_core::{Plant, SimTime};
 use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use hilbench_engine::binding::bind;
-use hilbench_engine::trial::{run_trial, Pacing, TrialConfig};
+use hilbench_engine::trial::{run_trial, TrialConfig};
 use hilbench_plants::servo::{Servo, ServoParams};
 use std::sync::atomic::AtomicBool;
 
@@ -21,20 +21,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         from: 0.0,
         to: 90.0,
     };
-    let cfg = TrialConfig {
-        duration: SimTime::from_secs(15),
-        bitrate: 500_000,
-        loop_period: SimTime::from_millis(5),
-        loop_phase: SimTime::from_millis(1),
-        jitter: None,
-        pass_variation: None,
-        trace_period: SimTime::from_millis(5),
-        seed: 1,
-        watchdog: Some(SimTime::from_millis(100)),
-        faults: Vec::new(),
-        harness_signals: Vec::new(),
-        pacing: Pacing::Virtual,
-    };
+    let cfg = TrialConfig::new(SimTime::from_secs(15));
     let mut frames = 0;
     for k in 0..n {
         let mut plant = Servo::new(&ServoParams::default(), u64::from(k))?;

@@ -65,6 +65,54 @@ pub struct TrialConfig {
     pub pacing: Pacing,
 }
 
+impl TrialConfig {
+    /// A trial of `duration` with a scenario file's defaults: 500 kbit/s, a 5 ms loop first
+    /// waking at 1 ms, no jitter or pass variation, a 5 ms trace, seed 1, the 0.1 s watchdog,
+    /// no faults or harness signals, in virtual time. Tests and benches change what they need
+    /// with struct update syntax.
+    pub fn new(duration: SimTime) -> Self {
+        TrialConfig {
+            duration,
+            bitrate: 500_000,
+            loop_period: SimTime::from_millis(5),
+            loop_phase: SimTime::from_millis(1),
+            jitter: None,
+            pass_variation: None,
+            trace_period: SimTime::from_millis(5),
+            seed: 1,
+            watchdog: Some(SimTime::from_millis(100)),
+            faults: Vec::new(),
+            harness_signals: Vec::new(),
+            pacing: Pacing::Virtual,
+        }
+    }
+
+    /// Trial `seed`'s timing as scenario `sc` gives it, for a trial of `duration` (a sweep's
+    /// points differ in length), with the run's resolved faults and pacing.
+    pub fn from_scenario(
+        sc: &hilbench_core::scenario::Scenario,
+        duration: SimTime,
+        seed: u64,
+        faults: Vec<ResolvedFault>,
+        pacing: Pacing,
+    ) -> Self {
+        TrialConfig {
+            duration,
+            bitrate: sc.bitrate,
+            loop_period: sc.loop_period,
+            loop_phase: sc.loop_phase,
+            jitter: sc.jitter,
+            pass_variation: sc.pass_variation,
+            trace_period: sc.trace_period,
+            seed,
+            watchdog: sc.watchdog,
+            faults,
+            harness_signals: sc.harness_signals.clone(),
+            pacing,
+        }
+    }
+}
+
 /// How the engine relates virtual time to the wall clock.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub enum Pacing {

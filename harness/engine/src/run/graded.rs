@@ -43,20 +43,13 @@ pub(super) fn trial<R: RecordSink + ?Sized>(
     let seed = hilbench_core::rng::trial_seed(sc.seed, k);
     let (truth, graded) = graded_indices(sc, plant)?;
     let (reference, kind, duration) = trial_plan(sc, k);
-    let cfg = TrialConfig {
+    let cfg = TrialConfig::from_scenario(
+        sc,
         duration,
-        bitrate: sc.bitrate,
-        loop_period: sc.loop_period,
-        loop_phase: sc.loop_phase,
-        jitter: sc.jitter,
-        pass_variation: sc.pass_variation,
-        trace_period: sc.trace_period,
         seed,
-        watchdog: sc.watchdog,
-        faults: setup.faults.clone(),
-        harness_signals: sc.harness_signals.clone(),
-        pacing: setup.pacing.clone(),
-    };
+        setup.faults.clone(),
+        setup.pacing.clone(),
+    );
     let out = run_trial(
         plant,
         dut,
