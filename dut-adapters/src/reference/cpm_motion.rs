@@ -643,48 +643,14 @@ impl KneeTable {
             s[i] = Self::SLIDER_IN[8 - i];
             th[i] = 15.0 * (8 - i) as f64;
         }
-        let mut h = [0.0; 8];
-        let mut d = [0.0; 8];
-        for i in 0..8 {
-            h[i] = s[i + 1] - s[i];
-            d[i] = (th[i + 1] - th[i]) / h[i];
-        }
-        let end = |h0: f64, h1: f64, d0: f64, d1: f64| {
-            let m = ((2.0 * h0 + h1) * d0 - h0 * d1) / (h0 + h1);
-            if m.signum() != d0.signum() {
-                0.0
-            } else if d0.signum() != d1.signum() && m.abs() > 3.0 * d0.abs() {
-                3.0 * d0
-            } else {
-                m
-            }
-        };
-        let mut m = [0.0; 9];
-        for i in 1..8 {
-            m[i] = if d[i - 1] * d[i] <= 0.0 {
-                0.0
-            } else {
-                let w1 = 2.0 * h[i] + h[i - 1];
-                let w2 = h[i] + 2.0 * h[i - 1];
-                (w1 + w2) / (w1 / d[i - 1] + w2 / d[i])
-            };
-        }
-        m[0] = end(h[0], h[1], d[0], d[1]);
-        m[8] = end(h[7], h[6], d[7], d[6]);
+        let p = hilbench_core::pchip::pchip(&s, &th);
         let mut c = [[0.0; 4]; 8];
-        for i in 0..8 {
-            c[i] = [
-                th[i],
-                m[i],
-                (3.0 * d[i] - 2.0 * m[i] - m[i + 1]) / h[i],
-                (m[i] + m[i + 1] - 2.0 * d[i]) / (h[i] * h[i]),
-            ];
-        }
+        c.copy_from_slice(&p.c);
         KneeTable {
             s,
             c,
-            m_lo: m[0],
-            m_hi: m[8],
+            m_lo: p.slope_lo,
+            m_hi: p.slope_hi,
             th_lo: th[0],
             th_hi: th[8],
         }

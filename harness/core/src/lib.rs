@@ -20,6 +20,7 @@ pub mod controller;
 pub mod dbc;
 pub mod faults;
 pub mod files;
+pub mod pchip;
 pub mod plant;
 pub mod record;
 pub mod reference;

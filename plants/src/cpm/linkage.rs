@@ -61,18 +61,6 @@ impl Default for Linkage {
     }
 }
 
-/// Fritsch–Carlson end slope (the three-point formula, limited so it keeps the data's shape).
-fn end_slope(h0: f64, h1: f64, d0: f64, d1: f64) -> f64 {
-    let m = ((2.0 * h0 + h1) * d0 - h0 * d1) / (h0 + h1);
-    if m.signum() != d0.signum() {
-        0.0
-    } else if d0.signum() != d1.signum() && m.abs() > 3.0 * d0.abs() {
-        3.0 * d0
-    } else {
-        m
-    }
-}
-
 impl Linkage {
     /// The interpolant of Appendix A's slider positions and angles.
     pub fn appendix_a() -> Self {
@@ -88,40 +76,14 @@ impl Linkage {
 
     /// PCHIP through knots `s` (strictly ascending) and values `th`.
     fn pchip(s: [f64; N], th: [f64; N]) -> Self {
-        let mut h = [0.0; N - 1];
-        let mut d = [0.0; N - 1];
-        for i in 0..N - 1 {
-            h[i] = s[i + 1] - s[i];
-            d[i] = (th[i + 1] - th[i]) / h[i];
-        }
-        let mut m = [0.0; N];
-        for i in 1..N - 1 {
-            m[i] = if d[i - 1] * d[i] <= 0.0 {
-                0.0
-            } else {
-                // Weighted harmonic mean (Fritsch–Butland form used by pchip).
-                let w1 = 2.0 * h[i] + h[i - 1];
-                let w2 = h[i] + 2.0 * h[i - 1];
-                (w1 + w2) / (w1 / d[i - 1] + w2 / d[i])
-            };
-        }
-        m[0] = end_slope(h[0], h[1], d[0], d[1]);
-        m[N - 1] = end_slope(h[N - 2], h[N - 3], d[N - 2], d[N - 3]);
+        let p = hilbench_core::pchip::pchip(&s, &th);
         let mut c = [[0.0; 4]; N - 1];
-        for i in 0..N - 1 {
-            let (hi, di) = (h[i], d[i]);
-            c[i] = [
-                th[i],
-                m[i],
-                (3.0 * di - 2.0 * m[i] - m[i + 1]) / hi,
-                (m[i] + m[i + 1] - 2.0 * di) / (hi * hi),
-            ];
-        }
+        c.copy_from_slice(&p.c);
         Linkage {
             s,
             c,
-            slope_lo: m[0],
-            slope_hi: m[N - 1],
+            slope_lo: p.slope_lo,
+            slope_hi: p.slope_hi,
             theta_lo: th[0],
             theta_hi: th[N - 1],
         }
