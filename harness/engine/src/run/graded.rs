@@ -2,7 +2,8 @@
 //! checks, and the result recorded.
 
 use super::setup::{graded_indices, record_error, trial_plan};
-use super::{RunError, Setup};
+use super::{Inputs, RunError};
+use crate::binding::Bindings;
 use crate::channels::ResolvedChannel;
 use crate::grade::{checks, grade, TrialKind};
 use crate::trace::Trace;
@@ -29,7 +30,8 @@ pub(super) struct Outcome {
 /// channels (`channels`, with the case's parameters in place), its result recorded in `rec`.
 #[allow(clippy::too_many_arguments)] // one trial's distinct inputs
 pub(super) fn trial<R: RecordSink + ?Sized>(
-    setup: &Setup<'_>,
+    inputs: &Inputs<'_>,
+    bindings: &Bindings,
     channels: &[ResolvedChannel],
     ci: usize,
     k: u32,
@@ -38,8 +40,8 @@ pub(super) fn trial<R: RecordSink + ?Sized>(
     rec: &mut R,
     stop: &AtomicBool,
 ) -> Result<Outcome, RunError> {
-    let sc = setup.sc;
-    let case = &setup.cases[ci];
+    let sc = inputs.sc;
+    let case = &inputs.cases[ci];
     let seed = hilbench_core::rng::trial_seed(sc.seed, k);
     let (truth, graded) = graded_indices(sc, plant)?;
     let (reference, kind, duration) = trial_plan(sc, k);
@@ -47,18 +49,11 @@ pub(super) fn trial<R: RecordSink + ?Sized>(
         sc,
         duration,
         seed,
-        setup.faults.clone(),
-        setup.pacing.clone(),
+        inputs.faults.clone(),
+        inputs.pacing.clone(),
     );
     let out = run_trial(
-        plant,
-        dut,
-        setup.dbc,
-        &setup.bindings,
-        &reference,
-        &cfg,
-        rec,
-        stop,
+        plant, dut, inputs.dbc, bindings, &reference, &cfg, rec, stop,
     )
     .map_err(|source| RunError::Trial {
         file: sc.file.clone(),
@@ -128,12 +123,12 @@ pub(super) fn trial<R: RecordSink + ?Sized>(
             .collect(),
         realtime: out.realtime,
     };
-    record(setup, ci, &result, duration, rec)?;
+    record(inputs, ci, &result, duration, rec)?;
     Ok(Outcome {
         result,
         measured: Some(measured),
         sweep_point,
-        trace: setup.keep_traces.then_some(out.trace),
+        trace: inputs.keep_traces.then_some(out.trace),
     })
 }
 
@@ -141,7 +136,7 @@ pub(super) fn trial<R: RecordSink + ?Sized>(
 /// to be sound: it fails on its own, and the run goes on, so the trials before and after it are
 /// kept and reported (issue 14).
 pub(super) fn could_not_start<R: RecordSink + ?Sized>(
-    setup: &Setup<'_>,
+    inputs: &Inputs<'_>,
     ci: usize,
     k: u32,
     message: &str,
@@ -149,7 +144,7 @@ pub(super) fn could_not_start<R: RecordSink + ?Sized>(
 ) -> Result<Outcome, RunError> {
     let result = TrialResult {
         trial: k,
-        seed: hilbench_core::rng::trial_seed(setup.sc.seed, k),
+        seed: hilbench_core::rng::trial_seed(inputs.sc.seed, k),
         passed: false,
         metrics: Vec::new(),
         stability: hilbench_core::result::Stability::NotAssessed,
@@ -162,7 +157,7 @@ pub(super) fn could_not_start<R: RecordSink + ?Sized>(
         events: Vec::new(),
         realtime: None,
     };
-    record(setup, ci, &result, SimTime::ZERO, rec)?;
+    record(inputs, ci, &result, SimTime::ZERO, rec)?;
     Ok(Outcome {
         result,
         measured: None,
@@ -172,17 +167,23 @@ pub(super) fn could_not_start<R: RecordSink + ?Sized>(
 }
 
 fn record<R: RecordSink + ?Sized>(
-    setup: &Setup<'_>,
+    inputs: &Inputs<'_>,
     ci: usize,
     t: &TrialResult,
     at: SimTime,
     rec: &mut R,
 ) -> Result<(), RunError> {
-    let label = &setup.cases[ci].label;
-    let json = serde_json::to_string(t)
-        .map_err(|e| record_error(setup.sc, label, t.trial, RecordError::Format(e.to_string())))?;
+    let label = &inputs.cases[ci].label;
+    let json = serde_json::to_string(t).map_err(|e| {
+        record_error(
+            inputs.sc,
+            label,
+            t.trial,
+            RecordError::Format(e.to_string()),
+        )
+    })?;
     rec.result(at, &json)
-        .map_err(|e| record_error(setup.sc, label, t.trial, e))
+        .map_err(|e| record_error(inputs.sc, label, t.trial, e))
 }
 
 fn at_most_zero(metric: String, n: u64) -> Check {

@@ -100,14 +100,18 @@ pub enum RunError {
     OverBudget(#[from] Box<crate::budget::OverBudget>),
 }
 
-/// What every trial of a run shares, known once its first plant is built.
-struct Setup<'a> {
+/// What every trial of a run is given.
+struct Inputs<'a> {
     sc: &'a Scenario,
     dbc: &'a Dbc,
     cases: &'a [CaseSpec],
     pacing: &'a Pacing,
     keep_traces: bool,
     faults: Vec<ResolvedFault>,
+}
+
+/// What every trial of a run shares that is known once its first plant is built.
+struct Bound {
     bindings: Bindings,
     /// The scenario's grading channels (for the cases' precision).
     channels: Vec<ResolvedChannel>,
@@ -115,16 +119,11 @@ struct Setup<'a> {
     case_channels: Vec<Vec<ResolvedChannel>>,
 }
 
-/// A run in progress: its set-up once bound, and each case's trials so far.
+/// A run in progress: its inputs, its binding once made, and each case's trials so far.
 struct Run<'a> {
-    sc: &'a Scenario,
-    dbc: &'a Dbc,
-    cases: &'a [CaseSpec],
-    pacing: &'a Pacing,
-    keep_traces: bool,
-    faults: Vec<ResolvedFault>,
+    inputs: Inputs<'a>,
     trials: u32,
-    setup: Option<Setup<'a>>,
+    bound: Option<Bound>,
     /// The controller and the plant's probe names, from the first trial that ran.
     dut: Option<(DutInfo, Vec<&'static str>)>,
     /// Per case, its trials in trial order.
@@ -141,29 +140,32 @@ impl<'a> Run<'a> {
     ) -> Result<Self, RunError> {
         setup::check_thresholds(sc)?;
         Ok(Run {
-            sc,
-            dbc,
-            cases,
-            pacing,
-            keep_traces,
-            faults: setup::resolve_faults(sc, dbc)?,
+            inputs: Inputs {
+                sc,
+                dbc,
+                cases,
+                pacing,
+                keep_traces,
+                faults: setup::resolve_faults(sc, dbc)?,
+            },
             trials: trials_per_case(sc),
-            setup: None,
+            bound: None,
             dut: None,
             outcomes: cases.iter().map(|_| Vec::new()).collect(),
         })
     }
 
     fn total(&self) -> usize {
-        self.cases.len() * self.trials as usize
+        self.inputs.cases.len() * self.trials as usize
     }
 
-    /// The set-up, bound to `plant` (the first one built: every plant the factory builds has
+    /// Binds the run to `plant`, once (the first one built: every plant the factory builds has
     /// the same static signal tables).
-    fn bind(&mut self, plant: &dyn Plant) -> Result<&Setup<'a>, RunError> {
-        if self.setup.is_none() {
-            let (bindings, channels) = setup::bind_plant(self.sc, self.dbc, plant)?;
-            let case_channels = self
+    fn bind(&mut self, plant: &dyn Plant) -> Result<(), RunError> {
+        let inputs = &self.inputs;
+        if self.bound.is_none() {
+            let (bindings, channels) = setup::bind_plant(inputs.sc, inputs.dbc, plant)?;
+            let case_channels = inputs
                 .cases
                 .iter()
                 .map(|case| {
@@ -174,24 +176,16 @@ impl<'a> Run<'a> {
                 })
                 .collect::<Result<Vec<_>, _>>()
                 .map_err(|message| RunError::Unsupported {
-                    file: self.sc.file.clone(),
+                    file: inputs.sc.file.clone(),
                     message,
                 })?;
-            self.setup = Some(Setup {
-                sc: self.sc,
-                dbc: self.dbc,
-                cases: self.cases,
-                pacing: self.pacing,
-                keep_traces: self.keep_traces,
-                faults: self.faults.clone(),
+            self.bound = Some(Bound {
                 bindings,
                 channels,
                 case_channels,
             });
         }
-        self.setup
-            .as_ref()
-            .ok_or_else(|| RunError::Build("the run has no set-up".into()))
+        Ok(())
     }
 
     /// Trial `k` of case `ci`, built by `build` and recorded in `rec`.
@@ -203,21 +197,26 @@ impl<'a> Run<'a> {
         rec: &mut R,
         stop: &AtomicBool,
     ) -> Result<(), RunError> {
-        let label = &self.cases[ci].label;
+        let sc = self.inputs.sc;
+        let label = &self.inputs.cases[ci].label;
         rec.begin_trial(label, k)
-            .map_err(|e| setup::record_error(self.sc, label, k, e))?;
-        let outcome = match build(ci, trial_seed(self.sc.seed, k)) {
+            .map_err(|e| setup::record_error(sc, label, k, e))?;
+        let outcome = match build(ci, trial_seed(sc.seed, k)) {
             // Once a trial has run (the set-up is sound), a controller that cannot start fails
             // its own trial. Before that, it is the run's set-up error.
-            Err(message) => match &self.setup {
-                Some(s) => graded::could_not_start(s, ci, k, &message, rec)?,
+            Err(message) => match &self.bound {
+                Some(_) => graded::could_not_start(&self.inputs, ci, k, &message, rec)?,
                 None => return Err(RunError::Build(message)),
             },
             Ok((mut plant, mut dut)) => {
-                let s = self.bind(plant.as_ref())?;
+                self.bind(plant.as_ref())?;
+                let Some(b) = &self.bound else {
+                    return Err(RunError::Build("the run has no set-up".into()));
+                };
                 let o = graded::trial(
-                    s,
-                    &s.case_channels[ci],
+                    &self.inputs,
+                    &b.bindings,
+                    &b.case_channels[ci],
                     ci,
                     k,
                     plant.as_mut(),
@@ -242,11 +241,11 @@ impl<'a> Run<'a> {
         rec: &mut R,
         stop: &AtomicBool,
     ) -> Result<RunOutput, RunError> {
-        let sc = self.sc;
-        let channels = self.setup.map(|s| s.channels).unwrap_or_default();
-        let mut out_cases = Vec::with_capacity(self.cases.len());
+        let sc = self.inputs.sc;
+        let channels = self.bound.map(|s| s.channels).unwrap_or_default();
+        let mut out_cases = Vec::with_capacity(self.inputs.cases.len());
         let mut traces = Vec::new();
-        for (ci, (case, outcomes)) in self.cases.iter().zip(self.outcomes).enumerate() {
+        for (ci, (case, outcomes)) in self.inputs.cases.iter().zip(self.outcomes).enumerate() {
             if outcomes.is_empty() {
                 continue;
             }
@@ -373,9 +372,10 @@ pub fn run_scenario_parallel(
     let rest: Vec<(usize, u32)> = (1..total)
         .map(|i| (i / trials, (i % trials) as u32))
         .collect();
-    let Some(setup) = &run.setup else {
+    let Some(bound) = &run.bound else {
         return run.finish(&mut (), stop);
     };
+    let inputs = &run.inputs;
     let next = AtomicUsize::new(0);
     // Set on the first error: the trials not yet started are not run.
     let failed = AtomicBool::new(false);
@@ -391,10 +391,11 @@ pub fn run_scenario_parallel(
                         break;
                     }
                     let outcome = match build(ci, trial_seed(sc.seed, k)) {
-                        Err(message) => graded::could_not_start(setup, ci, k, &message, &mut ()),
+                        Err(message) => graded::could_not_start(inputs, ci, k, &message, &mut ()),
                         Ok((mut plant, mut dut)) => graded::trial(
-                            setup,
-                            &setup.case_channels[ci],
+                            inputs,
+                            &bound.bindings,
+                            &bound.case_channels[ci],
                             ci,
                             k,
                             plant.as_mut(),
