@@ -22,6 +22,10 @@ pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
         None => (campaign_seed, args.cases),
         Some((k, n)) => (shard_seed(campaign_seed, k), shard_cases(args.cases, n)),
     };
+    // An unwritable --json, or one that is the scenario, is found before the search runs.
+    if let Some(json) = &args.json {
+        hilbench_cli::outputs::check(&[("--json", json)], &[("scenario", &args.scenario)])?;
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create the output directory {}", args.out.display()))?;
     let space = Space {
