@@ -24,9 +24,11 @@ pub struct Finding {
     pub file: String,
     /// The case (gain set) searched.
     pub case: String,
-    /// The campaign's seed (`--seed`, or the scenario's).
+    /// The campaign's seed (`--seed`, or the scenario's; a string in JSON).
+    #[serde(with = "hilbench_core::result::seed_string")]
     pub campaign_seed: u64,
-    /// The seed this search ran from (the campaign's, or the shard's).
+    /// The seed this search ran from (the campaign's, or the shard's; a string in JSON).
+    #[serde(with = "hilbench_core::result::seed_string")]
     pub seed: u64,
     /// `(K, N)` of a shard.
     pub shard: Option<(u32, u32)>,

@@ -8,6 +8,68 @@ use crate::controller::DutInfo;
 use crate::scenario::{GradedSignal, Thresholds};
 use serde::{Deserialize, Serialize};
 
+/// Seeds as JSON strings (issue 15): a `u64` above 2^53 does not survive a JSON number in
+/// JavaScript (Foxglove, a browser) or in any reader that parses numbers as doubles, so results
+/// write `"seed": "2014"`. Reading accepts a string or a number, so results and baselines
+/// written before stay readable.
+pub mod seed_string {
+    use serde::{de, Deserializer, Serializer};
+    use std::fmt;
+
+    /// Writes the seed as a decimal string.
+    pub fn serialize<S: Serializer>(seed: &u64, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(seed)
+    }
+
+    /// Reads a seed written as a decimal string or as a non-negative integer.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
+        d.deserialize_any(SeedVisitor)
+    }
+
+    /// [`deserialize`] and [`serialize`] for an optional seed.
+    pub mod option {
+        use serde::{Deserialize, Deserializer, Serializer};
+
+        /// Writes `Some` as a decimal string, `None` as null.
+        pub fn serialize<S: Serializer>(seed: &Option<u64>, s: S) -> Result<S::Ok, S::Error> {
+            match seed {
+                Some(v) => s.collect_str(v),
+                None => s.serialize_none(),
+            }
+        }
+
+        /// Reads null, a decimal string or a non-negative integer.
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error> {
+            #[derive(Deserialize)]
+            struct Wrap(#[serde(with = "super")] u64);
+            Ok(Option::<Wrap>::deserialize(d)?.map(|Wrap(v)| v))
+        }
+    }
+
+    struct SeedVisitor;
+
+    impl de::Visitor<'_> for SeedVisitor {
+        type Value = u64;
+
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("a seed: a decimal string or a non-negative integer below 2^64")
+        }
+
+        fn visit_u64<E: de::Error>(self, v: u64) -> Result<u64, E> {
+            Ok(v)
+        }
+
+        fn visit_i64<E: de::Error>(self, v: i64) -> Result<u64, E> {
+            u64::try_from(v).map_err(|_| E::custom(format!("seed {v} is negative")))
+        }
+
+        fn visit_str<E: de::Error>(self, v: &str) -> Result<u64, E> {
+            v.parse()
+                .map_err(|_| E::custom(format!("seed {v:?} is not a whole number in 0..2^64")))
+        }
+    }
+}
+
 /// A named metric value.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Metric {
@@ -241,7 +303,8 @@ impl Latency {
 pub struct TrialResult {
     /// Trial index from 0 (for sweeps: the frequency index).
     pub trial: u32,
-    /// The seed this trial ran with.
+    /// The seed this trial ran with (a string in JSON: [`seed_string`]).
+    #[serde(with = "seed_string")]
     pub seed: u64,
     /// Metrics on the graded signal.
     pub metrics: Vec<Metric>,
@@ -335,7 +398,8 @@ pub struct RunResult {
     pub plant: String,
     /// The controller under test.
     pub dut: DutInfo,
-    /// Base seed.
+    /// Base seed (a string in JSON: [`seed_string`]).
+    #[serde(with = "seed_string")]
     pub seed: u64,
     /// Trials per case.
     pub trials: u32,
@@ -442,6 +506,46 @@ impl Comparison {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[derive(Debug, PartialEq, Serialize, Deserialize)]
+    struct Seeded {
+        #[serde(with = "seed_string")]
+        seed: u64,
+        #[serde(default, with = "seed_string::option")]
+        maybe: Option<u64>,
+    }
+
+    #[test]
+    fn seeds_are_json_strings_exact_above_2_pow_53_and_numbers_still_read() {
+        // 2^53 + 1 is the first integer a double cannot hold: as a JSON number, JavaScript
+        // and Python's float parsing would read 9007199254740992.
+        let big = Seeded {
+            seed: (1 << 53) + 1,
+            maybe: Some(u64::MAX),
+        };
+        let text = serde_json::to_string(&big).expect("serialise");
+        assert_eq!(
+            text,
+            r#"{"seed":"9007199254740993","maybe":"18446744073709551615"}"#
+        );
+        assert_eq!(serde_json::from_str::<Seeded>(&text).expect("read"), big);
+        // Results written before seeds were strings.
+        let old: Seeded = serde_json::from_str(r#"{"seed":2014,"maybe":null}"#).expect("old");
+        assert_eq!((old.seed, old.maybe), (2014, None));
+        let absent: Seeded = serde_json::from_str(r#"{"seed":"7"}"#).expect("absent");
+        assert_eq!(absent.maybe, None);
+        for (bad, why) in [
+            (r#"{"seed":-1}"#, "negative"),
+            (r#"{"seed":"12a"}"#, "not a whole number"),
+            (r#"{"seed":"18446744073709551616"}"#, "not a whole number"),
+            (r#"{"seed":1.5}"#, "a seed"),
+        ] {
+            let e = serde_json::from_str::<Seeded>(bad)
+                .expect_err(bad)
+                .to_string();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+    }
 
     const CSV: &str = "# a comment\nkp,ki,metric,mean,sd\n2,0.5,overshoot_pct,3.722,0.771\n1.2,0.2,mean_abs_error_deg,0.8424,\n";
 

@@ -278,6 +278,7 @@ struct CanMessage {
 /// What a trial's result message carries that the replay uses.
 #[derive(Deserialize)]
 struct TrialResultHead {
+    #[serde(default, with = "hilbench_core::result::seed_string::option")]
     seed: Option<u64>,
     end: Option<EndReason>,
 }
