@@ -7,7 +7,7 @@
 //!
 //! - [`table`]: the table model shared by every format;
 //! - [`text`]: the terminal rendering and the verdict;
-//! - [`markdown`], [`csv`]: the same tables for documents and spreadsheets;
+//! - [`markdown`], [`csv`], [`latex`]: the same tables for documents, spreadsheets and papers;
 //! - [`junit`]: JUnit XML for CI, one test case per case and trial;
 //! - [`baseline`]: suite results, regression baselines and their comparison;
 //! - [`html`]: one self-contained page with the tables and SVG plots of the time series;
@@ -25,6 +25,7 @@ pub mod csv;
 pub mod fit_page;
 pub mod html;
 pub mod junit;
+pub mod latex;
 pub mod markdown;
 pub mod score;
 pub mod table;

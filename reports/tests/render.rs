@@ -137,6 +137,21 @@ fn markdown_table() {
 }
 
 #[test]
+fn latex_tables() {
+    let tex = hilbench_reports::latex::from_markdown(&hilbench_reports::markdown::render(&run()));
+    // Every row of every tabular has as many cells as its column specification.
+    for block in tex.split("\\begin{tabular}{").skip(1) {
+        let (spec, body) = block.split_once('}').expect("a column specification");
+        let body = body.split("\\bottomrule").next().expect("a body");
+        for row in body.lines().filter(|l| l.ends_with(" \\\\")) {
+            let cells = row.matches(" & ").count() + 1;
+            assert_eq!(cells, spec.len(), "{row}");
+        }
+    }
+    insta::assert_snapshot!(tex);
+}
+
+#[test]
 fn csv_summary() {
     insta::assert_snapshot!(hilbench_reports::csv::summary(&run()));
 }

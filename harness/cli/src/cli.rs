@@ -81,6 +81,10 @@ pub struct TablesArgs {
     /// Directory for the Markdown and CSV files.
     #[arg(long, value_name = "DIR", default_value = "out/tables")]
     pub out: PathBuf,
+    /// Also write each table as LaTeX (booktabs) beside its Markdown in --out (`.tex`): the
+    /// same cells.
+    #[arg(long)]
+    pub latex: bool,
     /// Scenarios to run at once (default: every core). The tables are the same whatever the
     /// number.
     #[arg(long, short, value_parser = clap::value_parser!(u32).range(1..=1024))]
@@ -117,6 +121,10 @@ pub struct RunArgs {
     /// Write the report as Markdown to this file.
     #[arg(long, value_name = "FILE")]
     pub markdown: Option<PathBuf>,
+    /// Write the report's tables as LaTeX (booktabs) to this file, for a paper: the Markdown
+    /// report's tables, cell for cell.
+    #[arg(long, value_name = "FILE.tex")]
+    pub latex: Option<PathBuf>,
     /// Write the result as JUnit XML (one test case per gain set and trial) to this file.
     #[arg(long, value_name = "FILE")]
     pub junit: Option<PathBuf>,
@@ -272,6 +280,10 @@ pub struct SuiteReportArgs {
     /// Write a Markdown summary to this file (for a CI job summary or a PR comment).
     #[arg(long, value_name = "FILE")]
     pub markdown: Option<PathBuf>,
+    /// Write the summary's tables as LaTeX (booktabs) to this file: the Markdown summary's
+    /// tables, cell for cell.
+    #[arg(long, value_name = "FILE.tex")]
+    pub latex: Option<PathBuf>,
     /// Compare every metric's mean with this baseline (JSON); exit 3 on a regression.
     #[arg(long, value_name = "FILE")]
     pub baseline: Option<PathBuf>,

@@ -723,3 +723,155 @@ fn a_dash_is_standard_output_for_every_text_output() {
         assert!(stdout(&o).is_empty(), "{args:?}: nothing ran");
     }
 }
+
+/// `--latex` on `run`, `suite` and `tables`: booktabs tables holding the Markdown's cells, and
+/// an unwritable path refused before the run, naming the flag and the file.
+#[test]
+fn latex_tables_hold_the_markdown_cells_and_bad_paths_are_refused() {
+    let dir = scratch("latex");
+    let (md, tex) = (dir.join("r.md"), tex_path(&dir));
+    let o = hilbench(&[
+        "run",
+        "-q",
+        "--trials",
+        "2",
+        "--markdown",
+        md.to_str().expect("utf-8"),
+        "--latex",
+        tex.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let md = std::fs::read_to_string(&md).expect("Markdown written");
+    let tex = std::fs::read_to_string(&tex).expect("LaTeX written");
+    assert_eq!(
+        tex.matches("\\begin{tabular}").count(),
+        md.matches("| metric | unit |").count(),
+        "one tabular per Markdown table: {tex}"
+    );
+    assert_eq!(
+        tex.matches("\\toprule").count(),
+        tex.matches("\\bottomrule").count()
+    );
+    // The P = 2, I = 0.5 rise time cell, as Markdown prints it, is in the LaTeX too.
+    let rise = md
+        .lines()
+        .find(|l| l.starts_with("| Rise time |"))
+        .and_then(|l| l.split(" | ").nth(2))
+        .expect("a rise time cell");
+    assert!(
+        tex.contains(&rise.replace('±', "\\ensuremath{\\pm}")),
+        "{rise} in {tex}"
+    );
+
+    let suite_tex = dir.join("suite.tex");
+    let o = hilbench(&[
+        "suite",
+        "scenarios/servo/step.toml",
+        "-q",
+        "--trials",
+        "1",
+        "--latex",
+        suite_tex.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let suite_tex = std::fs::read_to_string(&suite_tex).expect("suite LaTeX");
+    assert!(
+        suite_tex.contains("scenario & cases passed & worst failing check \\\\"),
+        "{suite_tex}"
+    );
+
+    let out = dir.join("tables");
+    let o = hilbench(&[
+        "tables",
+        "scenarios/servo/step.toml",
+        "-q",
+        "--trials",
+        "1",
+        "--latex",
+        "--out",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let card = std::fs::read_to_string(out.join("scorecard.tex")).expect("scorecard.tex");
+    assert!(
+        card.contains("\\begin{tabular}") && card.contains("\\bottomrule"),
+        "{card}"
+    );
+
+    let o = hilbench(&["run", "-q", "--latex", "/nonexistent-dir/r.tex"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_clean_error(
+        o.status.code(),
+        &err,
+        &["--latex", "/nonexistent-dir/r.tex"],
+    );
+
+    // Round trip through LaTeX itself: each file, `\input` into a document that loads only
+    // booktabs, compiles without an error.
+    let latex_files = [
+        tex_path(&dir),
+        dir.join("suite.tex"),
+        out.join("scorecard.tex"),
+    ];
+    pdflatex_compiles(&dir, &latex_files);
+}
+
+fn tex_path(dir: &Path) -> PathBuf {
+    dir.join("r.tex")
+}
+
+/// Compiles each file with pdflatex. Where pdflatex is missing the check is skipped, saying
+/// so, unless HILBENCH_REQUIRE_LATEX=1 (`.ci/run` installs TeX Live and sets it).
+fn pdflatex_compiles(dir: &Path, files: &[PathBuf]) {
+    let found = Command::new("pdflatex").arg("--version").output().is_ok();
+    if !found {
+        assert!(
+            std::env::var_os("HILBENCH_REQUIRE_LATEX").is_none(),
+            "HILBENCH_REQUIRE_LATEX is set and pdflatex is not installed"
+        );
+        eprintln!("skipped: pdflatex not installed (Debian: texlive-latex-recommended)");
+        return;
+    }
+    for (k, file) in files.iter().enumerate() {
+        let doc = dir.join(format!("doc{k}.tex"));
+        std::fs::write(
+            &doc,
+            format!(
+                "\\documentclass{{article}}\n\\usepackage[T1]{{fontenc}}\n\\usepackage{{booktabs}}\n\\begin{{document}}\n\\input{{{}}}\n\\end{{document}}\n",
+                file.display()
+            ),
+        )
+        .expect("write the document");
+        let o = Command::new("pdflatex")
+            .args([
+                "-interaction=nonstopmode",
+                "-halt-on-error",
+                "-no-shell-escape",
+            ])
+            .arg(&doc)
+            .current_dir(dir)
+            .output()
+            .expect("pdflatex runs");
+        assert!(
+            o.status.success(),
+            "{} does not compile:\n{}",
+            file.display(),
+            String::from_utf8_lossy(&o.stdout)
+        );
+    }
+}

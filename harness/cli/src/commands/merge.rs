@@ -164,9 +164,9 @@ fn is_finding(path: &Path) -> anyhow::Result<bool> {
 /// Merges the findings of a sharded search campaign; exit 3 when any shard found a violation.
 fn merge_campaign(args: &MergeArgs) -> anyhow::Result<Outcome> {
     let r = &args.report;
-    if r.junit.is_some() || r.markdown.is_some() || r.baseline.is_some() {
+    if r.junit.is_some() || r.markdown.is_some() || r.latex.is_some() || r.baseline.is_some() {
         anyhow::bail!(
-            "--junit, --markdown and --baseline apply to suite results; these are search findings"
+            "--junit, --markdown, --latex and --baseline apply to suite results; these are search findings"
         );
     }
     let mut inputs = Vec::with_capacity(args.inputs.len());

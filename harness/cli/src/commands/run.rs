@@ -75,6 +75,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
             ("--csv", &args.csv),
             ("--trials-csv", &args.trials_csv),
             ("--markdown", &args.markdown),
+            ("--latex", &args.latex),
             ("--junit", &args.junit),
             ("--record", &args.record),
             ("--candump", &args.candump),
@@ -166,6 +167,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     }
     if let Some(path) = &args.markdown {
         write_file(path, "Markdown report", &markdown::render(result))?;
+    }
+    if let Some(path) = &args.latex {
+        let tex = hilbench_reports::latex::from_markdown(&markdown::render(result));
+        write_file(path, "LaTeX tables", &tex)?;
     }
     if let Some(path) = &args.junit {
         write_file(

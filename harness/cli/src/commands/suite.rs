@@ -184,6 +184,12 @@ pub(super) fn report(
             &markdown::render_suite(suite, b, &verdict),
         )?;
     }
+    if let Some(path) = &args.latex {
+        let b = changes.as_deref().map(|c| (base_name.as_str(), c));
+        let tex =
+            hilbench_reports::latex::from_markdown(&markdown::render_suite(suite, b, &verdict));
+        write_file(path, "LaTeX tables", &tex)?;
+    }
     if let Some((path, sections)) = html {
         let refs: Vec<&RunResult> = runs.iter().collect();
         let page = hilbench_reports::html::render_suite(&refs, sections, &verdict);
@@ -443,6 +449,7 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
             ("--html", &args.html),
             ("--junit", &args.report.junit),
             ("--markdown", &args.report.markdown),
+            ("--latex", &args.report.latex),
         ]
         .into_iter()
         .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))

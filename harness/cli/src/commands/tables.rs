@@ -227,6 +227,9 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
             md_path.display().to_string(),
             csv_path.display().to_string(),
         ]);
+        if args.latex {
+            written.push(write_latex(&args.out, &slug, &appendix)?);
+        }
         md.push_str(&appendix);
     }
     if !sections.is_empty() {
@@ -245,6 +248,9 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
             md_path.display().to_string(),
             csv_path.display().to_string(),
         ]);
+        if args.latex {
+            written.push(write_latex(&args.out, "scorecard", &scored)?);
+        }
         if !md.is_empty() {
             md.push('\n');
         }
@@ -259,4 +265,13 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
         );
     }
     Ok(Outcome::Pass)
+}
+
+/// Writes `DIR/NAME.tex`, the Markdown page's tables as LaTeX; returns its path for the list
+/// of files written.
+fn write_latex(dir: &std::path::Path, name: &str, markdown: &str) -> anyhow::Result<String> {
+    let path = dir.join(format!("{name}.tex"));
+    std::fs::write(&path, hilbench_reports::latex::from_markdown(markdown))
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(path.display().to_string())
 }
