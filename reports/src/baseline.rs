@@ -634,6 +634,7 @@ pub(crate) mod tests {
             cases,
             comparison: None,
             interrupted: false,
+            value_names: Vec::new(),
         }
     }
 

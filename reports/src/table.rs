@@ -181,6 +181,10 @@ pub fn rows(run: &RunResult, cases: &[CaseResult]) -> Rows {
     }
     let mut last_label = String::new();
     for m in metric_rows(run) {
+        if let Some(named) = named_value_row(run, cases, &m) {
+            out.extend(named);
+            continue;
+        }
         if let Some((label, unit)) = channel_label(&m) {
             let unit = if unit.is_empty() {
                 String::new()
@@ -263,6 +267,57 @@ pub fn rows(run: &RunResult, cases: &[CaseResult]) -> Rows {
     out
 }
 
+/// The row of a channel metric whose values the DBC names (`fault_code`: `1
+/// "following_error"`), or no row (an empty list) where it means nothing for named values:
+/// `max |error|` from a target becomes the worst value by name and `final error` the final
+/// value by name, trial by trial (`following_error ×7, none ×3` when they differ); a mean or SD
+/// of codes is left out of the table (it stays in the JSON and CSV). `None` when the channel
+/// has no named values or the metric is another (its usual row).
+fn named_value_row(
+    run: &RunResult,
+    cases: &[CaseResult],
+    metric: &str,
+) -> Option<Vec<(String, String, Vec<String>)>> {
+    let (channel, what) = metric.split_once('.')?;
+    let names = run.value_names.iter().find(|v| v.channel == channel)?;
+    let (label, signed) = match what {
+        "mean_error" | "error_sd" => return Some(Vec::new()),
+        "max_abs_error" => ("worst value", false),
+        "final_error" => ("final value", true),
+        _ => return None,
+    };
+    let cells = cases
+        .iter()
+        .map(|c| {
+            let mut seen: Vec<(String, usize)> = Vec::new();
+            for t in &c.trials {
+                let Some(e) = hilbench_core::result::metric(&t.metrics, metric) else {
+                    continue;
+                };
+                // |error| loses the sign: the value is the one of ±|e| the DBC names.
+                let name = names
+                    .name_of_error(e)
+                    .or_else(|| (!signed).then(|| names.name_of_error(-e)).flatten())
+                    .map_or_else(|| format!("{:.3}", names.target + e), str::to_string);
+                match seen.iter_mut().find(|(n, _)| *n == name) {
+                    Some((_, k)) => *k += 1,
+                    None => seen.push((name, 1)),
+                }
+            }
+            match seen.as_slice() {
+                [] => "—".to_string(),
+                [(name, _)] => name.clone(),
+                many => many
+                    .iter()
+                    .map(|(n, k)| format!("{n} ×{k}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            }
+        })
+        .collect();
+    Some(vec![(format!("{channel}: {label}"), String::new(), cells)])
+}
+
 /// A case parameter's row label: the gains by name, others in words (`triceps_load_lbf` →
 /// `triceps load (lbf)`).
 fn gain_label(p: &str) -> String {
@@ -305,6 +360,82 @@ mod tests {
     use super::*;
     use crate::baseline::tests::case;
     use hilbench_core::result::MetricSummary;
+
+    #[test]
+    fn named_values_show_by_name_and_their_mean_and_sd_are_left_out() {
+        use crate::baseline::tests::run;
+        use hilbench_core::result::{ChannelValueNames, Metric};
+        let mut c = case("x", &[], false);
+        let first = c.trials[0].clone();
+        let trial = |worst: f64, last: f64| {
+            let mut t = first.clone();
+            t.metrics = vec![
+                Metric::new("fault_code.mean_error", Some(0.9)),
+                Metric::new("fault_code.max_abs_error", Some(worst)),
+                Metric::new("fault_code.final_error", Some(last)),
+                Metric::new("fault_code.first_over_limit_s", Some(0.7)),
+            ];
+            t
+        };
+        c.trials = vec![
+            trial(1.0, 1.0),
+            trial(1.0, 1.0),
+            trial(0.0, 0.0),
+            trial(3.0, -1.0),
+        ];
+        c.summary = [
+            "mean_error",
+            "max_abs_error",
+            "final_error",
+            "first_over_limit_s",
+        ]
+        .iter()
+        .map(|m| hilbench_core::result::MetricSummary {
+            name: format!("fault_code.{m}"),
+            mean: Some(1.0),
+            sd: Some(0.0),
+            n: 4,
+            missing: 0,
+        })
+        .collect();
+        let mut r = run("cpm", vec![c.clone()]);
+        let names = |target| ChannelValueNames {
+            channel: "fault_code".into(),
+            target,
+            names: vec![(0.0, "none".into()), (1.0, "following_error".into())],
+        };
+        r.value_names = vec![names(0.0)];
+        let rows = rows(&r, &r.cases);
+        let find = |label: &str| {
+            rows.iter()
+                .find(|(l, _, _)| l == label)
+                .map(|(_, _, c)| c.clone())
+        };
+        assert_eq!(
+            find("fault_code: worst value"),
+            Some(vec!["following_error ×2, none ×1, 3.000 ×1".to_string()])
+        );
+        assert_eq!(
+            find("fault_code: final value"),
+            Some(vec!["following_error ×2, none ×1, -1.000 ×1".to_string()])
+        );
+        assert_eq!(
+            find("fault_code: mean error"),
+            None,
+            "a mean of codes is left out"
+        );
+        assert!(find("fault_code: first over its limit").is_some());
+        // A target of 1: an error of −1 is the value 0.
+        r.value_names = vec![names(1.0)];
+        r.cases[0].trials = vec![trial(1.0, -1.0)];
+        let rows = super::rows(&r, &r.cases);
+        let final_row = rows.iter().find(|(l, _, _)| l == "fault_code: final value");
+        assert_eq!(final_row.map(|(_, _, c)| c[0].as_str()), Some("none"));
+        // Without names the usual rows.
+        r.value_names.clear();
+        let rows = super::rows(&r, &r.cases);
+        assert!(rows.iter().any(|(l, _, _)| l == "fault_code: mean error"));
+    }
 
     #[test]
     fn one_trial_shows_its_value_without_an_sd_and_parameters_read_in_words() {

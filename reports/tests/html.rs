@@ -125,6 +125,7 @@ fn run() -> RunResult {
             }],
         }),
         interrupted: false,
+        value_names: Vec::new(),
     }
 }
 

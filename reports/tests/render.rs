@@ -122,6 +122,7 @@ fn run() -> RunResult {
             }],
         }),
         interrupted: false,
+        value_names: Vec::new(),
         passed: false,
     }
 }

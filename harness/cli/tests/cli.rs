@@ -210,10 +210,25 @@ fn cpm_following_error_trips_fail_the_run_and_a_tuned_run_passes() {
         5,
         "{text}"
     );
+    // The fault code reads as cpm.dbc names it (`VAL_ 48 report_fault_code … 1
+    // "following_error"`), not as a mean of codes.
+    // Every block's row (the table prints four cases a block).
+    let fault_row = |text: &str| {
+        let rows: Vec<&str> = text
+            .lines()
+            .filter(|l| l.starts_with("fault_code: worst value"))
+            .collect();
+        (!rows.is_empty()).then(|| rows.join("\n"))
+    };
+    let row = fault_row(&text).unwrap_or_else(|| panic!("a fault_code row: {text}"));
+    assert_eq!(row.matches("following_error").count(), 5, "{row}");
+    assert!(!text.contains("fault_code: mean error"), "{text}");
     let out = hilbench(&["run", "-q", "scenarios/cpm/tuned_750.toml"]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(0), "{text}");
     assert!(text.contains("PASS: all 5 case(s)"), "{text}");
+    let row = fault_row(&text).unwrap_or_else(|| panic!("a fault_code row: {text}"));
+    assert_eq!(row.matches(" none").count(), 5, "{row}");
 }
 
 #[test]

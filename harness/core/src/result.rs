@@ -418,6 +418,33 @@ pub struct RunResult {
     pub interrupted: bool,
     /// Every case passed.
     pub passed: bool,
+    /// The graded channels whose signal the DBC names the values of (`VAL_`), graded against
+    /// a constant: reports show their worst and final values by name. Absent when none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub value_names: Vec<ChannelValueNames>,
+}
+
+/// A graded channel whose values the DBC names, e.g. `fault_code`: `0 "none" 1
+/// "following_error"`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ChannelValueNames {
+    /// The channel's name.
+    pub channel: String,
+    /// The constant it is graded against: a value is `target + error`.
+    pub target: f64,
+    /// Each named value, as a physical value, and its name.
+    pub names: Vec<(f64, String)>,
+}
+
+impl ChannelValueNames {
+    /// The name of the channel's value whose error from the target is `error`.
+    pub fn name_of_error(&self, error: f64) -> Option<&str> {
+        let v = self.target + error;
+        self.names
+            .iter()
+            .find(|(x, _)| *x == v)
+            .map(|(_, n)| n.as_str())
+    }
 }
 
 /// Published figures to print beside a run's (e.g. the thesis table the scenario reproduces).

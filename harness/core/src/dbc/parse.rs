@@ -157,10 +157,15 @@ fn convert_signal(
     let signal = SignalDef::new(s.name.clone(), start_bit, size, byte_order, signed)
         .and_then(|sig| sig.with_scaling(s.factor, s.offset))
         .map_err(|e| unsupported(e.to_string()))?;
+    let names = ast
+        .value_descriptions_for_signal(m.id, &s.name)
+        .map(|d| d.iter().map(|v| (v.id, v.description.clone())).collect())
+        .unwrap_or_default();
     Ok(signal
         .with_range(numeric(s.min), numeric(s.max))
         .with_unit(s.unit.clone())
-        .with_receivers(s.receivers.clone()))
+        .with_receivers(s.receivers.clone())
+        .with_value_names(names))
 }
 
 /// `GenMsgCycleTime` in ms, as cantools reads it: the message's value, else the attribute's

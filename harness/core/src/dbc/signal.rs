@@ -177,6 +177,9 @@ pub struct SignalDef {
     pub unit: String,
     /// Receiving nodes (the `Vector__XXX` placeholder is dropped).
     pub receivers: Vec<String>,
+    /// The names of raw values (`VAL_` in the DBC, e.g. `1 "following_error"`), in file order;
+    /// empty when the DBC names none.
+    pub value_names: Vec<(i64, String)>,
     layout: Layout,
 }
 
@@ -203,6 +206,7 @@ impl SignalDef {
             max: 0.0,
             unit: String::new(),
             receivers: Vec::new(),
+            value_names: Vec::new(),
             layout: Layout::new(start_bit, size, byte_order, signed)?,
         })
     }
@@ -237,6 +241,25 @@ impl SignalDef {
     pub fn with_receivers(mut self, receivers: Vec<String>) -> Self {
         self.receivers = receivers;
         self
+    }
+
+    /// Sets the names of raw values (`VAL_`).
+    pub fn with_value_names(mut self, names: Vec<(i64, String)>) -> Self {
+        self.value_names = names;
+        self
+    }
+
+    /// The DBC's name for a physical value, if it is a named raw value: `value` is turned back
+    /// into its raw integer (`(value − offset) / factor`), which must be whole.
+    pub fn value_name(&self, value: f64) -> Option<&str> {
+        let raw = (value - self.offset) / self.factor;
+        if !raw.is_finite() || raw.fract() != 0.0 {
+            return None;
+        }
+        self.value_names
+            .iter()
+            .find(|(r, _)| *r as f64 == raw)
+            .map(|(_, n)| n.as_str())
     }
 
     /// The bits this signal occupies in the little-endian reading of the 8 data bytes (bit `n` of

@@ -507,3 +507,40 @@ fn layout_errors() {
         Err(LayoutError::BadFactor { .. })
     ));
 }
+
+#[test]
+fn value_names_are_read_per_signal_and_looked_up_through_the_scaling() -> R {
+    let dbc = Dbc::parse(
+        r#"
+VERSION ""
+BU_: DUT HARNESS
+BO_ 48 Report: 2 DUT
+ SG_ fault : 0|8@1+ (1,0) [0|7] "" HARNESS
+ SG_ state : 8|4@1+ (2,-1) [0|0] "" HARNESS
+BO_ 49 Other: 1 DUT
+ SG_ fault : 0|8@1+ (1,0) [0|7] "" HARNESS
+VAL_ 48 fault 0 "none" 1 "following_error" 7 "bad_cycles" ;
+VAL_ 48 state 3 "tripped" ;
+"#,
+    )?;
+    let report = dbc.message("Report").ok_or("Report")?;
+    let fault = &report.signals[0];
+    assert_eq!(
+        fault.value_names,
+        [
+            (0, "none".to_string()),
+            (1, "following_error".to_string()),
+            (7, "bad_cycles".to_string())
+        ]
+    );
+    assert_eq!(fault.value_name(1.0), Some("following_error"));
+    assert_eq!(fault.value_name(2.0), None, "an unnamed code");
+    assert_eq!(fault.value_name(0.5), None, "not a whole raw value");
+    // physical 5 = raw 3 × 2 − 1.
+    assert_eq!(report.signals[1].value_name(5.0), Some("tripped"));
+    assert_eq!(report.signals[1].value_name(3.0), None);
+    // The same signal name in another message has no names of its own.
+    let other = dbc.message("Other").ok_or("Other")?;
+    assert!(other.signals[0].value_names.is_empty());
+    Ok(())
+}

@@ -242,6 +242,7 @@ impl<'a> Run<'a> {
         stop: &AtomicBool,
     ) -> Result<RunOutput, RunError> {
         let sc = self.inputs.sc;
+        let dbc = self.inputs.dbc;
         let channels = self.bound.map(|s| s.channels).unwrap_or_default();
         let mut out_cases = Vec::with_capacity(self.inputs.cases.len());
         let mut traces = Vec::new();
@@ -298,6 +299,7 @@ impl<'a> Run<'a> {
             comparison: sc.compare.clone(),
             interrupted,
             passed,
+            value_names: channel_value_names(sc, dbc),
         };
         let json = serde_json::to_string(&result)
             .map_err(|e| setup::record_error(sc, "run", 0, RecordError::Format(e.to_string())))?;
@@ -430,4 +432,33 @@ pub fn run_scenario_parallel(
         }
     }
     run.finish(&mut (), stop)
+}
+
+/// The graded channels graded against a constant whose probe is a DBC signal with named values
+/// (the first message carrying a signal of that name with `VAL_` names), for the reports.
+fn channel_value_names(sc: &Scenario, dbc: &Dbc) -> Vec<hilbench_core::result::ChannelValueNames> {
+    use hilbench_core::scenario::ChannelReference;
+    sc.grading
+        .channels
+        .iter()
+        .filter_map(|c| {
+            let ChannelReference::Target(target) = c.reference else {
+                return None;
+            };
+            let signal = dbc
+                .messages()
+                .iter()
+                .flat_map(|m| m.signals.iter())
+                .find(|s| s.name == c.probe && !s.value_names.is_empty())?;
+            Some(hilbench_core::result::ChannelValueNames {
+                channel: c.name.clone(),
+                target,
+                names: signal
+                    .value_names
+                    .iter()
+                    .map(|(raw, name)| (*raw as f64 * signal.factor + signal.offset, name.clone()))
+                    .collect(),
+            })
+        })
+        .collect()
 }
