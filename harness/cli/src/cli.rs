@@ -10,6 +10,22 @@ pub struct Cli {
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
+    /// Colour the verdicts (PASS green; FAIL, REGRESSION and WORSE red) and `error:`: `auto`
+    /// on a terminal unless NO_COLOR is set (CLICOLOR_FORCE forces it), `always`, `never`.
+    /// Files are never coloured.
+    #[arg(long, global = true, value_enum, default_value_t = ColorWhen::Auto, value_name = "WHEN")]
+    pub color: ColorWhen,
+}
+
+/// `--color WHEN`.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ColorWhen {
+    /// On a terminal, unless NO_COLOR is set.
+    Auto,
+    /// Always (also into a pipe).
+    Always,
+    /// Never.
+    Never,
 }
 
 /// Subcommands.

@@ -30,6 +30,7 @@ pub enum Outcome {
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
+    stdout::set_color(args.color);
     match commands::dispatch(args) {
         Ok(Outcome::Pass) => ExitCode::SUCCESS,
         Ok(Outcome::Fail) => ExitCode::from(3),
@@ -38,7 +39,7 @@ fn main() -> ExitCode {
             ExitCode::from(u8::try_from(signals::exit_code(signal)).unwrap_or(130))
         }
         Err(e) => {
-            eprintln!("error: {}", chain(&e));
+            eprintln!("{} {}", stdout::error_label(), chain(&e));
             ExitCode::from(1)
         }
     }

@@ -890,3 +890,53 @@ fn pdflatex_compiles(dir: &Path, files: &[PathBuf]) {
         );
     }
 }
+
+/// `--color`: ANSI colour on the verdict words only when asked (a test's pipe is not a
+/// terminal, so `auto` is plain), on every subcommand, and a bad value is a usage error.
+#[test]
+fn color_is_plain_into_a_pipe_and_paints_verdicts_when_asked() {
+    const GREEN_PASS: &str = "\x1b[1;32mPASS\x1b[0m";
+    const RED_FAIL: &str = "\x1b[1;31mFAIL\x1b[0m";
+    let o = hilbench(&["run", "-q", "--trials", "1"]);
+    assert!(
+        !stdout(&o).contains('\x1b'),
+        "auto into a pipe: {}",
+        stdout(&o)
+    );
+    let o = hilbench(&["run", "-q", "--trials", "1", "--color", "always"]);
+    let text = stdout(&o);
+    assert_eq!(o.status.code(), Some(3), "{text}");
+    assert!(text.contains(&format!("{RED_FAIL}: ")), "{text:?}");
+    // Only the verdict words: the table's own cells are untouched.
+    assert_eq!(
+        text.matches('\x1b').count(),
+        2 * text.matches("FAIL").count()
+    );
+    let o = hilbench(&[
+        "--color",
+        "always",
+        "run",
+        "-q",
+        "scenarios/cpm/tuned_750.toml",
+    ]);
+    assert!(stdout(&o).contains(GREEN_PASS), "{}", stdout(&o));
+    let o = hilbench(&["run", "-q", "--trials", "1", "--color", "never"]);
+    assert!(!stdout(&o).contains('\x1b'));
+    let o = hilbench(&[
+        "run",
+        "-q",
+        "--color",
+        "always",
+        "--latex",
+        "/nonexistent-dir/x.tex",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.starts_with("\x1b[1;31merror:\x1b[0m "), "{err:?}");
+    let o = hilbench(&["run", "--color", "sometimes"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("auto") && err.contains("always") && err.contains("never"),
+        "{err}"
+    );
+}
