@@ -10,7 +10,14 @@ Protocol: docs/dut-protocols.md.
 
 With --realtime (for `hilbench run --dut socketcand --realtime`) there is no HarnessSync: the
 controller runs on its own clock, as firmware does, and answers each ServoFeedback frame at once
-with a ServoCommand, sending DutHeartbeat every 100 ms of the wall clock.
+with a ServoCommand, sending DutHeartbeat every 100 ms of the wall clock. Nothing on the link
+marks a trial boundary in real time, so it starts a fresh PI when HarnessHeartbeat's alive
+counter starts again from 0 (the harness restarts it every trial).
+
+The end of the run: the harness closes the connection, and python-can does not notice (recv()
+returns None, forever with timeout=None). So the controller peeks at the socket when recv()
+times out, and treats a send that fails with a broken pipe as the end too; either way it exits 0.
+A guide: docs/write-your-own-controller.md.
 
     python3 servo_pi_socketcand.py KP KI [--realtime] [--host 127.0.0.1] [--port 29536]
                                          [--channel vcan0]
@@ -32,6 +39,7 @@ SERVO_COMMAND = 0x020     # servo_write: 0|16@1- (0.01,0) [-90|90]
 SERVO_FEEDBACK = 0x100    # pot_adc_counts: 0|16@1+ (1,0) [0|1023]
 SERVO_SETPOINT = 0x110    # setpoint_deg: 0|16@1- (0.01,0)
 DUT_HEARTBEAT = 0x701     # dut_alive_counter: 0|8@1+, GenMsgCycleTime 100 ms
+HARNESS_HEARTBEAT = 0x700 # harness_alive_counter: 0|8@1+, from 0 at the start of every trial
 HARNESS_SYNC = 0x7F0      # tick u32 LE, trial u16 LE, flags u8
 DUT_SYNC_ACK = 0x7F1      # tick u32 LE
 FLAG_FIRST_TICK, FLAG_TRIAL_OVER = 1, 2
@@ -81,6 +89,17 @@ def message(arbitration_id, data):
     return can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False)
 
 
+class ServerGone(Exception):
+    """The harness closed the connection: the run is over."""
+
+
+def send(bus, arbitration_id, data):
+    try:
+        bus.send(message(arbitration_id, data))
+    except OSError as e:          # BrokenPipeError, ConnectionResetError: the harness has gone
+        raise ServerGone() from e
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("kp", type=float)
@@ -97,6 +116,7 @@ def main():
     counts = setpoint = None          # latest values, as the in-process controller keeps them
     new_counts = new_setpoint = None  # values that arrived since the last HarnessSync
     hb_next_us, hb_count = 0, 0
+    last_harness_alive = None         # real time: HarnessHeartbeat's counter, to see a new trial
     try:
         while True:
             try:
@@ -112,15 +132,23 @@ def main():
                 continue
             i, data = msg.arbitration_id, bytes(msg.data)
             if args.realtime:
-                if i == SERVO_SETPOINT and len(data) >= 2:
+                if i == HARNESS_HEARTBEAT and len(data) >= 1:
+                    alive = data[0]
+                    if alive == 0 and last_harness_alive not in (None, 255):
+                        # The counter started again: a new trial, so a fresh controller.
+                        pi = Pi(args.kp, args.ki)
+                        counts = setpoint = None
+                        hb_next_us, hb_count = 0, 0
+                    last_harness_alive = alive
+                elif i == SERVO_SETPOINT and len(data) >= 2:
                     setpoint = struct.unpack_from("<h", data)[0] * 0.01 + 0.0
                 elif i == SERVO_FEEDBACK and len(data) >= 2:
                     counts = struct.unpack_from("<H", data)[0] * 1.0 + 0.0
                     write = NULL_OFFSET if setpoint is None else pi.update(counts, setpoint)
-                    bus.send(message(SERVO_COMMAND, struct.pack("<h", round(write / 0.01))))
+                    send(bus, SERVO_COMMAND, struct.pack("<h", round(write / 0.01)))
                     now_us = time.monotonic_ns() // 1000
                     if now_us >= hb_next_us:
-                        bus.send(message(DUT_HEARTBEAT, bytes([hb_count % 256])))
+                        send(bus, DUT_HEARTBEAT, bytes([hb_count % 256]))
                         hb_count += 1
                         hb_next_us = now_us + HEARTBEAT_PERIOD_US
                 continue
@@ -147,13 +175,15 @@ def main():
                 else:
                     write = pi.update(counts, setpoint)
                 raw = round(write / 0.01)     # ties to even, as the harness's DBC codec
-                bus.send(message(SERVO_COMMAND, struct.pack("<h", raw)))
+                send(bus, SERVO_COMMAND, struct.pack("<h", raw))
                 now_us = round(msg.timestamp * 1e6)  # the sync's timestamp is the tick's time
                 if now_us >= hb_next_us:
-                    bus.send(message(DUT_HEARTBEAT, bytes([hb_count % 256])))
+                    send(bus, DUT_HEARTBEAT, bytes([hb_count % 256]))
                     hb_count += 1
                     hb_next_us += HEARTBEAT_PERIOD_US
-                bus.send(message(DUT_SYNC_ACK, struct.pack("<I", tick)))
+                send(bus, DUT_SYNC_ACK, struct.pack("<I", tick))
+    except ServerGone:
+        return 0
     finally:
         bus.shutdown()
 
