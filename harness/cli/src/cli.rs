@@ -167,10 +167,11 @@ pub struct RunArgs {
     #[arg(long, value_name = "SPEC", default_value = "reference",
           value_parser = |s: &str| crate::dut_spec(s))]
     pub dut: hilbench_cli::dut::DutSpec,
-    /// Run only case N (0-based, in the scenario's order): needed for a controller that cannot
-    /// be handed a case's gains when the scenario has several.
-    #[arg(long, value_name = "N")]
-    pub case: Option<usize>,
+    /// Run only one case: N (0-based, in the scenario's order) or its label ("Kp=2 Ki=0.5").
+    /// Needed for a controller that cannot be handed a case's gains when the scenario has
+    /// several.
+    #[arg(long, value_name = "N|LABEL", value_parser = hilbench_cli::case::CaseSel::parse)]
+    pub case: Option<hilbench_cli::case::CaseSel>,
     /// How long the harness waits for an external controller's answer to a lockstep tick, ms.
     #[arg(long, value_name = "MS", default_value_t = 2000,
           value_parser = clap::value_parser!(u64).range(1..=3_600_000))]
@@ -232,9 +233,10 @@ pub struct ReplayArgs {
     /// The recording, as written by `hilbench run --record FILE.mcap`.
     #[arg(value_name = "RUN.mcap")]
     pub recording: PathBuf,
-    /// Replay only this case (its label, e.g. "Kp=2 Ki=0.5"; default: every recorded case).
-    #[arg(long, value_name = "LABEL")]
-    pub case: Option<String>,
+    /// Replay only this case: N (0-based, in the recording's order, which is the scenario's
+    /// for a run of every case) or its label ("Kp=2 Ki=0.5"); default: every recorded case.
+    #[arg(long, value_name = "N|LABEL", value_parser = hilbench_cli::case::CaseSel::parse)]
+    pub case: Option<hilbench_cli::case::CaseSel>,
     /// Replay only this trial (default: every recorded trial).
     #[arg(long, value_name = "K")]
     pub trial: Option<u32>,
@@ -340,9 +342,10 @@ pub struct SearchArgs {
     /// Directory for the reproducer, `<scenario-name>-repro-<seed>.toml` (created if missing).
     #[arg(long, value_name = "DIR", default_value = ".")]
     pub out: PathBuf,
-    /// The case (gain set) to search, by label, e.g. "Kp=2 Ki=0.5" (default: the first).
-    #[arg(long, value_name = "LABEL")]
-    pub case: Option<String>,
+    /// The case (gain set) to search: N (0-based, in the scenario's order) or its label
+    /// ("Kp=2 Ki=0.5"); default: the first.
+    #[arg(long, value_name = "N|LABEL", value_parser = hilbench_cli::case::CaseSel::parse)]
+    pub case: Option<hilbench_cli::case::CaseSel>,
     /// Largest actuation delay tried, s (0..=2).
     #[arg(long, value_name = "S", default_value_t = Space::DEFAULT.max_delay_s)]
     pub max_delay_s: f64,

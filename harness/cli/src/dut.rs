@@ -127,7 +127,7 @@ pub fn install(
     composed: &mut Composed,
     spec: &DutSpec,
     opts: &DutOptions,
-    case: Option<usize>,
+    case: Option<&crate::case::CaseSel>,
 ) -> anyhow::Result<()> {
     let (lockstep, realtime) = spec.modes();
     if opts.realtime && !realtime {
@@ -146,24 +146,27 @@ pub fn install(
             composed.scenario.file
         );
     }
+    // The case is picked by the scenario's own labels, before an external controller's cases
+    // are relabelled as running its own gains.
+    let labels: Vec<String> = composed.cases.iter().map(|c| c.label.clone()).collect();
+    let picked = match case {
+        Some(sel) => Some(
+            sel.resolve(&labels)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", composed.scenario.file))?,
+        ),
+        None if !spec.takes_gains() && labels.len() > 1 => anyhow::bail!(
+            "{}: {} cases, but this controller cannot be given a case's gains: pick one with --case N or --case LABEL: {}",
+            composed.scenario.file,
+            labels.len(),
+            crate::case::list(&labels)
+        ),
+        None => None,
+    };
     if !spec.takes_gains() {
         composed.without_controller_gains();
     }
-    match case {
-        Some(i) => composed.keep_only_case(i).map_err(anyhow::Error::msg)?,
-        None if !spec.takes_gains() && composed.cases.len() > 1 => anyhow::bail!(
-            "{}: {} cases ({}), but this controller cannot be given a case's gains: pick one with --case N (0..={})",
-            composed.scenario.file,
-            composed.cases.len(),
-            composed
-                .cases
-                .iter()
-                .map(|c| c.label.as_str())
-                .collect::<Vec<_>>()
-                .join("; "),
-            composed.cases.len() - 1
-        ),
-        None => {}
+    if let Some(i) = picked {
+        composed.keep_only_case(i).map_err(anyhow::Error::msg)?;
     }
     let trial = Arc::new(AtomicU32::new(0));
     let next_trial = move || trial.fetch_add(1, Ordering::SeqCst);

@@ -10,6 +10,7 @@
 //! ```
 
 pub mod campaign;
+pub mod case;
 pub mod compose;
 pub mod dut;
 pub mod fit;

@@ -737,7 +737,7 @@ pub struct SearchOptions {
     /// Search seed.
     pub seed: u64,
     /// The case (gain set) by label; `None`: the first.
-    pub case: Option<String>,
+    pub case: Option<crate::case::CaseSel>,
     /// Where the reproducer goes (it must exist: relative paths are rewritten against it).
     pub out_dir: PathBuf,
     /// The ranges.
@@ -829,21 +829,11 @@ impl Search {
         let composed: Composed = compose(scenario.clone())?;
         let index = match &options.case {
             None => 0,
-            Some(label) => composed
-                .cases
-                .iter()
-                .position(|c| &c.label == label)
-                .ok_or_else(|| {
-                    SearchError::Invalid(format!(
-                        "--case \"{label}\": {shown} has the cases {}",
-                        composed
-                            .cases
-                            .iter()
-                            .map(|c| format!("\"{}\"", c.label))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ))
-                })?,
+            Some(sel) => {
+                let labels: Vec<&str> = composed.cases.iter().map(|c| c.label.as_str()).collect();
+                sel.resolve(&labels)
+                    .map_err(|e| SearchError::Invalid(format!("{shown}: {e}")))?
+            }
         };
         let label = composed.cases[index].label.clone();
         let base = Baseline::of(&scenario)?;

@@ -940,3 +940,91 @@ fn color_is_plain_into_a_pipe_and_paints_verdicts_when_asked() {
         "{err}"
     );
 }
+
+/// `--case` takes an index or a label on `run`, `search` and `replay` alike, and a miss lists
+/// every case with its index.
+#[test]
+fn case_takes_an_index_or_a_label_on_every_subcommand() {
+    let dir = scratch("case-sel");
+    let json = |name: &str| dir.join(name);
+    let by_index = json("index.json");
+    let by_label = json("label.json");
+    for (sel, out) in [("8", &by_index), ("Kp=2 Ki=0.2", &by_label)] {
+        let o = hilbench(&[
+            "run",
+            "-q",
+            "--trials",
+            "1",
+            "--case",
+            sel,
+            "--json",
+            out.to_str().expect("utf-8"),
+        ]);
+        assert!(
+            matches!(o.status.code(), Some(0 | 3)),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let a: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&by_index).expect("json")).expect("JSON");
+    let b: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&by_label).expect("json")).expect("JSON");
+    assert_eq!(a["cases"][0]["label"], "Kp=2 Ki=0.2", "case 8 of step.toml");
+    assert_eq!(
+        a["cases"], b["cases"],
+        "the same case by index and by label"
+    );
+
+    let o = hilbench(&["run", "-q", "--case", "Kp=9"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_clean_error(
+        o.status.code(),
+        &err,
+        &["--case \"Kp=9\"", "0 \"Kp=2 Ki=0.5\"", "11 \""],
+    );
+    let o = hilbench(&["run", "-q", "--case", "12"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_clean_error(o.status.code(), &err, &["--case 12", "0..=11"]);
+
+    // search: the index picks the same case as the label.
+    for sel in ["1", "Kp=1.5 Ki=0.5"] {
+        let o = hilbench(&[
+            "search",
+            "scenarios/servo/step.toml",
+            "--cases",
+            "1",
+            "--case",
+            sel,
+            "--out",
+            dir.to_str().expect("utf-8"),
+        ]);
+        let text = format!("{}{}", stdout(&o), String::from_utf8_lossy(&o.stderr));
+        assert!(text.contains("Kp=1.5 Ki=0.5"), "--case {sel}: {text}");
+    }
+
+    // replay: the recording's cases in recorded order.
+    let mcap = dir.join("two.mcap");
+    let o = hilbench(&[
+        "run",
+        "-q",
+        "--trials",
+        "1",
+        "--case",
+        "3",
+        "--record",
+        mcap.to_str().expect("utf-8"),
+    ]);
+    assert!(matches!(o.status.code(), Some(0 | 3)));
+    let o = hilbench(&["replay", mcap.to_str().expect("utf-8"), "--case", "0"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(stdout(&o).contains("identical"), "{}", stdout(&o));
+    let o = hilbench(&["replay", mcap.to_str().expect("utf-8"), "--case", "1"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_clean_error(o.status.code(), &err, &["--case 1", "0 \""]);
+}

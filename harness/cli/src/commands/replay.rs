@@ -157,7 +157,18 @@ fn describe(report: &ReplayReport) -> String {
 pub fn run(args: ReplayArgs) -> anyhow::Result<Outcome> {
     check_args(&args)?;
     let rec = read_recording(&args.recording)?;
-    let picked = rec.select(args.case.as_deref(), args.trial)?;
+    // An index counts the recording's cases in their recorded order.
+    let label = match &args.case {
+        None => None,
+        Some(sel) => {
+            let cases = rec.cases();
+            let i = sel
+                .resolve(&cases)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", rec.path.display()))?;
+            cases.get(i).map(|c| c.to_string())
+        }
+    };
+    let picked = rec.select(label.as_deref(), args.trial)?;
     let mut scenario = load_scenario(&args, &rec)?;
     // The run's seed (after any --seed) is in the recording's metadata.
     if let Some(seed) = rec.metadata.get("seed") {

@@ -104,7 +104,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
             connect_timeout: std::time::Duration::from_secs(args.connect_timeout_s),
             channel: args.channel.clone(),
         },
-        args.case,
+        args.case.as_ref(),
     )?;
     if args.realtime {
         // Asked for before anything is written: a refusal leaves no files.
