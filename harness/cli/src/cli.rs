@@ -164,9 +164,9 @@ pub struct RunArgs {
     /// (a python-can client of a socketcand server, default 127.0.0.1:29536; see also `serve`),
     /// `socketcan:IFACE` (a Linux CAN interface, with --realtime), `avr:FIRMWARE.elf` (AVR
     /// firmware on simavr, wired by the scenario's `[dut.avr]`; built with `--features avr`).
-    #[arg(long, value_name = "SPEC", default_value = "reference",
-          value_parser = |s: &str| crate::dut_spec(s))]
-    pub dut: hilbench_cli::dut::DutSpec,
+    /// (Default `reference`; `serve` refuses it: its controller is the client on --listen.)
+    #[arg(long, value_name = "SPEC", value_parser = |s: &str| crate::dut_spec(s))]
+    pub dut: Option<hilbench_cli::dut::DutSpec>,
     /// Run only one case: N (0-based, in the scenario's order) or its label ("Kp=2 Ki=0.5").
     /// Needed for a controller that cannot be handed a case's gains when the scenario has
     /// several.

@@ -118,6 +118,14 @@ fn a_dbc_without_the_controllers_messages_is_refused_before_running() {
 fn usage_errors_exit_2() {
     let out = hilbench(&["run", "--trials"]);
     assert_eq!(out.status.code(), Some(2));
+    // A flag that does not apply is refused, not ignored: serve's controller is its client.
+    let out = hilbench(&["serve", "--dut", "exec:true"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--dut exec:true does not apply"), "{err}");
+    // --spin-us is for --realtime.
+    let out = hilbench(&["run", "--spin-us", "10"]);
+    assert_eq!(out.status.code(), Some(2));
 }
 
 #[test]

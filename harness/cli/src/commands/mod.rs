@@ -61,7 +61,21 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Run(args) => run::run(args),
         Command::Serve(args) => {
             let mut run = args.run;
-            run.dut = hilbench_cli::dut::DutSpec::Socketcand(args.listen);
+            if let Some(dut) = &run.dut {
+                // A usage error (exit 2), as clap gives for any flag that does not belong.
+                use clap::CommandFactory;
+                crate::cli::Cli::command()
+                    .error(
+                        clap::error::ErrorKind::ArgumentConflict,
+                        format!(
+                            "serve: --dut {dut} does not apply: serve's controller is the \
+                             socketcand client on --listen; for another controller use \
+                             `hilbench run --dut {dut}`"
+                        ),
+                    )
+                    .exit();
+            }
+            run.dut = Some(hilbench_cli::dut::DutSpec::Socketcand(args.listen));
             run::run(run)
         }
         Command::Validate(args) => validate::run(args),

@@ -97,7 +97,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     }
     hilbench_cli::dut::install(
         &mut composed,
-        &args.dut,
+        args.dut
+            .as_ref()
+            .unwrap_or(&hilbench_cli::dut::DutSpec::Reference),
         &hilbench_cli::dut::DutOptions {
             realtime: args.realtime,
             lockstep_timeout: std::time::Duration::from_millis(args.lockstep_timeout_ms),
