@@ -30,9 +30,31 @@ fn quote(s: &str) -> String {
     }
 }
 
+/// A suite's summary: [`summary`]'s rows for every run, under one header.
+pub fn suite_summary(runs: &[RunResult]) -> String {
+    let mut s = String::new();
+    for (k, run) in runs.iter().enumerate() {
+        let one = summary(run);
+        let rows = if k == 0 {
+            one.as_str()
+        } else {
+            one.split_once('\n').map_or("", |(_, rows)| rows)
+        };
+        s.push_str(rows);
+    }
+    if s.is_empty() {
+        s = summary_header().to_string();
+    }
+    s
+}
+
+fn summary_header() -> &'static str {
+    "scenario,case,params,metric,mean,sd,n,missing\n"
+}
+
 /// `scenario,case,params,metric,mean,sd,n,missing`, then case-level metrics with empty SD.
 pub fn summary(run: &RunResult) -> String {
-    let mut s = String::from("scenario,case,params,metric,mean,sd,n,missing\n");
+    let mut s = String::from(summary_header());
     for c in &run.cases {
         for m in &c.summary {
             let _ = writeln!(

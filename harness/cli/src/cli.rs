@@ -302,6 +302,10 @@ pub struct SuiteReportArgs {
     /// tables, cell for cell.
     #[arg(long, value_name = "FILE.tex")]
     pub latex: Option<PathBuf>,
+    /// Write every scenario's summary table (scenario, case, metric, mean, SD, n) as one CSV
+    /// to this file, as `run --csv` writes one scenario's.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
     /// Compare every metric's mean with this baseline (JSON); exit 3 on a regression.
     #[arg(long, value_name = "FILE")]
     pub baseline: Option<PathBuf>,

@@ -1036,3 +1036,57 @@ fn case_takes_an_index_or_a_label_on_every_subcommand() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_clean_error(o.status.code(), &err, &["--case 1", "0 \""]);
 }
+
+/// `suite --csv`: every scenario's summary rows under one header, the same rows `run --csv`
+/// writes for each.
+#[test]
+fn suite_csv_holds_each_runs_summary_under_one_header() {
+    let dir = scratch("suite-csv");
+    let suite_csv = dir.join("suite.csv");
+    let o = hilbench(&[
+        "suite",
+        "scenarios/servo/step.toml",
+        "scenarios/servo/triangle.toml",
+        "-q",
+        "--trials",
+        "1",
+        "--csv",
+        suite_csv.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let suite = std::fs::read_to_string(&suite_csv).expect("suite CSV");
+    assert_eq!(
+        suite.matches("scenario,case,params,metric").count(),
+        1,
+        "{suite}"
+    );
+    let mut expected = String::new();
+    for (k, sc) in ["scenarios/servo/step.toml", "scenarios/servo/triangle.toml"]
+        .iter()
+        .enumerate()
+    {
+        let one = dir.join(format!("{k}.csv"));
+        let o = hilbench(&[
+            "run",
+            sc,
+            "-q",
+            "--trials",
+            "1",
+            "--csv",
+            one.to_str().expect("utf-8"),
+        ]);
+        assert!(matches!(o.status.code(), Some(0 | 3)));
+        let text = std::fs::read_to_string(&one).expect("run CSV");
+        expected.push_str(if k == 0 {
+            &text
+        } else {
+            text.split_once('\n').map_or("", |(_, rows)| rows)
+        });
+    }
+    assert_eq!(suite, expected);
+}

@@ -184,6 +184,13 @@ pub(super) fn report(
             &markdown::render_suite(suite, b, &verdict),
         )?;
     }
+    if let Some(path) = &args.csv {
+        write_file(
+            path,
+            "CSV summary",
+            &hilbench_reports::csv::suite_summary(runs),
+        )?;
+    }
     if let Some(path) = &args.latex {
         let b = changes.as_deref().map(|c| (base_name.as_str(), c));
         let tex =
@@ -450,6 +457,7 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
             ("--junit", &args.report.junit),
             ("--markdown", &args.report.markdown),
             ("--latex", &args.report.latex),
+            ("--csv", &args.report.csv),
         ]
         .into_iter()
         .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))
