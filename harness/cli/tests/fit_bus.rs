@@ -43,8 +43,27 @@ fn the_calibration_is_recovered_from_a_candump_and_an_mcap_of_a_run_on_it() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let cal: toml::Table =
-        toml::from_str(&std::fs::read_to_string(dir.join("cal.toml")).expect("cal")).expect("toml");
+    let written = std::fs::read_to_string(dir.join("cal.toml")).expect("cal");
+    // `--out -`: the same calibration on stdout (the report on stderr). Only the line naming
+    // the fit file may differ: beside the calibration it is named alone.
+    let o2 = hilbench(&["fit", s(&fit), "-q", "--out", "-"]);
+    assert_eq!(
+        o2.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o2.stderr)
+    );
+    let lines = |t: &str| -> Vec<String> {
+        t.lines()
+            .filter(|l| !l.starts_with("fit_file = "))
+            .map(str::to_string)
+            .collect()
+    };
+    assert_eq!(lines(&stdout(&o2)), lines(&written));
+    assert!(
+        String::from_utf8_lossy(&o2.stderr).contains("wrote the calibration to standard output")
+    );
+    let cal: toml::Table = toml::from_str(&written).expect("toml");
     let shipped: toml::Table = toml::from_str(
         &std::fs::read_to_string(repo().join("scenarios/servo/servo_003.cal.toml")).expect("cal"),
     )

@@ -2,7 +2,6 @@
 
 use crate::cli::FitArgs;
 use crate::Outcome;
-use anyhow::Context;
 use hilbench_cli::fit::{self, overlay, spec::FitSpec};
 use std::io::{IsTerminal, Write};
 
@@ -25,10 +24,18 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
         }
     }
     anyhow::ensure!(
-        args.html.as_ref() != Some(&output),
+        args.html.as_ref() != Some(&output) || super::is_stdout(&output),
         "--html and the calibration would be the same file ({})",
         output.display()
     );
+    // `--out -` / `--html -`: that output is stdout, and the report goes to stderr.
+    super::take_stdout(
+        &[
+            ("--out", Some(output.as_path())),
+            ("--html", args.html.as_deref()),
+        ],
+        &[],
+    )?;
     let jobs = args.jobs.map_or_else(crate::every_core, |j| j as usize);
     let show = !args.quiet && std::io::stderr().is_terminal();
     let budget = spec.max_evaluations;
@@ -71,17 +78,16 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
         _ => args.spec.display().to_string(),
     };
     let text = overlay::calibration_file(&spec, &report, &command, &fit_file);
-    std::fs::write(&output, text)
-        .with_context(|| format!("{}: cannot write the calibration", output.display()))?;
+    super::write_output(&output, "calibration", &text)?;
     if let Some(page) = &args.html {
-        std::fs::write(page, overlay::html_page(&spec, &report))
-            .with_context(|| format!("{}: cannot write the page", page.display()))?;
+        super::write_output(page, "fit page", &overlay::html_page(&spec, &report))?;
     }
     out!("{}", overlay::text_report(&spec, &report, args.verbose));
-    outln!(
-        "\nwrote {} in {:.1} s",
-        output.display(),
-        t0.elapsed().as_secs_f64()
-    );
+    let written = if super::is_stdout(&output) {
+        "the calibration to standard output".to_string()
+    } else {
+        output.display().to_string()
+    };
+    outln!("\nwrote {written} in {:.1} s", t0.elapsed().as_secs_f64());
     Ok(Outcome::Pass)
 }
