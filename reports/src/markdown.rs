@@ -35,6 +35,9 @@ pub fn render(run: &RunResult) -> String {
     if is_sweep(run) {
         let _ = writeln!(s, "\n```\n{}```", crate::text::sweep_table(run));
     }
+    if let Some(line) = crate::text::bus_events_line(run) {
+        let _ = writeln!(s, "\n{}", line.replace('|', "\\|"));
+    }
     let _ = writeln!(s, "\n```\n{}```", verdict(run));
     s
 }

@@ -27,9 +27,53 @@ pub fn render(run: &RunResult) -> String {
         let _ = writeln!(s);
         let _ = writeln!(s, "{line}");
     }
+    if let Some(line) = bus_events_line(run) {
+        let _ = writeln!(s);
+        let _ = writeln!(s, "{line}");
+    }
     let _ = writeln!(s);
     s.push_str(&verdict(run));
     s
+}
+
+/// What went wrong on the bus, summed over every trial: injected faults (drops, bit errors,
+/// duplicates, delays, bus-off) and what the controller sent that could not be used (a full
+/// transmit queue, unknown ids, undecodable or out-of-range frames). `None` when nothing did.
+pub fn bus_events_line(run: &RunResult) -> Option<String> {
+    let trials: Vec<_> = run.cases.iter().flat_map(|c| &c.trials).collect();
+    let sum = |f: fn(&hilbench_core::result::BusSummary) -> u64| -> u64 {
+        trials.iter().map(|t| f(&t.bus)).sum()
+    };
+    let counts = [
+        (sum(|b| b.dropped), "frame(s) dropped"),
+        (
+            sum(|b| b.error_frames),
+            "error frame(s) (bit errors, retransmitted)",
+        ),
+        (sum(|b| b.duplicates), "duplicate(s)"),
+        (sum(|b| b.delayed), "frame(s) delayed"),
+        (sum(|b| b.bus_off), "bus-off(s)"),
+        (sum(|b| b.refused_bus_off), "frame(s) refused while bus-off"),
+        (
+            sum(|b| b.queue_overflows),
+            "frame(s) refused by a full transmit queue",
+        ),
+        (
+            sum(|b| b.unknown_frames),
+            "frame(s) with an id the DBC lacks",
+        ),
+        (sum(|b| b.bad_frames), "undecodable frame(s)"),
+        (
+            sum(|b| b.out_of_range_commands),
+            "command(s) out of the DBC's range (not applied)",
+        ),
+    ];
+    let said: Vec<String> = counts
+        .iter()
+        .filter(|(n, _)| *n > 0)
+        .map(|(n, what)| format!("{n} {what}"))
+        .collect();
+    (!said.is_empty()).then(|| format!("bus, over {} trial(s): {}", trials.len(), said.join(", ")))
 }
 
 /// Each percentile's largest value over `all` (the worst trial, percentile by percentile);

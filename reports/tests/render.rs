@@ -161,3 +161,34 @@ fn csv_summary() {
 fn junit_xml() {
     insta::assert_snapshot!(hilbench_reports::junit::render(&run(), None));
 }
+
+#[test]
+fn bus_faults_and_unusable_frames_are_summed_over_the_trials_in_the_report() {
+    let mut r = run();
+    assert!(
+        hilbench_reports::text::bus_events_line(&r).is_none(),
+        "a clean bus says nothing"
+    );
+    let n = r.cases.iter().map(|c| c.trials.len()).sum::<usize>();
+    for (k, t) in r
+        .cases
+        .iter_mut()
+        .flat_map(|c| c.trials.iter_mut())
+        .enumerate()
+    {
+        t.bus.dropped = 3;
+        t.bus.bus_off = u64::from(k == 0);
+        t.bus.refused_bus_off = if k == 0 { 21 } else { 0 };
+        t.bus.queue_overflows = 2;
+    }
+    let line = hilbench_reports::text::bus_events_line(&r).expect("a line");
+    assert_eq!(
+        line,
+        format!(
+            "bus, over {n} trial(s): {} frame(s) dropped, 1 bus-off(s), 21 frame(s) refused while bus-off, {} frame(s) refused by a full transmit queue",
+            3 * n,
+            2 * n
+        )
+    );
+    assert!(hilbench_reports::text::render(&r).contains(&line));
+}
