@@ -110,6 +110,12 @@ pub trait RecordSink {
 
     /// Flush and close the file(s) so outside tools can read them.
     fn finish(&mut self) -> Result<(), RecordError>;
+
+    /// Whether [`RecordSink::values`] keeps anything: the engine skips decoding frames for a
+    /// sink that drops values (no recording, a candump log). Default `true`.
+    fn records_values(&self) -> bool {
+        true
+    }
 }
 
 /// No recording: every call succeeds and does nothing.
@@ -137,6 +143,9 @@ impl RecordSink for () {
     }
     fn finish(&mut self) -> Result<(), RecordError> {
         Ok(())
+    }
+    fn records_values(&self) -> bool {
+        false
     }
 }
 
@@ -176,6 +185,9 @@ impl<A: RecordSink, B: RecordSink> RecordSink for (A, B) {
     fn finish(&mut self) -> Result<(), RecordError> {
         both(self.0.finish(), self.1.finish())
     }
+    fn records_values(&self) -> bool {
+        self.0.records_values() || self.1.records_values()
+    }
 }
 
 /// The first error of two results, both already evaluated.
@@ -210,6 +222,9 @@ impl<S: RecordSink> RecordSink for Option<S> {
     fn finish(&mut self) -> Result<(), RecordError> {
         self.as_mut().map_or(Ok(()), |s| s.finish())
     }
+    fn records_values(&self) -> bool {
+        self.as_ref().is_some_and(|s| s.records_values())
+    }
 }
 
 macro_rules! forward {
@@ -238,6 +253,9 @@ macro_rules! forward {
             }
             fn finish(&mut self) -> Result<(), RecordError> {
                 (**self).finish()
+            }
+            fn records_values(&self) -> bool {
+                (**self).records_values()
             }
         }
     )*};

@@ -447,6 +447,17 @@ where
                             cal.set(slot_heartbeat, now + timeout);
                         }
                     } else {
+                        // The decoded channel holds what the receivers got: the values
+                        // decoded from the frame that went on the wire, at its wire time.
+                        if rec.records_values() {
+                            if let Some(i) = dbc.message_index_by_id(done.frame.id()) {
+                                let names = &signal_names[i];
+                                let out = &mut values[..names.len()];
+                                if dbc.messages()[i].decode(&done.frame, out).is_ok() {
+                                    rec.values(done.t_end, &dbc.messages()[i].name, names, out)?;
+                                }
+                            }
+                        }
                         inbox.push(TimedFrame {
                             t: done.t_end,
                             frame: done.frame,
@@ -477,8 +488,6 @@ where
                             t: now,
                             source,
                         })?;
-                let names = &signal_names[p.message];
-                rec.values(now, &m.name, names, &values[..names.len()])?;
                 batch.push((p.node, frame));
                 cal.set(s, now + p.period);
                 // Publications due at the same instant arbitrate together.

@@ -7,7 +7,8 @@ usage: check_recording.py DBC MCAP [CANDUMP]
   prints `TOPICS n`, and `INTERRUPTED true|false` from /run/result.
 - With CANDUMP: decodes every line with cantools and the DBC, and compares, per DBC message, the
   sequence of decoded values with the values the run recorded on its own `/<case>/trialK/<Message>`
-  channels (within half a scaling step), allowing the one frame still on the wire at the end.
+  channels: the same number, the same values (exactly: the run records what it decoded from the
+  frame on the wire) at the same times (the frame's wire time, to the log's microsecond).
   Prints `MATCHED n` (frames compared).
 Exits non-zero with a message on any mismatch.
 """
@@ -52,7 +53,8 @@ if candump_path:
                 msg = db.get_message_by_frame_id(frame_id)
             except KeyError:
                 sys.exit(f"candump line {n}: id {frame_id:#x} not in the DBC")
-            decoded[(m.group(2), msg.name)].append(msg.decode(bytes.fromhex(m.group(4))))
+            values = msg.decode(bytes.fromhex(m.group(4)), decode_choices=False)
+            decoded[(m.group(2), msg.name)].append((float(m.group(1)), values))
     # One trial in the run: the log's iface is can0 and the MCAP has one case/trial prefix.
     prefixes = sorted({(c, t) for (c, t, _) in recorded})
     if len(prefixes) != 1:
@@ -61,15 +63,15 @@ if candump_path:
     matched = 0
     for (iface, name), frames in decoded.items():
         ours = recorded.get((case, trial, name), [])
-        # Values are recorded when sampled; a publication at the trial's last instant is still on
-        # the wire when the trial ends, so the log may lack exactly that one frame.
-        if len(ours) - len(frames) not in (0, 1):
+        if len(ours) != len(frames):
             sys.exit(f"{name}: cantools decoded {len(frames)} frames, the run recorded {len(ours)}")
         msg = db.get_message_by_name(name)
-        for k, (theirs, mine) in enumerate(zip(frames, ours)):
+        for k, ((t_s, theirs), mine) in enumerate(zip(frames, ours)):
+            if abs(mine["t_ns"] / 1e9 - t_s) > 0.5e-6:
+                sys.exit(f"{name}[{k}]: on the wire at {t_s} s, recorded at {mine['t_ns']} ns")
             for sig in msg.signals:
                 a, b = float(theirs[sig.name]), float(mine[sig.name])
-                if abs(a - b) > abs(sig.scale) / 2 + 1e-9:
-                    sys.exit(f"{name}[{k}].{sig.name}: cantools {a}, run {b}")
+                if a != b:
+                    sys.exit(f"{name}[{k}].{sig.name}: cantools {a!r}, run {b!r}")
             matched += 1
     print("MATCHED", matched)

@@ -188,6 +188,10 @@ impl<W: Write> RecordSink for CandumpSink<W> {
         self.check_open()
     }
 
+    fn records_values(&self) -> bool {
+        false
+    }
+
     fn event(&mut self, _t: SimTime, _kind: &str, _detail: &str) -> Result<(), RecordError> {
         self.check_open()
     }
