@@ -8,6 +8,7 @@
 mod stdout;
 mod cli;
 mod commands;
+mod progress;
 mod rt;
 mod signals;
 

@@ -42,10 +42,9 @@ pub fn run(args: FitArgs) -> anyhow::Result<Outcome> {
     let t0 = std::time::Instant::now();
     let mut progress = |n: u32, best: f64| {
         if show {
-            eprint!(
-                "\rfit: {n}/{budget} simulations, best cost {best:.4}, {:.0} s",
-                t0.elapsed().as_secs_f64()
-            );
+            // At most `budget` simulations: the estimate is an upper bound.
+            let eta = crate::progress::eta(t0.elapsed(), n as usize, budget as usize);
+            eprint!("\r\x1b[Kfit: {n}/{budget} simulations, best cost {best:.4}{eta}");
             let _ = std::io::stderr().flush();
         }
     };

@@ -124,9 +124,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     }
     let show_progress = !args.quiet && std::io::stderr().is_terminal();
     let name = composed.scenario.name.clone();
+    let t_start = std::time::Instant::now();
     let mut progress = |done: usize, total: usize| {
         if show_progress {
-            eprint!("\r{name}: trial {done}/{total}");
+            let eta = crate::progress::eta(t_start.elapsed(), done, total);
+            eprint!("\r\x1b[K{name}: trial {done}/{total}{eta}");
             if done == total {
                 eprint!("\r\x1b[K");
             }

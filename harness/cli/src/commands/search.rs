@@ -74,16 +74,19 @@ pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
     }
 
     let show = !args.quiet && std::io::stderr().is_terminal();
+    let started = Instant::now();
     let mut progress = |p: Progress| {
         if show {
             match p {
-                Progress::Exploring { n, of } => eprint!("\rcase {n}/{of}\x1b[K"),
+                Progress::Exploring { n, of } => {
+                    let eta = crate::progress::eta(started.elapsed(), n as usize, of as usize);
+                    eprint!("\rcase {n}/{of}{eta}\x1b[K")
+                }
                 Progress::Shrinking { n } => eprint!("\rshrinking: step {n}\x1b[K"),
             }
             let _ = std::io::stderr().flush();
         }
     };
-    let started = Instant::now();
     let outcome = search.search(&mut progress);
     if show {
         eprint!("\r\x1b[K");

@@ -488,9 +488,13 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
             let _ = std::io::stderr().flush();
         }
     };
+    let t_start = Instant::now();
     let mut redraw = |trials: usize, scenarios: usize| {
         if show_progress {
-            eprint!("\r\x1b[Ksuite: {scenarios}/{n} scenario(s), {trials}/{total_trials} trial(s)");
+            let eta = crate::progress::eta(t_start.elapsed(), trials, total_trials);
+            eprint!(
+                "\r\x1b[Ksuite: {scenarios}/{n} scenario(s), {trials}/{total_trials} trial(s){eta}"
+            );
             let _ = std::io::stderr().flush();
         }
     };

@@ -55,9 +55,11 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
     let show = !args.quiet && std::io::stderr().is_terminal();
     let total: usize = composed.iter().map(Composed::total_trials).sum();
     let n = composed.len();
+    let t_start = std::time::Instant::now();
     let mut redraw = |trials: usize, finished: usize| {
         if show {
-            eprint!("\rtables: {finished}/{n} scenarios, {trials}/{total} trials");
+            let eta = crate::progress::eta(t_start.elapsed(), trials, total);
+            eprint!("\r\x1b[Ktables: {finished}/{n} scenarios, {trials}/{total} trials{eta}");
             let _ = std::io::stderr().flush();
         }
     };
