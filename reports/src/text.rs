@@ -36,6 +36,57 @@ pub fn render(run: &RunResult) -> String {
     s
 }
 
+/// Every trial on its own (`run -v`): its seed, verdict, how it ended, the checks it failed,
+/// its events by kind, and its metrics.
+pub fn trials(run: &RunResult) -> String {
+    let mut s = String::from("trials:\n");
+    for c in &run.cases {
+        for t in &c.trials {
+            let verdict = if t.passed { "PASS" } else { "FAIL" };
+            let _ = write!(
+                s,
+                "  {}, trial {} (seed {}): {verdict}",
+                c.label, t.trial, t.seed
+            );
+            if let Some(end) = end_phrase(&t.end) {
+                let _ = write!(s, "; {end}");
+            }
+            let _ = writeln!(s);
+            for k in t.checks.iter().filter(|k| !k.passed) {
+                let value = k.value.map_or("none".to_string(), |v| format!("{v:.4}"));
+                let _ = writeln!(
+                    s,
+                    "      {} {} {} violated: {value}",
+                    k.metric, k.op, k.limit
+                );
+            }
+            let mut kinds: Vec<(&str, usize)> = Vec::new();
+            for e in &t.events {
+                match kinds.iter_mut().find(|(k, _)| *k == e.kind) {
+                    Some((_, n)) => *n += 1,
+                    None => kinds.push((&e.kind, 1)),
+                }
+            }
+            if !kinds.is_empty() {
+                let listed: Vec<String> = kinds.iter().map(|(k, n)| format!("{k} ×{n}")).collect();
+                let _ = writeln!(s, "      events: {}", listed.join(", "));
+            }
+            let metrics: Vec<String> = t
+                .metrics
+                .iter()
+                .map(|m| {
+                    let v = m.value.map_or("n/a".to_string(), |v| format!("{v:.4}"));
+                    format!("{} {v}", m.name)
+                })
+                .collect();
+            if !metrics.is_empty() {
+                let _ = writeln!(s, "      {}", metrics.join(", "));
+            }
+        }
+    }
+    s
+}
+
 /// What went wrong on the bus, summed over every trial: injected faults (drops, bit errors,
 /// duplicates, delays, bus-off) and what the controller sent that could not be used (a full
 /// transmit queue, unknown ids, undecodable or out-of-range frames). `None` when nothing did.

@@ -203,6 +203,10 @@ pub struct RunArgs {
     /// an external controller, and with --realtime.
     #[arg(long, short, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub jobs: Option<u32>,
+    /// More detail: after the table, every trial on its own (seed, verdict, how it ended,
+    /// failed checks, events by kind, metrics).
+    #[arg(long, short)]
+    pub verbose: bool,
     /// No progress on stderr.
     #[arg(long, short)]
     pub quiet: bool,
@@ -284,6 +288,9 @@ pub struct SuiteArgs {
     /// Reports and the baseline.
     #[command(flatten)]
     pub report: SuiteReportArgs,
+    /// More detail: every scenario's whole report (its tables), not only its line.
+    #[arg(long, short)]
+    pub verbose: bool,
     /// No progress on stderr.
     #[arg(long, short)]
     pub quiet: bool,

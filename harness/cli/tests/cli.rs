@@ -1090,3 +1090,34 @@ fn suite_csv_holds_each_runs_summary_under_one_header() {
     }
     assert_eq!(suite, expected);
 }
+
+/// `run -v`: every trial on its own line, with the seed the JSON gives it and its failed checks.
+#[test]
+fn verbose_run_lists_every_trial_with_its_seed_and_failed_checks() {
+    let o = hilbench(&[
+        "run", "-q", "-v", "--trials", "2", "--case", "4", "--json", "-",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
+    let report = String::from_utf8_lossy(&o.stderr);
+    let trials = report.split("trials:\n").nth(1).expect("a trials section");
+    for t in v["cases"][0]["trials"].as_array().expect("trials") {
+        let seed = t["seed"].as_str().expect("a seed string");
+        let verdict = if t["passed"] == true { "PASS" } else { "FAIL" };
+        let head = format!(
+            "  Kp=2 Ki=0.8, trial {} (seed {seed}): {verdict}",
+            t["trial"]
+        );
+        assert!(trials.contains(&head), "{head} in {trials}");
+        for k in t["checks"].as_array().expect("checks") {
+            if k["passed"] == false {
+                let metric = k["metric"].as_str().expect("metric");
+                assert!(
+                    trials.contains(&format!("      {metric} ")),
+                    "{metric}: {trials}"
+                );
+            }
+        }
+    }
+    let o = hilbench(&["run", "-q", "--trials", "1", "--case", "4"]);
+    assert!(!stdout(&o).contains("trials:\n"), "only with -v");
+}

@@ -224,6 +224,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
             );
         }
         out!("{report}");
+        if args.verbose {
+            out!("\n{}", text::trials(result));
+        }
     }
     // A trial the host ended (the harness fell behind the wall clock) grades nothing: the run is
     // an environment error, after every output above is written.

@@ -499,10 +499,16 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
         }
     };
     let mut errors = 0;
+    let verbose = args.verbose;
     let mut done = |i: usize, r: &anyhow::Result<RunResult>, wall: Duration| {
         clear();
         match r {
-            Ok(run) => outln!("{}", scenario_line(run, width, Some(wall))),
+            Ok(run) => {
+                outln!("{}", scenario_line(run, width, Some(wall)));
+                if verbose {
+                    outln!("\n{}", text::render(run));
+                }
+            }
             Err(e) => {
                 errors += 1;
                 outln!(
