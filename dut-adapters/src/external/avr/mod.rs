@@ -27,6 +27,7 @@
 
 pub mod config;
 pub mod elf;
+pub mod mcp2515;
 pub mod pulse;
 #[cfg(feature = "avr")]
 pub mod sim;
