@@ -85,7 +85,7 @@ fn bench(c: &mut Criterion) {
     g.bench_function("servo_step/firmware_15s", |b| {
         b.iter(|| {
             trial(&avr_sc, &avr_dbc, &|| {
-                Box::new(AvrDut::load(&fw, &cfg, &avr_dbc).expect("firmware loads"))
+                Box::new(AvrDut::load(&fw, &cfg, &avr_dbc, avr_sc.bitrate).expect("firmware loads"))
             })
         })
     });

@@ -17,6 +17,7 @@
 
 #include <simavr/avr_adc.h>
 #include <simavr/avr_ioport.h>
+#include <simavr/avr_spi.h>
 #include <simavr/avr_uart.h>
 #include <simavr/sim_avr.h>
 #include <simavr/sim_elf.h>
@@ -45,7 +46,30 @@ typedef struct hb_avr {
     char log[LOG_MAX];
     uint32_t n_log;
     avr_irq_t *adc[16];
+    /* The SPI device (an MCP2515 model on the Rust side), when attached. */
+    struct hb_spi_dev *spi;
 } hb_avr;
+
+/* What the SPI device says after each event: the byte it shifts out (SPI bytes only), its INT
+   pin, and the cycle it wants to be woken at (0: none). */
+typedef struct hb_spi_reply {
+    uint32_t miso;
+    uint32_t int_low;
+    uint64_t wake_cycle;
+} hb_spi_reply;
+
+/* kind 0: an SPI byte `value` from the MCU; 1: CS pin level `value`; 2: the wake-up asked for. */
+typedef void (*hb_spi_cb)(void *ctx, uint32_t kind, uint32_t value, uint64_t cycle,
+                          hb_spi_reply *out);
+
+typedef struct hb_spi_dev {
+    hb_spi_cb cb;
+    void *ctx;
+    avr_spi_t *spi;
+    avr_irq_t *miso;    /* SPI_IRQ_INPUT */
+    avr_irq_t *int_pin; /* the device's INT output, an input of the MCU */
+    int int_low;
+} hb_spi_dev;
 
 /* Status codes of hb_avr_run_until. */
 enum {
@@ -111,6 +135,7 @@ static void hb_err(char *err, size_t len, const char *msg) {
    `port` recorded, and UART `uart` (its digit, '0'..) captured. NULL and `err` set on failure. */
 hb_avr *hb_avr_new(const char *elf, const char *mcu, uint32_t freq_hz, char port, int pin,
                    char uart, uint32_t vcc_mv, char *err, size_t err_len) {
+    /* port 0: no pulse pin. */
     /* Trials may load MCUs from several threads; the hook is installed once. */
     static pthread_once_t logger_once = PTHREAD_ONCE_INIT;
     pthread_once(&logger_once, hb_install_logger);
@@ -160,14 +185,16 @@ hb_avr *hb_avr_new(const char *elf, const char *mcu, uint32_t freq_hz, char port
     h->core_reset = avr->reset;
     avr->reset = hb_reset_hook;
 
-    avr_irq_t *p = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(port), pin);
-    if (!p) {
-        snprintf(err, err_len, "the %s has no port %c", mcu, port);
-        avr_terminate(avr);
-        free(h);
-        return NULL;
+    if (port) {
+        avr_irq_t *p = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(port), pin);
+        if (!p) {
+            snprintf(err, err_len, "the %s has no port %c", mcu, port);
+            avr_terminate(avr);
+            free(h);
+            return NULL;
+        }
+        avr_irq_register_notify(p, hb_pin, h);
     }
-    avr_irq_register_notify(p, hb_pin, h);
     avr_irq_t *u = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ(uart), UART_IRQ_OUTPUT);
     if (u) {
         uint32_t flags = 0; /* no console echo, no wall-clock sleep when the code polls UCSRA */
@@ -181,7 +208,130 @@ hb_avr *hb_avr_new(const char *elf, const char *mcu, uint32_t freq_hz, char port
 void hb_avr_free(hb_avr *h) {
     if (!h) return;
     avr_terminate(h->avr);
+    free(h->spi);
     free(h);
+}
+
+/* ---- An SPI device on the MCU's SPI bus, selected by a CS pin, with an INT pin. ---- */
+
+static avr_cycle_count_t hb_spi_timer(avr_t *avr, avr_cycle_count_t when, void *param);
+
+/* Applies a device's reply: drives INT, (re)arms its wake-up. */
+static void hb_spi_apply(hb_avr *h, const hb_spi_reply *r) {
+    hb_spi_dev *d = h->spi;
+    avr_t *avr = h->avr;
+    int low = r->int_low ? 1 : 0;
+    if (low != d->int_low) {
+        d->int_low = low;
+        avr_raise_irq(d->int_pin, low ? 0 : 1);
+    }
+    avr_cycle_timer_cancel(avr, hb_spi_timer, h);
+    if (r->wake_cycle) {
+        uint64_t in = r->wake_cycle > avr->cycle ? r->wake_cycle - avr->cycle : 1;
+        avr_cycle_timer_register(avr, in, hb_spi_timer, h);
+    }
+}
+
+static avr_cycle_count_t hb_spi_timer(avr_t *avr, avr_cycle_count_t when, void *param) {
+    (void)when;
+    hb_avr *h = (hb_avr *)param;
+    hb_spi_reply r = {0xff, 0, 0};
+    h->spi->cb(h->spi->ctx, 2, 0, avr->cycle, &r);
+    hb_spi_apply(h, &r); /* re-arms itself if asked: the slot was freed before this call */
+    return 0;
+}
+
+/* The byte the MCU shifted out, at the end of its transfer: the device answers at once, and
+   the MCU reads the answer from SPDR. */
+static void hb_spi_byte(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq;
+    hb_avr *h = (hb_avr *)param;
+    hb_spi_reply r = {0xff, 0, 0};
+    h->spi->cb(h->spi->ctx, 0, value & 0xff, h->avr->cycle, &r);
+    avr_raise_irq(h->spi->miso, r.miso & 0xff);
+    hb_spi_apply(h, &r);
+}
+
+static void hb_spi_cs(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq;
+    hb_avr *h = (hb_avr *)param;
+    hb_spi_reply r = {0xff, 0, 0};
+    h->spi->cb(h->spi->ctx, 1, value ? 1 : 0, h->avr->cycle, &r);
+    hb_spi_apply(h, &r);
+}
+
+/* simavr 1.6 ends every SPI transfer 100 us after SPDR is written, whatever the clock
+   (avr_spi.c: "should be speed dependent"): 1600 cycles a byte at 16 MHz instead of 16 at
+   F_CPU/2. Called after simavr's own SPDR write handler (shared I/O handlers run in the order
+   they were registered), this moves that transfer's end to 8 SCK periods: SCK = F_CPU / 4, 16,
+   64, 128 by SPR1:0, twice as fast with SPI2X (ATmega2560 datasheet, Table 21-5). */
+static void hb_spi_spdr_write(struct avr_t *avr, avr_io_addr_t addr, uint8_t v, void *param) {
+    (void)addr;
+    (void)v;
+    hb_avr *h = (hb_avr *)param;
+    avr_spi_t *p = h->spi->spi;
+    uint8_t spcr = avr->data[p->r_spcr], spsr = avr->data[p->r_spsr];
+    static const uint32_t div[4] = {4, 16, 64, 128};
+    uint32_t cycles = 8 * div[spcr & 3] / ((spsr & 1) ? 2 : 1);
+    for (avr_cycle_timer_slot_p t = avr->cycle_timers.timer; t; t = t->next) {
+        if (t->param == p) {
+            avr_cycle_timer_t fn = t->timer;
+            avr_cycle_timer_cancel(avr, fn, p);
+            avr_cycle_timer_register(avr, cycles, fn, p);
+            break;
+        }
+    }
+}
+
+/* Attaches an SPI device: `cb(ctx, …)` is called on every SPI byte and every edge of pin
+   `cs_pin` of `cs_port`, and drives pin `int_pin` of `int_port` (high until it says low).
+   0, or -1 with `err` set. */
+int hb_avr_attach_spi(hb_avr *h, char cs_port, int cs_pin, char int_port, int int_pin,
+                      hb_spi_cb cb, void *ctx, char *err, size_t err_len) {
+    avr_t *avr = h->avr;
+    if (h->spi) {
+        hb_err(err, err_len, "an SPI device is attached already");
+        return -1;
+    }
+    avr_spi_t *spi = NULL;
+    for (avr_io_t *io = avr->io_port; io; io = io->next)
+        if (io->kind && strcmp(io->kind, "spi") == 0) spi = (avr_spi_t *)io;
+    avr_irq_t *mosi = avr_io_getirq(avr, AVR_IOCTL_SPI_GETIRQ(0), SPI_IRQ_OUTPUT);
+    avr_irq_t *miso = avr_io_getirq(avr, AVR_IOCTL_SPI_GETIRQ(0), SPI_IRQ_INPUT);
+    if (!spi || !mosi || !miso) {
+        hb_err(err, err_len, "simavr's model of this MCU has no SPI");
+        return -1;
+    }
+    avr_irq_t *cs = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(cs_port), cs_pin);
+    avr_irq_t *intp = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ(int_port), int_pin);
+    if (!cs || !intp) {
+        snprintf(err, err_len, "simavr's model has no port %c", cs ? int_port : cs_port);
+        return -1;
+    }
+    hb_spi_dev *d = calloc(1, sizeof *d);
+    if (!d) {
+        hb_err(err, err_len, "out of memory");
+        return -1;
+    }
+    d->cb = cb;
+    d->ctx = ctx;
+    d->spi = spi;
+    d->miso = miso;
+    d->int_pin = intp;
+    d->int_low = 0;
+    h->spi = d;
+    avr_irq_register_notify(mosi, hb_spi_byte, h);
+    avr_irq_register_notify(cs, hb_spi_cs, h);
+    avr_register_io_write(avr, spi->r_spdr, hb_spi_spdr_write, h);
+    avr_raise_irq(intp, 1); /* INT idles high */
+    return 0;
+}
+
+/* After the Rust side changed the device between runs (a frame from the bus). */
+void hb_avr_spi_update(hb_avr *h, int int_low, uint64_t wake_cycle) {
+    if (!h->spi) return;
+    hb_spi_reply r = {0xff, (uint32_t)(int_low ? 1 : 0), wake_cycle};
+    hb_spi_apply(h, &r);
 }
 
 /* 1 if the MCU has ADC input `channel`. */

@@ -266,7 +266,8 @@ pub fn install(
                 .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
             // Fail now, naming the file, rather than in the first trial.
             let dbc = composed.dbc.clone();
-            AvrDut::load(path, &cfg, &dbc).map_err(|e| match e {
+            let bitrate = composed.scenario.bitrate;
+            AvrDut::load(path, &cfg, &dbc, bitrate).map_err(|e| match e {
                 hilbench_dut::external::avr::AvrError::Wiring { .. } => {
                     anyhow::anyhow!("{file}: {e}")
                 }
@@ -274,7 +275,7 @@ pub fn install(
             })?;
             let path = path.clone();
             DutChoice::External(Box::new(move |_case, _seed| {
-                let d = AvrDut::load(&path, &cfg, &dbc).map_err(|e| e.to_string())?;
+                let d = AvrDut::load(&path, &cfg, &dbc, bitrate).map_err(|e| e.to_string())?;
                 Ok(Box::new(d) as Box<dyn Controller>)
             }))
         }

@@ -20,7 +20,16 @@
 //! min_us = 500.0            # a shorter or longer pulse ends the trial
 //! max_us = 2500.0
 //! max_gap_s = 0.040         # no edge for longer than this ends the trial
+//!
+//! [dut.avr.mcp2515]         # or (and): an MCP2515 CAN controller on the SPI bus
+//! cs = "PB0"                # its chip select, driven by the firmware
+//! int = "PE4"               # its INT output (active low), an input of the MCU
+//! osc_hz = 16000000         # the shield's crystal (16 MHz: Seeed, SparkFun; 8 MHz: many modules)
+//! max_gap_s = 0.040         # no frame from it on the bus for longer than this ends the trial
 //! ```
+//!
+//! At least one of `pwm` and `mcp2515` is needed: it is how commands leave the firmware. The
+//! SPI bus itself (SCK, MOSI, MISO) is the MCU's own and not named.
 //!
 //! Parsed into [`AvrConfig`], whose existence proves every pin exists on the MCU and every
 //! range holds.
@@ -114,7 +123,22 @@ pub struct AvrConfig {
     /// Analog inputs.
     pub adc: Vec<AdcInput>,
     /// The servo output.
-    pub pwm: PwmOutput,
+    pub pwm: Option<PwmOutput>,
+    /// The CAN controller.
+    pub mcp2515: Option<Mcp2515Wiring>,
+}
+
+/// `[dut.avr.mcp2515]`: an MCP2515 on the SPI bus, bridged to the simulated CAN bus.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mcp2515Wiring {
+    /// Chip select (port, bit), an output of the MCU.
+    pub cs: (char, u8),
+    /// INT (port, bit), an input of the MCU.
+    pub int: (char, u8),
+    /// The MCP2515's crystal, Hz.
+    pub osc_hz: u32,
+    /// Longest accepted time without a frame from it on the bus, s.
+    pub max_gap_s: f64,
 }
 
 #[derive(Debug, Deserialize)]
@@ -130,7 +154,19 @@ struct RawAvr {
     uart: u8,
     #[serde(default)]
     adc: Vec<RawAdc>,
-    pwm: RawPwm,
+    pwm: Option<RawPwm>,
+    mcp2515: Option<RawMcp2515>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMcp2515 {
+    cs: String,
+    int: String,
+    #[serde(default = "default_osc")]
+    osc_hz: u32,
+    #[serde(default = "default_max_gap")]
+    max_gap_s: f64,
 }
 
 #[derive(Debug, Deserialize)]
@@ -166,6 +202,9 @@ fn default_f_cpu() -> u32 {
 }
 fn default_vcc() -> u32 {
     5000
+}
+fn default_osc() -> u32 {
+    16_000_000
 }
 fn default_center() -> f64 {
     1500.0
@@ -287,28 +326,19 @@ impl AvrConfig {
                 mv_per_unit: a.mv_per_unit,
             });
         }
-        let p = &raw.pwm;
-        let (port, bit) = parse_pin(&p.pin, &mcu)?;
-        let (message, signal) = split_signal(".pwm.signal", &p.signal)?;
-        let checks: [(&str, f64, std::ops::RangeInclusive<f64>); 5] = [
-            ("center_us", p.center_us, 100.0..=20_000.0),
-            ("us_per_unit", p.us_per_unit, 1e-3..=1e4),
-            ("min_us", p.min_us, 0.0..=20_000.0),
-            ("max_us", p.max_us, 1.0..=20_000.0),
-            ("max_gap_s", p.max_gap_s, 1e-3..=10.0),
-        ];
-        for (name, v, r) in checks {
-            if !r.contains(&v) {
-                return Err(err(
-                    format!(".pwm.{name}"),
-                    format!("{v}: allowed {}..={}", r.start(), r.end()),
-                ));
-            }
-        }
-        if p.min_us >= p.max_us {
+        let pwm = match &raw.pwm {
+            Some(p) => Some(pwm_output(p, &mcu)?),
+            None => None,
+        };
+        let mcp2515 = match &raw.mcp2515 {
+            Some(m) => Some(mcp2515_wiring(m, &mcu, pwm.as_ref())?),
+            None => None,
+        };
+        if pwm.is_none() && mcp2515.is_none() {
             return Err(err(
-                ".pwm.min_us",
-                format!("{} is not below max_us = {}", p.min_us, p.max_us),
+                "",
+                "needs [dut.avr.pwm] (a servo pulse pin) or [dut.avr.mcp2515] (a CAN \
+                 controller): how the firmware's commands leave it",
             ));
         }
         Ok(AvrConfig {
@@ -317,24 +347,93 @@ impl AvrConfig {
             vcc_mv: raw.vcc_mv,
             uart: raw.uart,
             adc,
-            pwm: PwmOutput {
-                port,
-                bit,
-                message,
-                signal,
-                center_us: p.center_us,
-                us_per_unit: p.us_per_unit,
-                min_us: p.min_us,
-                max_us: p.max_us,
-                max_gap_s: p.max_gap_s,
-            },
+            pwm,
+            mcp2515,
         })
     }
 }
 
+fn pwm_output(p: &RawPwm, mcu: &Mcu) -> Result<PwmOutput, ConfigError> {
+    let (port, bit) = parse_pin(".pwm.pin", &p.pin, mcu)?;
+    let (message, signal) = split_signal(".pwm.signal", &p.signal)?;
+    let checks: [(&str, f64, std::ops::RangeInclusive<f64>); 5] = [
+        ("center_us", p.center_us, 100.0..=20_000.0),
+        ("us_per_unit", p.us_per_unit, 1e-3..=1e4),
+        ("min_us", p.min_us, 0.0..=20_000.0),
+        ("max_us", p.max_us, 1.0..=20_000.0),
+        ("max_gap_s", p.max_gap_s, 1e-3..=10.0),
+    ];
+    for (name, v, r) in checks {
+        if !r.contains(&v) {
+            return Err(err(
+                format!(".pwm.{name}"),
+                format!("{v}: allowed {}..={}", r.start(), r.end()),
+            ));
+        }
+    }
+    if p.min_us >= p.max_us {
+        return Err(err(
+            ".pwm.min_us",
+            format!("{} is not below max_us = {}", p.min_us, p.max_us),
+        ));
+    }
+    Ok(PwmOutput {
+        port,
+        bit,
+        message,
+        signal,
+        center_us: p.center_us,
+        us_per_unit: p.us_per_unit,
+        min_us: p.min_us,
+        max_us: p.max_us,
+        max_gap_s: p.max_gap_s,
+    })
+}
+
+fn mcp2515_wiring(
+    m: &RawMcp2515,
+    mcu: &Mcu,
+    pwm: Option<&PwmOutput>,
+) -> Result<Mcp2515Wiring, ConfigError> {
+    let cs = parse_pin(".mcp2515.cs", &m.cs, mcu)?;
+    let int = parse_pin(".mcp2515.int", &m.int, mcu)?;
+    if cs == int {
+        return Err(err(
+            ".mcp2515.int",
+            format!("\"{}\" is the chip select too", m.int),
+        ));
+    }
+    if let Some(p) = pwm {
+        for (field, pin, name) in [(".mcp2515.cs", cs, &m.cs), (".mcp2515.int", int, &m.int)] {
+            if pin == (p.port, p.bit) {
+                return Err(err(field, format!("\"{name}\" is the servo pulse pin too")));
+            }
+        }
+    }
+    // The MCP2515 runs from 1 to 25 MHz (DS20001801, Table 13-5: F_OSC).
+    if !(1_000_000..=25_000_000).contains(&m.osc_hz) {
+        return Err(err(
+            ".mcp2515.osc_hz",
+            format!("{}: allowed 1000000..=25000000", m.osc_hz),
+        ));
+    }
+    if !(1e-3..=10.0).contains(&m.max_gap_s) {
+        return Err(err(
+            ".mcp2515.max_gap_s",
+            format!("{}: allowed 0.001..=10", m.max_gap_s),
+        ));
+    }
+    Ok(Mcp2515Wiring {
+        cs,
+        int,
+        osc_hz: m.osc_hz,
+        max_gap_s: m.max_gap_s,
+    })
+}
+
 /// `PB5` → (`B`, 5), checked against the MCU's ports.
-fn parse_pin(pin: &str, mcu: &Mcu) -> Result<(char, u8), ConfigError> {
-    let bad = |why: String| err(".pwm.pin", format!("\"{pin}\": {why}"));
+fn parse_pin(field: &str, pin: &str, mcu: &Mcu) -> Result<(char, u8), ConfigError> {
+    let bad = |why: String| err(field, format!("\"{pin}\": {why}"));
     let mut chars = pin.chars();
     let (Some('P'), Some(port), Some(bit), None) =
         (chars.next(), chars.next(), chars.next(), chars.next())
@@ -377,8 +476,10 @@ mod tests {
         let c = AvrConfig::from_table(Some(&table(OK))).expect("config");
         assert_eq!(c.mcu.name, "atmega2560");
         assert_eq!((c.f_cpu_hz, c.vcc_mv), (16_000_000, 5000));
-        assert_eq!((c.pwm.port, c.pwm.bit), ('B', 5));
-        assert_eq!(c.pwm.message, "ServoCommand");
+        let pwm = c.pwm.expect("pwm");
+        assert_eq!((pwm.port, pwm.bit), ('B', 5));
+        assert_eq!(pwm.message, "ServoCommand");
+        assert_eq!(c.mcp2515, None);
         assert_eq!(c.adc[0].signal, "pot_adc_counts");
     }
 
@@ -399,6 +500,41 @@ mod tests {
         assert_eq!(e.field, ".pwm.pin");
         let e = AvrConfig::from_table(Some(&table(&format!("uart = 4\n{OK}")))).expect_err("uart");
         assert_eq!(e.field, ".uart");
+    }
+
+    const CAN: &str = r#"
+        [mcp2515]
+        cs = "PB0"
+        int = "PE4"
+    "#;
+
+    #[test]
+    fn an_mcp2515_is_wired_by_two_pins_and_its_crystal() {
+        let c = AvrConfig::from_table(Some(&table(CAN))).expect("config");
+        let m = c.mcp2515.expect("mcp2515");
+        assert_eq!((m.cs, m.int, m.osc_hz), (('B', 0), ('E', 4), 16_000_000));
+        assert_eq!(c.pwm, None);
+        let c =
+            AvrConfig::from_table(Some(&table(&format!("{CAN}osc_hz = 8000000")))).expect("8 MHz");
+        assert_eq!(c.mcp2515.map(|m| m.osc_hz), Some(8_000_000));
+        // The 328P has no port E: the INT pin is refused, naming the field.
+        let e = AvrConfig::from_table(Some(&table(&format!("mcu = \"atmega328p\"\n{CAN}"))))
+            .expect_err("no PE4");
+        assert_eq!(e.field, ".mcp2515.int");
+        assert!(e.message.contains("no port E"), "{e}");
+        let e = AvrConfig::from_table(Some(&table(&CAN.replace("PB0", "PJ9")))).expect_err("bit");
+        assert_eq!(e.field, ".mcp2515.cs");
+        let e =
+            AvrConfig::from_table(Some(&table(&CAN.replace("PE4", "PB0")))).expect_err("same pin");
+        assert!(e.message.contains("chip select"), "{e}");
+        let both = format!("{OK}\n{}", CAN.replace("PB0", "PB5"));
+        let e = AvrConfig::from_table(Some(&table(&both))).expect_err("pulse pin");
+        assert!(e.message.contains("servo pulse pin"), "{e}");
+        let e = AvrConfig::from_table(Some(&table(&format!("{CAN}osc_hz = 40000000"))))
+            .expect_err("crystal");
+        assert_eq!(e.field, ".mcp2515.osc_hz");
+        let e = AvrConfig::from_table(Some(&table("uart = 0"))).expect_err("no output");
+        assert!(e.to_string().contains("[dut.avr.mcp2515]"), "{e}");
     }
 
     #[test]

@@ -2,6 +2,7 @@
 
 use super::config::AvrConfig;
 use super::elf::{self, ElfError};
+use super::mcp2515::{eflg, reg, Mcp2515, Mode, Sent};
 use super::pulse::{PulseDecoder, PulseFault};
 use super::sim::{Edge, Sim, Stop};
 use super::{cycles_at, millivolts, time_of_cycle, UartLog, AVR_POLL};
@@ -68,9 +69,13 @@ pub struct AvrDut {
     path: PathBuf,
     version: String,
     inputs: Vec<Input>,
-    command: MessageDef,
-    command_signal: usize,
-    decoder: PulseDecoder,
+    /// The pulse's DBC message and signal, and its decoder (with `[dut.avr.pwm]`).
+    command: Option<(MessageDef, usize)>,
+    decoder: Option<PulseDecoder>,
+    /// Frames the MCP2515 put on the bus (with `[dut.avr.mcp2515]`).
+    sent: Vec<Sent>,
+    frames_sent: u64,
+    last_sent: SimTime,
     uart: UartLog,
     edges: Vec<Edge>,
     uart_bytes: Vec<u8>,
@@ -87,8 +92,14 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 }
 
 impl AvrDut {
-    /// Checks `firmware` and loads it onto the MCU `cfg` names, wired to `dbc`.
-    pub fn load(firmware: &Path, cfg: &AvrConfig, dbc: &Dbc) -> Result<AvrDut, AvrError> {
+    /// Checks `firmware` and loads it onto the MCU `cfg` names, wired to `dbc`, with its
+    /// MCP2515 (if any) on a bus of `bitrate_bps`.
+    pub fn load(
+        firmware: &Path,
+        cfg: &AvrConfig,
+        dbc: &Dbc,
+        bitrate_bps: u32,
+    ) -> Result<AvrDut, AvrError> {
         let bytes = std::fs::read(firmware).map_err(|source| AvrError::Read {
             path: firmware.into(),
             source,
@@ -120,21 +131,28 @@ impl AvrDut {
                 mv_per_unit: a.mv_per_unit,
             });
         }
-        let (command, command_signal) =
-            find(".pwm.signal".into(), &cfg.pwm.message, &cfg.pwm.signal)?;
-        let sim = Sim::new(
+        let command = match &cfg.pwm {
+            Some(p) => Some(find(".pwm.signal".into(), &p.message, &p.signal)?),
+            None => None,
+        };
+        let simavr = |message: String| AvrError::Simavr {
+            path: firmware.into(),
+            message,
+        };
+        let mut sim = Sim::new(
             firmware,
             cfg.mcu.name,
             cfg.f_cpu_hz,
-            cfg.pwm.port,
-            cfg.pwm.bit,
+            cfg.pwm.as_ref().map(|p| (p.port, p.bit)),
             cfg.uart,
             cfg.vcc_mv,
         )
-        .map_err(|message| AvrError::Simavr {
-            path: firmware.into(),
-            message,
-        })?;
+        .map_err(simavr)?;
+        if let Some(m) = &cfg.mcp2515 {
+            let chip = Mcp2515::new(m.osc_hz, bitrate_bps);
+            sim.attach_mcp2515(chip, cfg.f_cpu_hz, m.cs, m.int)
+                .map_err(|message| wiring(".mcp2515".into(), message))?;
+        }
         for (k, a) in cfg.adc.iter().enumerate() {
             if !sim.has_adc(a.channel) {
                 return Err(wiring(
@@ -146,18 +164,18 @@ impl AvrDut {
         let width = dbc.widest_message();
         Ok(AvrDut {
             sim,
-            decoder: PulseDecoder::new(
-                cfg.f_cpu_hz,
-                cfg.pwm.min_us,
-                cfg.pwm.max_us,
-                cfg.pwm.max_gap_s,
-            ),
+            decoder: cfg
+                .pwm
+                .as_ref()
+                .map(|p| PulseDecoder::new(cfg.f_cpu_hz, p.min_us, p.max_us, p.max_gap_s)),
+            sent: Vec::new(),
+            frames_sent: 0,
+            last_sent: SimTime::ZERO,
             cfg: cfg.clone(),
             path: firmware.into(),
             version: format!("fnv1a:{:016x}", fnv1a(&bytes)),
             inputs,
             command,
-            command_signal,
             uart: UartLog::default(),
             edges: Vec::new(),
             uart_bytes: Vec::new(),
@@ -174,7 +192,56 @@ impl AvrDut {
 
     /// Pulses measured so far.
     pub fn pulses(&self) -> u64 {
-        self.decoder.pulses()
+        self.decoder.as_ref().map_or(0, PulseDecoder::pulses)
+    }
+
+    /// Frames the MCP2515 put on the bus so far.
+    pub fn frames_sent(&self) -> u64 {
+        self.frames_sent
+    }
+
+    /// `; MCP2515: normal mode, …`: its state for a failure reason (empty without one).
+    fn mcp_state(&mut self) -> String {
+        let sent = self.frames_sent;
+        let Some(m) = self.sim.mcp2515() else {
+            return String::new();
+        };
+        let mode = match m.mode() {
+            Mode::Configuration if m.spi_bytes() == 0 => {
+                "configuration mode (never initialised: no SPI traffic)".to_string()
+            }
+            Mode::Configuration => "still in configuration mode".to_string(),
+            Mode::Normal => "normal mode".to_string(),
+            Mode::Sleep => "sleep mode".to_string(),
+            Mode::Loopback => "loopback mode (nothing reaches the bus)".to_string(),
+            Mode::ListenOnly => "listen-only mode (it never transmits)".to_string(),
+        };
+        let timing = m.bit_timing();
+        let rate = if m.matches_bus() {
+            format!("{} (the bus's)", timing.describe())
+        } else {
+            let broken = timing.violations();
+            let broken = if broken.is_empty() {
+                String::new()
+            } else {
+                format!("; breaks DS 5.3: {}", broken.join(", "))
+            };
+            format!(
+                "{} on a {} bit/s bus{broken}",
+                timing.describe(),
+                m.bus_bitrate()
+            )
+        };
+        format!(
+            "; MCP2515: {mode}, {rate}, TEC {} REC {} EFLG 0x{:02x}, {} SPI bytes, {sent} \
+             frames sent, {} error frames, {} frames unreadable",
+            m.tec(),
+            m.rec(),
+            m.read_register(reg::EFLG),
+            m.spi_bytes(),
+            m.error_frames(),
+            m.unreadable()
+        )
     }
 
     /// `at t = …s, PC 0x…, cycle …; UART…`: the MCU's state for a failure reason.
@@ -186,8 +253,14 @@ impl AvrDut {
         } else {
             format!("; simavr: {}", log.replace('\n', " / "))
         };
+        let pulses = if self.decoder.is_some() {
+            format!(", {} pulses", self.pulses())
+        } else {
+            String::new()
+        };
+        let mcp = self.mcp_state();
         format!(
-            "at t = {:.6} s: PC 0x{:05x}, cycle {cycle}, interrupts {}, {} pulses{log}{}",
+            "at t = {:.6} s: PC 0x{:05x}, cycle {cycle}, interrupts {}{pulses}{mcp}{log}{}",
             time_of_cycle(cycle, self.cfg.f_cpu_hz).as_secs_f64(),
             self.sim.pc(),
             if self.sim.interrupts_on() {
@@ -195,7 +268,6 @@ impl AvrDut {
             } else {
                 "off"
             },
-            self.decoder.pulses(),
             self.uart.summary(self.cfg.uart)
         )
     }
@@ -214,12 +286,11 @@ impl AvrDut {
         self.uart.lost(lost);
         self.edges.clear();
         let lost = self.sim.take_edges(&mut self.edges);
-        if lost > 0 {
+        if let (Some(pwm), true) = (&self.cfg.pwm, lost > 0) {
+            let pin = format!("P{}{}", pwm.port, pwm.bit);
             let s = self.state();
             return Err(ControllerError::Protocol(format!(
-                "pin P{}{} toggled faster than any servo pulse ({lost} edges in under {} µs) {s}",
-                self.cfg.pwm.port,
-                self.cfg.pwm.bit,
+                "pin {pin} toggled faster than any servo pulse ({lost} edges in under {} µs) {s}",
                 AVR_POLL.as_nanos() / 1000
             )));
         }
@@ -227,18 +298,22 @@ impl AvrDut {
         while k < self.edges.len() {
             let e = self.edges[k];
             k += 1;
-            match self.decoder.edge(e.cycle, e.high) {
+            let (Some(decoder), Some(pwm), Some((command, signal))) =
+                (&mut self.decoder, &self.cfg.pwm, &self.command)
+            else {
+                break;
+            };
+            match decoder.edge(e.cycle, e.high) {
                 Ok(None) => {}
                 Ok(Some(p)) => {
-                    let pwm = &self.cfg.pwm;
                     let value = (p.width_us - pwm.center_us) / pwm.us_per_unit;
-                    let n = self.command.signals.len();
+                    let n = command.signals.len();
                     self.scratch[..n].iter_mut().for_each(|v| *v = 0.0);
-                    self.scratch[self.command_signal] = value;
-                    let frame = self.command.encode(&self.scratch[..n]).map_err(|e| {
+                    self.scratch[*signal] = value;
+                    let frame = command.encode(&self.scratch[..n]).map_err(|e| {
                         ControllerError::Protocol(format!(
                             "a {:.1} µs pulse is {value:.2} {}: {e}",
-                            p.width_us, self.command.signals[self.command_signal].name
+                            p.width_us, command.signals[*signal].name
                         ))
                     })?;
                     tx.push(frame);
@@ -248,6 +323,7 @@ impl AvrDut {
                 Err(f) => return Err(self.pulse_error(f)),
             }
         }
+        self.take_can(now, tx)?;
         match stop {
             Stop::Reached => Ok(()),
             Stop::Done => Err(ControllerError::Crashed(format!(
@@ -282,14 +358,71 @@ impl AvrDut {
         }
     }
 
+    /// Moves the frames the MCP2515 put on the bus into `tx`, each stamped with the time its
+    /// transmission started; ends the trial when the controller is error-passive or bus-off.
+    fn take_can(&mut self, now: SimTime, tx: &mut Vec<CanFrame>) -> Result<(), ControllerError> {
+        if self.sim.mcp2515_poisoned() {
+            let s = self.state();
+            return Err(ControllerError::Crashed(format!(
+                "the MCP2515 model failed (a harness bug, not the firmware's) {s}"
+            )));
+        }
+        let Some(m) = self.sim.mcp2515() else {
+            return Ok(());
+        };
+        m.take_sent(&mut self.sent);
+        let flags = m.read_register(reg::EFLG);
+        for s in self.sent.drain(..) {
+            tx.push(s.frame);
+            self.tx_ages.push(now.saturating_sub(s.t));
+            self.frames_sent += 1;
+            self.last_sent = self.last_sent.max(s.t);
+        }
+        if flags & (eflg::TXEP | eflg::TXBO) != 0 {
+            let what = if flags & eflg::TXBO != 0 {
+                "bus-off"
+            } else {
+                "error-passive"
+            };
+            let s = self.state();
+            return Err(ControllerError::Protocol(format!(
+                "the MCP2515 went {what}: its transmissions end in error frames {s}"
+            )));
+        }
+        Ok(())
+    }
+
+    /// No frame from the MCP2515 for its `max_gap_s`.
+    fn check_can_gap(&mut self, now: SimTime) -> Result<(), ControllerError> {
+        let Some(m) = &self.cfg.mcp2515 else {
+            return Ok(());
+        };
+        let max_gap_s = m.max_gap_s;
+        let gap = now.saturating_sub(self.last_sent);
+        if gap.as_secs_f64() <= max_gap_s {
+            return Ok(());
+        }
+        let what = if self.frames_sent == 0 {
+            "no frame from the MCP2515 on the bus from the start".to_string()
+        } else {
+            format!(
+                "the MCP2515's frames stopped: none since {:.6} s",
+                self.last_sent.as_secs_f64()
+            )
+        };
+        let s = self.state();
+        Err(ControllerError::TimedOut(format!(
+            "{what} (longer than max_gap_s = {max_gap_s} s) {s}"
+        )))
+    }
+
     fn pulse_error(&mut self, f: PulseFault) -> ControllerError {
-        let pin = format!("P{}{}", self.cfg.pwm.port, self.cfg.pwm.bit);
+        let Some(pwm) = &self.cfg.pwm else {
+            return ControllerError::Protocol(format!("{f:?}"));
+        };
+        let pin = format!("P{}{}", pwm.port, pwm.bit);
         let f_cpu = self.cfg.f_cpu_hz;
-        let (min_us, max_us, max_gap_s) = (
-            self.cfg.pwm.min_us,
-            self.cfg.pwm.max_us,
-            self.cfg.pwm.max_gap_s,
-        );
+        let (min_us, max_us, max_gap_s) = (pwm.min_us, pwm.max_us, pwm.max_gap_s);
         match f {
             PulseFault::OutOfRange {
                 width_us,
@@ -379,11 +512,19 @@ impl Controller for AvrDut {
                     let channel = input.channel;
                     self.sim.set_adc_mv(channel, mv);
                 }
+                if let Some(m) = self.sim.mcp2515() {
+                    // A frame the MCP2515's filters reject, or that overflows its buffers, is
+                    // its business: the firmware sees EFLG.
+                    m.receive(&f.frame, f.t.min(now));
+                    self.sim.sync_mcp2515();
+                }
             }
             self.run_to(cycles_at(now, f_cpu), now, tx)?;
-            self.decoder
-                .check_gap(self.sim.cycle())
-                .map_err(|f| self.pulse_error(f))
+            if let Some(d) = &self.decoder {
+                let cycle = self.sim.cycle();
+                d.check_gap(cycle).map_err(|f| self.pulse_error(f))?;
+            }
+            self.check_can_gap(now)
         })();
         if let Err(e) = &result {
             self.failed = Some(e.to_string());

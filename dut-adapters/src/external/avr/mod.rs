@@ -121,6 +121,11 @@ pub fn cycles_at(t: SimTime, f_cpu_hz: u32) -> u64 {
     (u128::from(t.as_nanos()) * u128::from(f_cpu_hz) / 1_000_000_000) as u64
 }
 
+/// The first cycle at or after time `t` (t in ns).
+pub fn cycles_ceil(t: SimTime, f_cpu_hz: u32) -> u64 {
+    (u128::from(t.as_nanos()) * u128::from(f_cpu_hz)).div_ceil(1_000_000_000) as u64
+}
+
 /// The time of cycle `c`, rounded down to the ns.
 pub fn time_of_cycle(c: u64, f_cpu_hz: u32) -> SimTime {
     SimTime::from_nanos((u128::from(c) * 1_000_000_000 / u128::from(f_cpu_hz.max(1))) as u64)

@@ -10,7 +10,9 @@
 // The foreign calls need unsafe; this module is the only place in the adapter that has it.
 #![allow(unsafe_code)]
 
-use std::ffi::{c_char, c_int, CString};
+use super::mcp2515::Mcp2515;
+use super::{cycles_ceil, time_of_cycle};
+use std::ffi::{c_char, c_int, c_void, CString};
 use std::path::Path;
 
 #[repr(C)]
@@ -24,6 +26,17 @@ struct RawEdge {
 struct HbAvr {
     _private: [u8; 0],
 }
+
+/// `hb_spi_reply` of the shim.
+#[repr(C)]
+struct SpiReply {
+    miso: u32,
+    int_low: u32,
+    wake_cycle: u64,
+}
+
+type SpiCallback =
+    extern "C" fn(ctx: *mut c_void, kind: u32, value: u32, cycle: u64, out: *mut SpiReply);
 
 extern "C" {
     #[allow(clippy::too_many_arguments)]
@@ -48,6 +61,81 @@ extern "C" {
     fn hb_avr_take_edges(h: *mut HbAvr, out: *mut RawEdge, max: u32, lost: *mut u32) -> u32;
     fn hb_avr_take_uart(h: *mut HbAvr, out: *mut u8, max: u32, lost: *mut u32) -> u32;
     fn hb_avr_take_log(h: *mut HbAvr, out: *mut c_char, max: u32) -> u32;
+    #[allow(clippy::too_many_arguments)]
+    fn hb_avr_attach_spi(
+        h: *mut HbAvr,
+        cs_port: c_char,
+        cs_pin: c_int,
+        int_port: c_char,
+        int_pin: c_int,
+        cb: SpiCallback,
+        ctx: *mut c_void,
+        err: *mut c_char,
+        err_len: usize,
+    ) -> c_int;
+    fn hb_avr_spi_update(h: *mut HbAvr, int_low: c_int, wake_cycle: u64);
+}
+
+/// The MCP2515 on the MCU's SPI bus, as the shim's callback reaches it.
+#[derive(Debug)]
+struct Bridge {
+    chip: Mcp2515,
+    f_cpu_hz: u32,
+    /// The model panicked inside a callback (a bug of the model, never the firmware's): the
+    /// adapter ends the trial rather than unwinding into C.
+    poisoned: bool,
+}
+
+impl Bridge {
+    fn reply(&self, miso: u8) -> SpiReply {
+        SpiReply {
+            miso: u32::from(miso),
+            int_low: u32::from(self.chip.int_low()),
+            wake_cycle: self
+                .chip
+                .next_event()
+                .map_or(0, |t| cycles_ceil(t, self.f_cpu_hz).max(1)),
+        }
+    }
+}
+
+/// The shim's SPI callback: an SPI byte (kind 0), a CS edge (1) or a wake-up (2) at `cycle`.
+extern "C" fn spi_callback(
+    ctx: *mut c_void,
+    kind: u32,
+    value: u32,
+    cycle: u64,
+    out: *mut SpiReply,
+) {
+    // SAFETY: `ctx` is the `Bridge` that `Sim::attach_mcp2515` leaked into a raw pointer and
+    // only `Drop` frees; the shim calls back only from inside `hb_avr_run_until`, while `Sim`
+    // holds no other reference to it. `out` points to the shim's reply on its stack.
+    let bridge = unsafe { &mut *ctx.cast::<Bridge>() };
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let t = time_of_cycle(cycle, bridge.f_cpu_hz);
+        let miso = match kind {
+            0 => bridge.chip.transfer(value as u8, t),
+            1 => {
+                bridge.chip.chip_select(value == 0, t);
+                0xFF
+            }
+            _ => {
+                bridge.chip.advance(t);
+                0xFF
+            }
+        };
+        bridge.reply(miso)
+    }));
+    let reply = result.unwrap_or_else(|_| {
+        bridge.poisoned = true;
+        SpiReply {
+            miso: 0xFF,
+            int_low: 0,
+            wake_cycle: 0,
+        }
+    });
+    // SAFETY: see above.
+    unsafe { out.write(reply) };
 }
 
 /// How a run of the MCU ended.
@@ -85,6 +173,8 @@ pub struct Edge {
 pub struct Sim {
     raw: *mut HbAvr,
     raw_edges: Vec<RawEdge>,
+    /// The MCP2515, owned through this pointer (from `Box::into_raw`, freed in `Drop`).
+    bridge: *mut Bridge,
 }
 
 // The simavr instance is owned by this value alone and touched only through `&mut self`;
@@ -94,17 +184,17 @@ unsafe impl Send for Sim {}
 const EDGES_PER_TAKE: u32 = 8192;
 
 impl Sim {
-    /// Loads `elf` onto a fresh `mcu` at `f_cpu_hz`, recording the edges of pin `bit` of
-    /// `port` and capturing UART `uart`.
+    /// Loads `elf` onto a fresh `mcu` at `f_cpu_hz`, recording the edges of pin `pulse`
+    /// (port, bit; `None`: no pulse pin) and capturing UART `uart`.
     pub fn new(
         elf: &Path,
         mcu: &str,
         f_cpu_hz: u32,
-        port: char,
-        bit: u8,
+        pulse: Option<(char, u8)>,
         uart: u8,
         vcc_mv: u32,
     ) -> Result<Sim, String> {
+        let (port, bit) = pulse.unwrap_or(('\0', 0));
         let path = CString::new(elf.as_os_str().as_encoded_bytes())
             .map_err(|_| "the path has a NUL byte".to_string())?;
         let mcu = CString::new(mcu).map_err(|_| "the MCU name has a NUL byte".to_string())?;
@@ -131,7 +221,74 @@ impl Sim {
         Ok(Sim {
             raw,
             raw_edges: vec![RawEdge::default(); EDGES_PER_TAKE as usize],
+            bridge: std::ptr::null_mut(),
         })
+    }
+
+    /// Puts `chip` on the MCU's SPI bus, selected by pin `cs` and driving pin `int` (port, bit).
+    pub fn attach_mcp2515(
+        &mut self,
+        chip: Mcp2515,
+        f_cpu_hz: u32,
+        cs: (char, u8),
+        int: (char, u8),
+    ) -> Result<(), String> {
+        if !self.bridge.is_null() {
+            return Err("an MCP2515 is attached already".into());
+        }
+        let bridge = Box::into_raw(Box::new(Bridge {
+            chip,
+            f_cpu_hz,
+            poisoned: false,
+        }));
+        let mut err = vec![0u8; 256];
+        // SAFETY: `raw` is live; `bridge` stays valid until Drop, which frees the simavr
+        // instance (and so its callbacks) first; `err` is writable for its length.
+        let rc = unsafe {
+            hb_avr_attach_spi(
+                self.raw,
+                cs.0 as u8 as c_char,
+                c_int::from(cs.1),
+                int.0 as u8 as c_char,
+                c_int::from(int.1),
+                spi_callback,
+                bridge.cast(),
+                err.as_mut_ptr().cast(),
+                err.len(),
+            )
+        };
+        if rc != 0 {
+            // SAFETY: the shim kept no pointer to it on failure.
+            drop(unsafe { Box::from_raw(bridge) });
+            let end = err.iter().position(|b| *b == 0).unwrap_or(err.len());
+            return Err(String::from_utf8_lossy(&err[..end]).into_owned());
+        }
+        self.bridge = bridge;
+        Ok(())
+    }
+
+    /// The MCP2515, between runs.
+    pub fn mcp2515(&mut self) -> Option<&mut Mcp2515> {
+        // SAFETY: between runs nothing else references the bridge; `&mut self` guarantees
+        // this borrow is the only one.
+        unsafe { self.bridge.as_mut().map(|b| &mut b.chip) }
+    }
+
+    /// Whether the MCP2515 model failed inside a callback.
+    pub fn mcp2515_poisoned(&self) -> bool {
+        // SAFETY: as above, read only.
+        unsafe { self.bridge.as_ref().is_some_and(|b| b.poisoned) }
+    }
+
+    /// After changing the MCP2515 between runs: its INT pin and wake-up to the MCU.
+    pub fn sync_mcp2515(&mut self) {
+        // SAFETY: as above.
+        let Some(b) = (unsafe { self.bridge.as_ref() }) else {
+            return;
+        };
+        let r = b.reply(0xFF);
+        // SAFETY: `raw` is live.
+        unsafe { hb_avr_spi_update(self.raw, r.int_low as c_int, r.wake_cycle) }
     }
 
     /// Whether the MCU has ADC input `channel`.
@@ -229,7 +386,13 @@ impl Sim {
 
 impl Drop for Sim {
     fn drop(&mut self) {
-        // SAFETY: `raw` came from hb_avr_new and is freed once, here.
-        unsafe { hb_avr_free(self.raw) }
+        // SAFETY: `raw` came from hb_avr_new and is freed once, here; then the bridge, which
+        // no callback can reach any more.
+        unsafe {
+            hb_avr_free(self.raw);
+            if !self.bridge.is_null() {
+                drop(Box::from_raw(self.bridge));
+            }
+        }
     }
 }
