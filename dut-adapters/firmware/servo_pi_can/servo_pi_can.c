@@ -7,7 +7,8 @@
  *   in:  ServoFeedback (0x100: pot_adc_counts, u16 LE) and ServoSetpoint (0x110: setpoint_deg,
  *        i16 LE x 0.01 deg), from the scenario's servo.dbc, through the MCP2515's filters;
  *   out: ServoCommand (0x020: servo_write, i16 LE x 0.01), one per ServoFeedback frame, and
- *        DutHeartbeat (0x701: an alive counter) every 100 ms (Timer1).
+ *        DutHeartbeat (0x701: an alive counter) once the controller is up, then every 100 ms
+ *        (Timer1).
  *
  * One PI step per ServoFeedback frame (the plant publishes it every 5 ms, the DBC's cycle
  * time: Ts = 5 ms), with the latest setpoint; until both have arrived it sends nothing (the
@@ -58,7 +59,7 @@
 #define ID_SETPOINT 0x110
 #define ID_HEARTBEAT 0x701
 
-static volatile uint8_t heartbeat_due;
+static volatile uint8_t heartbeat_due = 1; /* the first one as soon as the bus is up */
 
 ISR(TIMER1_COMPA_vect) { heartbeat_due = 1; }
 
@@ -102,8 +103,8 @@ int main(void) {
 
     uart_init();
     /* Timer1: CTC every 100 ms (prescaler 256: 62.5 kHz), the heartbeat's cycle time. */
-    OCR1A = 6250 - 1;
     TCCR1B = (1 << WGM12) | (1 << CS12);
+    OCR1A = 6250 - 1;
     TIMSK1 = (1 << OCIE1A);
     sei();
 

@@ -2,7 +2,10 @@
 //! (`dut-adapters/firmware/servo_pi`), built from source with avr-gcc, graded on the servo
 //! plant through simavr against the in-process reference PI; two runs to the bit; bad firmware
 //! files and broken firmwares (`dut-adapters/firmware/faulty`) each a clear error or graded
-//! reason; the planted defect (the anti-windup removed) caught by the step test.
+//! reason; the planted defect (the anti-windup removed) caught by the step test. The same PI
+//! over CAN (`dut-adapters/firmware/servo_pi_can`, through the emulated MCP2515): graded
+//! against the pins firmware and the reference, to the bit on two runs, and its broken builds
+//! (no MCP2515 initialisation, the wrong bit rate) and pin maps each a clear reason.
 //!
 //! Without avr-gcc on the machine every test here says so and passes vacuously; CI installs it
 //! (`.ci/run`).
@@ -27,12 +30,21 @@ fn have_avr_gcc() -> bool {
 
 /// `make` in `dut-adapters/firmware/servo_pi` with `vars`, into `dir/name.elf`.
 fn servo_firmware(dir: &Path, name: &str, vars: &[&str]) -> PathBuf {
+    make_firmware("servo_pi", dir, name, vars)
+}
+
+/// `make` in `dut-adapters/firmware/servo_pi_can` with `vars`, into `dir/name.elf`.
+fn can_firmware(dir: &Path, name: &str, vars: &[&str]) -> PathBuf {
+    make_firmware("servo_pi_can", dir, name, vars)
+}
+
+fn make_firmware(source: &str, dir: &Path, name: &str, vars: &[&str]) -> PathBuf {
     let out = dir.join(format!("{name}.elf"));
     let o = Command::new("make")
         .arg("-s")
         .arg("-B")
         .arg("-C")
-        .arg(repo().join("dut-adapters/firmware/servo_pi"))
+        .arg(repo().join("dut-adapters/firmware").join(source))
         .arg(format!("OUT={}", out.display()))
         .args(vars)
         .output()
@@ -308,4 +320,200 @@ fn the_step_test_catches_the_firmware_without_anti_windup() {
     let settling = |v: &serde_json::Value| mean(v, "settling_time_s");
     assert!(settling(&json(&g)) < 1.0);
     assert!(settling(&json(&b)) > 1.5, "{}", settling(&json(&b)));
+}
+
+const CAN_SCENARIO: &str = "scenarios/servo/step_avr_can.toml";
+
+#[test]
+fn the_can_firmware_grades_like_the_reference_and_the_pins_firmware() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("can-grade");
+    let can = can_firmware(&dir, "servo_pi_can", &["KP=2", "KI=0.5"]);
+    let pins = servo_firmware(&dir, "servo_pi", &["KP=2", "KI=0.5"]);
+    let (c, p, r) = (
+        dir.join("can.json"),
+        dir.join("pins.json"),
+        dir.join("ref.json"),
+    );
+    let o = run_avr(CAN_SCENARIO, &can, "4", &c);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    let o = run_avr("scenarios/servo/step_avr.toml", &pins, "4", &p);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    let o = hilbench(&[
+        "run",
+        "scenarios/servo/step.toml",
+        "--case",
+        "0",
+        "--trials",
+        "4",
+        "--json",
+        s(&r),
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    let (c, p, r) = (json(&c), json(&p), json(&r));
+    assert_eq!(c["passed"], true);
+    let trials = c["cases"][0]["trials"].as_array().expect("trials");
+    for t in trials {
+        assert_eq!(t["end"]["kind"], "finished", "{t}");
+    }
+    // The firmware is reached like any other DUT: its result names the AVR.
+    assert!(
+        c["dut"]["transport"]
+            .as_str()
+            .is_some_and(|t| t.contains("atmega2560")),
+        "{}",
+        c["dut"]
+    );
+    let d = |a: &serde_json::Value, b: &serde_json::Value, m: &str| {
+        (mean(a, m) - mean(b, m), mean(a, m), mean(b, m))
+    };
+    // Against the reference, both loops see the same frames and their commands reach the plant
+    // the same way (the plant frames them into its 20 ms pulses). What differs is CAN timing:
+    // the firmware steps on each ServoFeedback frame (130 µs into each 5 ms period) with the
+    // setpoint of the period before (ServoSetpoint comes 136 µs after it), so it sees the step
+    // up to 5 ms late; its command leaves at the next 0.5 ms poll after about 50 µs of SPI
+    // (22 bytes at 8 MHz SCK, 2 µs a byte here with SPI2X) and the MCU's float arithmetic. The
+    // reference wakes at 1 ms into each period. Both land in the same 20 ms pulse frame unless
+    // the shift crosses its edge, so rise and settling move by at most a little: measured
+    // 0.0501 vs 0.0501 s and 0.0856 vs 0.0854 s. 32-bit float moves the output by under 1e-4
+    // units; both are encoded at the DBC's 0.01.
+    let (diff, fw, re) = d(&c, &r, "rise_time_s");
+    assert!(diff.abs() <= 0.002, "rise {fw} vs {re}");
+    let (diff, fw, re) = d(&c, &r, "settling_time_s");
+    assert!(diff.abs() <= 0.005, "settling {fw} vs {re}");
+    // Overshoot (measured equal, 4.154 deg): the same setpoint (90.00 deg, exact in the DBC's
+    // 0.01 deg, where the pins firmware reads it through its ADC) and the same law.
+    let (diff, fw, re) = d(&c, &r, "overshoot_deg");
+    assert!(diff.abs() <= 0.3, "overshoot {fw} vs {re}");
+    // Steady state (measured 0.157 vs 0.151 deg): within one ADC code (0.27 deg), dominated by
+    // the sensor's noise and spikes meeting each loop's sampling instants.
+    let (diff, fw, re) = d(&c, &r, "steady_state_error_deg");
+    assert!(diff.abs() <= 0.27, "steady state {fw} vs {re}");
+    // Against the pins firmware: the same PI, but the pins firmware reads its setpoint through
+    // ADC1 (90 deg as code 328 = 89.78 deg) and its pulse acts at its falling edge in its own
+    // frame; the tolerances of the pins test against the reference apply (measured: overshoot
+    // 4.15 vs 3.33 deg, rise 0.050 vs 0.049 s).
+    let (diff, fw, pi) = d(&c, &p, "overshoot_deg");
+    assert!(diff.abs() <= 1.0, "overshoot {fw} vs pins {pi}");
+    let (diff, fw, pi) = d(&c, &p, "rise_time_s");
+    assert!(diff.abs() <= 0.003, "rise {fw} vs pins {pi}");
+}
+
+#[test]
+fn two_runs_of_the_can_firmware_are_identical_to_the_bit() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("can-determinism");
+    let fw = can_firmware(&dir, "servo_pi_can", &[]);
+    let (a, b) = (dir.join("a.json"), dir.join("b.json"));
+    for out in [&a, &b] {
+        let o = run_avr(CAN_SCENARIO, &fw, "2", out);
+        assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    }
+    let (ta, tb) = (
+        std::fs::read_to_string(&a).expect("a"),
+        std::fs::read_to_string(&b).expect("b"),
+    );
+    assert!(ta.contains("overshoot_deg"));
+    assert_eq!(ta, tb, "two runs of the same firmware differ");
+}
+
+#[test]
+fn broken_can_firmwares_end_their_trial_with_the_mcp2515_state() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("can-broken");
+    // (defect, end kind, texts in the reason)
+    let cases: [(&str, &str, &[&str]); 2] = [
+        (
+            "no_init",
+            "dut_timed_out",
+            &[
+                "no frame from the MCP2515 on the bus from the start",
+                "never initialised: no SPI traffic",
+                "no MCP2515 init (planted defect)",
+            ],
+        ),
+        (
+            // 1 Mbit/s on the 500 kbit/s bus: its first frame (a heartbeat) ends in error
+            // frames, retransmitted until TEC reaches 128.
+            "wrong_bitrate",
+            "controller_failed",
+            &[
+                "the MCP2515 went error-passive",
+                "1000000 bit/s",
+                "on a 500000 bit/s bus",
+                "0 frames sent",
+            ],
+        ),
+    ];
+    for (defect, kind, wants) in cases {
+        let fw = can_firmware(&dir, defect, &[&format!("DEFECT={defect}")]);
+        let out = dir.join(format!("{defect}.json"));
+        let o = run_avr(CAN_SCENARIO, &fw, "1", &out);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(3), "{defect}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        let v = json(&out);
+        let end = &v["cases"][0]["trials"][0]["end"];
+        assert_eq!(end["kind"], kind, "{defect}: {end}");
+        let message = end["message"].as_str().expect("message");
+        for want in wants {
+            assert!(message.contains(want), "{defect}: want {want:?} in {message}");
+        }
+        assert!(message.contains("PC 0x"), "{message}");
+        if defect == "wrong_bitrate" {
+            // Error-passive is TEC >= 128, and with no frame ever sent each error frame was
+            // one failed attempt of TEC += 8.
+            let number = |before: &str| -> u64 {
+                let at = message.find(before).expect("field") + before.len();
+                let digits: String = message[at..]
+                    .chars()
+                    .take_while(|c| c.is_ascii_digit())
+                    .collect();
+                digits.parse().expect("a number")
+            };
+            let tec = number("TEC ");
+            let errors = number("frames sent, ");
+            assert!(tec >= 128, "{message}");
+            assert_eq!(tec, 8 * errors, "{message}");
+        }
+    }
+}
+
+#[test]
+fn an_mcp2515_pin_the_mcu_lacks_names_the_file_and_field() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("can-pins");
+    let fw = faulty_firmware(&dir, "SILENT", "atmega328p");
+    let base = std::fs::read_to_string(repo().join(CAN_SCENARIO))
+        .expect("scenario")
+        .replace("mcu = \"atmega2560\"", "mcu = \"atmega328p\"")
+        .replace("calibration = \"servo_003.cal.toml\"", "");
+    // The 328P has ports B-D: PE4 (the Mega's pin 2) is not there; nor is a bit 8.
+    for (text, field, want) in [
+        (base.clone(), "dut.avr.mcp2515.int", "the atmega328p has no port E"),
+        (
+            base.replace("int = \"PE4\"", "int = \"PD2\"")
+                .replace("cs = \"PB0\"", "cs = \"PB8\""),
+            "dut.avr.mcp2515.cs",
+            "the bit must be 0..=7",
+        ),
+    ] {
+        let file = dir.join("pins.toml");
+        std::fs::write(&file, text).expect("write");
+        let o = run_avr(s(&file), &fw, "1", &dir.join("x.json"));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains("pins.toml"), "{err}");
+        assert!(err.contains(field), "{err}");
+        assert!(err.contains(want), "{err}");
+    }
 }

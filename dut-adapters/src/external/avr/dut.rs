@@ -234,7 +234,7 @@ impl AvrDut {
         };
         format!(
             "; MCP2515: {mode}, {rate}, TEC {} REC {} EFLG 0x{:02x}, {} SPI bytes, {sent} \
-             frames sent, {} error frames, {} frames unreadable",
+             frames sent, {} error frames, {} unreadable frames",
             m.tec(),
             m.rec(),
             m.read_register(reg::EFLG),
