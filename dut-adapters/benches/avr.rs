@@ -1,7 +1,8 @@
 //! The AVR adapter's speed: one 15 s trial of the servo step test (003 section 6.2) with 003's
 //! PI as firmware on a simulated ATmega2560, the servo plant and the simulated bus included,
-//! against the same trial with the in-process reference PI. Simulated seconds per wall second
-//! is 15 s divided by the time criterion reports.
+//! wired by pins (`servo_pi`, step_avr.toml) and over CAN through the emulated MCP2515
+//! (`servo_pi_can`, step_avr_can.toml), against the same trial with the in-process reference
+//! PI. Simulated seconds per wall second is 15 s divided by the time criterion reports.
 //!
 //! `cargo bench -p hilbench-dut --features avr --bench avr` (needs avr-gcc and make to build the
 //! firmware: apt-get install gcc-avr avr-libc make).
@@ -23,11 +24,12 @@ fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-fn firmware() -> PathBuf {
-    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bench_servo_pi.elf");
+/// `make` in `dut-adapters/firmware/<source>`, Kp = 2, Ki = 0.5.
+fn firmware(source: &str) -> PathBuf {
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bench_{source}.elf"));
     let status = std::process::Command::new("make")
         .args(["-s", "-B", "-C"])
-        .arg(repo().join("dut-adapters/firmware/servo_pi"))
+        .arg(repo().join("dut-adapters/firmware").join(source))
         .arg(format!("OUT={}", out.display()))
         .args(["KP=2", "KI=0.5"])
         .status()
@@ -75,9 +77,12 @@ fn trial(sc: &Scenario, dbc: &Dbc, dut: &dyn Fn() -> Box<dyn Controller>) {
 }
 
 fn bench(c: &mut Criterion) {
-    let fw = firmware();
+    let fw = firmware("servo_pi");
+    let can_fw = firmware("servo_pi_can");
     let (avr_sc, avr_dbc) = load("step_avr.toml");
     let cfg = AvrConfig::from_table(avr_sc.dut_avr.as_ref()).expect("pin map");
+    let (can_sc, can_dbc) = load("step_avr_can.toml");
+    let can_cfg = AvrConfig::from_table(can_sc.dut_avr.as_ref()).expect("pin map");
     let (ref_sc, ref_dbc) = load("step.toml");
     let gains = Gains { kp: 2.0, ki: 0.5 };
     let mut g = c.benchmark_group("avr");
@@ -86,6 +91,16 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             trial(&avr_sc, &avr_dbc, &|| {
                 Box::new(AvrDut::load(&fw, &cfg, &avr_dbc, avr_sc.bitrate).expect("firmware loads"))
+            })
+        })
+    });
+    g.bench_function("servo_step/can_firmware_15s", |b| {
+        b.iter(|| {
+            trial(&can_sc, &can_dbc, &|| {
+                Box::new(
+                    AvrDut::load(&can_fw, &can_cfg, &can_dbc, can_sc.bitrate)
+                        .expect("firmware loads"),
+                )
             })
         })
     });
