@@ -464,7 +464,10 @@ fn broken_can_firmwares_end_their_trial_with_the_mcp2515_state() {
         assert_eq!(end["kind"], kind, "{defect}: {end}");
         let message = end["message"].as_str().expect("message");
         for want in wants {
-            assert!(message.contains(want), "{defect}: want {want:?} in {message}");
+            assert!(
+                message.contains(want),
+                "{defect}: want {want:?} in {message}"
+            );
         }
         assert!(message.contains("PC 0x"), "{message}");
         if defect == "wrong_bitrate" {
@@ -499,7 +502,11 @@ fn an_mcp2515_pin_the_mcu_lacks_names_the_file_and_field() {
         .replace("calibration = \"servo_003.cal.toml\"", "");
     // The 328P has ports B-D: PE4 (the Mega's pin 2) is not there; nor is a bit 8.
     for (text, field, want) in [
-        (base.clone(), "dut.avr.mcp2515.int", "the atmega328p has no port E"),
+        (
+            base.clone(),
+            "dut.avr.mcp2515.int",
+            "the atmega328p has no port E",
+        ),
         (
             base.replace("int = \"PE4\"", "int = \"PD2\"")
                 .replace("cs = \"PB0\"", "cs = \"PB8\""),

@@ -207,7 +207,7 @@ fn bit_rate_from_cnf_follows_the_datasheet_formula() {
     assert_eq!((t.sjw, t.prop, t.ps1, t.ps2), (2, 2, 7, 6));
     assert_eq!(t.bitrate_bps(), 125_000.0);
     // BTLMODE clear: PS2 = max(PS1, 2).
-    let t = BitTiming::from_cnf(16_000_000, 0x00, (2 << 3) | 0, 0x07);
+    let t = BitTiming::from_cnf(16_000_000, 0x00, 2 << 3, 0x07);
     assert_eq!(t.ps2, 3);
     // Rules of DS 5.3: PS2 > SJW, PropSeg + PS1 >= PS2.
     let t = BitTiming::from_cnf(16_000_000, 0xC0, 0x80, 0x02);
