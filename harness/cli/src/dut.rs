@@ -7,7 +7,7 @@
 //! | `cabi:PATH` | a C ABI shared library per trial (`docs/c-abi.md`), given each case's gains | yes | yes |
 //! | `socketcand[:ADDR]` | the first python-can/socketcand client of a server on ADDR (default 127.0.0.1:29536) | yes | yes |
 //! | `socketcan:IFACE` | whatever answers on a Linux CAN interface (build with `--features socketcan`) | no | yes |
-//! | `avr:FIRMWARE.elf` | AVR firmware on simavr, wired by the scenario's `[dut.avr]` pin map (build with `--features avr`) | yes | no |
+//! | `avr:FIRMWARE.elf` | AVR firmware on simavr, wired by the scenario's `[dut.avr]` pin map: pins, and/or CAN through an emulated MCP2515 (build with `--features avr`) | yes | no |
 //!
 //! A controller that cannot be handed a case's gains (`exec`, `socketcand`, `socketcan`, `avr`)
 //! runs one case: the scenario's only one, or the one `--case` picks.

@@ -524,3 +524,71 @@ fn an_mcp2515_pin_the_mcu_lacks_names_the_file_and_field() {
         assert!(err.contains(want), "{err}");
     }
 }
+
+#[test]
+fn bus_faults_and_recording_reach_the_can_firmware_like_any_dut() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("can-faults");
+    let fw = can_firmware(&dir, "servo_pi_can", &[]);
+    // The scenario with a bit error on a fifth of the firmware's ServoCommand frames (0x020),
+    // beside a copy of its calibration.
+    for f in ["step_avr_can.toml", "servo_003.cal.toml"] {
+        std::fs::copy(repo().join("scenarios/servo").join(f), dir.join(f)).expect("copy");
+    }
+    let file = dir.join("step_avr_can.toml");
+    let mut text = std::fs::read_to_string(&file).expect("scenario");
+    text.push_str("\n[[bus.faults]]\nkind = \"corrupt\"\nid = 0x020\nprobability = 0.2\n");
+    std::fs::write(&file, text).expect("write");
+    let (out, log) = (dir.join("faults.json"), dir.join("bus.log"));
+    let o = hilbench(&[
+        "run",
+        s(&file),
+        "--dut",
+        &format!("avr:{}", fw.display()),
+        "--trials",
+        "1",
+        "--json",
+        s(&out),
+        "--candump",
+        s(&log),
+        "-q",
+    ]);
+    assert!(
+        matches!(o.status.code(), Some(0 | 3)),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = json(&out);
+    let t = &v["cases"][0]["trials"][0];
+    assert_eq!(t["end"]["kind"], "finished", "{t}");
+    // Each corrupted attempt is an error frame on the simulated bus (TEC += 8), then
+    // retransmitted; at one in five the DUT's TEC outruns its successes (-1 each) and the node
+    // goes bus-off now and then, flushing the command it had queued.
+    let bus = &t["bus"];
+    let errors = bus["error_frames"].as_u64().expect("error_frames");
+    let bus_off = bus["bus_off"].as_u64().expect("bus_off");
+    assert!(errors > 100, "{bus}");
+    assert!(bus_off > 0, "{bus}");
+    // The recording has the firmware's commands and heartbeats, as the bus carried them: a
+    // command every 5 ms except one lost to each bus-off (recovery takes 128 x 11 bits, 2.8 ms).
+    let log = std::fs::read_to_string(&log).expect("candump");
+    let stamp = |l: &str| -> f64 {
+        l.trim_start_matches('(')
+            .split(')')
+            .next()
+            .and_then(|t| t.parse().ok())
+            .expect("a candump time stamp")
+    };
+    let commands: Vec<f64> = log
+        .lines()
+        .filter(|l| l.contains(" 020#"))
+        .map(stamp)
+        .collect();
+    let gaps = commands.windows(2).filter(|w| w[1] - w[0] > 0.0075).count() as u64;
+    assert!(commands.len() > 2900, "{} commands", commands.len());
+    assert_eq!(gaps, bus_off, "{bus}");
+    let heartbeats = log.lines().filter(|l| l.contains(" 701#")).count();
+    assert!((149..=151).contains(&heartbeats), "{heartbeats} heartbeats");
+}

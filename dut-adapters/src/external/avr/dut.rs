@@ -532,6 +532,11 @@ impl Controller for AvrDut {
         result
     }
 
+    /// Lockstep only: simavr runs at its own pace, so the MCU cannot be paced by the wall
+    /// clock. Bus faults: the firmware's commands (its pulses as measured, or its MCP2515's
+    /// frames) and the frames it receives cross the simulated bus, so `drop`, `corrupt`,
+    /// `delay` and `duplicate` reach it as on a wire; a `bus_off` of node DUT drops its frames
+    /// on the bus, but the emulated MCP2515's TEC and EFLG do not show it.
     fn capabilities(&self) -> Capabilities {
         Capabilities {
             lockstep: true,

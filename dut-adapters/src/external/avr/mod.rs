@@ -12,6 +12,12 @@
 //!   `(width − center_us) / us_per_unit`, stamped (through [`Controller::tx_age`]) with the
 //!   time of that edge, which is when a servo acts on a pulse. A pulse outside
 //!   `min_us..=max_us`, or no edge for `max_gap_s`, ends the trial.
+//! - **a CAN controller** (`[dut.avr.mcp2515]`): an [`mcp2515::Mcp2515`] on the MCU's SPI bus,
+//!   selected by its CS pin, driving its INT pin. Each frame it transmits goes to the bus
+//!   stamped (through [`Controller::tx_age`]) with the time its transmission started; each
+//!   frame from the bus reaches it at the cycle it came off the wire. A controller that sends
+//!   nothing for `max_gap_s`, or goes error-passive (a bit rate other than the bus's), ends the
+//!   trial with its state.
 //! - **the UART**'s output is kept as lines (the last [`UART_LINES`], each cut at
 //!   [`UART_LINE_BYTES`]) and quoted in every failure reason.
 //!
