@@ -485,6 +485,9 @@ fn broken_can_firmwares_end_their_trial_with_the_mcp2515_state() {
             let errors = number("frames sent, ");
             assert!(tec >= 128, "{message}");
             assert_eq!(tec, 8 * errors, "{message}");
+            // The bus's summary counts them.
+            let bus = &v["cases"][0]["trials"][0]["bus"];
+            assert_eq!(bus["error_frames"].as_u64(), Some(errors), "{bus}");
         }
     }
 }

@@ -106,4 +106,12 @@ pub trait Controller {
     fn tx_age(&self, _k: usize) -> SimTime {
         SimTime::ZERO
     }
+    /// Error frames the controller's own CAN controller has caused on the wire since the trial
+    /// began that the simulated bus never carried as frames: an emulated CAN controller whose
+    /// bit rate differs from the bus's (its every attempt is destroyed before a frame exists).
+    /// The engine adds them to the trial's [`crate::result::BusSummary::error_frames`].
+    /// Default zero.
+    fn error_frames(&self) -> u64 {
+        0
+    }
 }

@@ -169,7 +169,8 @@ pub struct BusSummary {
     /// Frames the receivers discarded (injected `drop` faults).
     #[serde(default)]
     pub dropped: u64,
-    /// Error frames on the wire (injected `corrupt` faults; each is retransmitted).
+    /// Error frames on the wire: injected `corrupt` faults (each retransmitted), and those of a
+    /// controller at another bit rate than the bus's (`Controller::error_frames`).
     #[serde(default)]
     pub error_frames: u64,
     /// Duplicate deliveries (injected `duplicate` faults).

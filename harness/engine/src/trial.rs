@@ -619,7 +619,9 @@ where
     summary.frames = stats.frames;
     summary.load = stats.load(cfg.duration);
     summary.dropped = stats.dropped;
-    summary.error_frames = stats.error_frames;
+    // The bus's own (injected `corrupt` faults), and those of a controller the bus could not
+    // carry a frame of (an emulated MCP2515 at another bit rate).
+    summary.error_frames = stats.error_frames + dut.error_frames();
     summary.duplicates = stats.duplicates;
     summary.delayed = stats.delayed;
     summary.bus_off = stats.bus_off;

@@ -549,6 +549,12 @@ impl Controller for AvrDut {
         Some(AVR_POLL)
     }
 
+    /// The MCP2515's failed attempts: a controller at another bit rate than the bus's puts
+    /// error frames on the wire and never a frame.
+    fn error_frames(&self) -> u64 {
+        self.sim.mcp2515_ref().map_or(0, Mcp2515::error_frames)
+    }
+
     fn tx_age(&self, k: usize) -> SimTime {
         self.tx_ages.get(k).copied().unwrap_or(SimTime::ZERO)
     }

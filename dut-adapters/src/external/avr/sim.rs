@@ -274,6 +274,12 @@ impl Sim {
         unsafe { self.bridge.as_mut().map(|b| &mut b.chip) }
     }
 
+    /// The MCP2515, read only.
+    pub fn mcp2515_ref(&self) -> Option<&Mcp2515> {
+        // SAFETY: as above; `&self` forbids a concurrent `&mut` through this `Sim`.
+        unsafe { self.bridge.as_ref().map(|b| &b.chip) }
+    }
+
     /// Whether the MCP2515 model failed inside a callback.
     pub fn mcp2515_poisoned(&self) -> bool {
         // SAFETY: as above, read only.

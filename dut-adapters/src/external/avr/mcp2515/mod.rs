@@ -39,7 +39,9 @@
 //!   arbitration field (13 bits) by the others' error frame (14 bits) and 3 bits of
 //!   intermission, TEC += 8, then retransmitted until bus-off (TEC > 255). Bus-off lasts until
 //!   a RESET (the DS's recovery after 128 × 11 recessive bits would only fail again). Frames
-//!   from the bus are then not received (REC += 1 each); that the mismatched node's own error
+//!   from the bus are then not received (REC += 1 each). The adapter reports the failed
+//!   attempts as error frames (`Controller::error_frames`, counted in the trial's bus
+//!   summary), but they take no time on the simulated bus; that the mismatched node's own error
 //!   flags would also destroy the others' frames is not modelled.
 //! - Wake-up from sleep: a frame from the bus sets WAKIF and the controller enters listen-only
 //!   mode (DS 10.2); the frame that woke it is lost.
