@@ -9,7 +9,8 @@
 //!
 //! - **SPI instructions** (12): RESET, READ, WRITE, READ RX BUFFER, LOAD TX BUFFER, RTS, READ
 //!   STATUS, RX STATUS, BIT MODIFY, byte by byte between CS falling and rising. READ and WRITE
-//!   auto-increment the address, wrapping from 0x7F to 0x00; READ RX BUFFER clears its buffer's
+//!   auto-increment the address (past 0x7F, the last register, it wraps to 0x00: the DS
+//!   says only that any number of consecutive registers can be read, so this is a choice); READ RX BUFFER clears its buffer's
 //!   RXnIF when CS rises; READ STATUS and RX STATUS repeat their byte while CS stays low; BIT
 //!   MODIFY on a register that is not bit-modifiable is a byte write (mask forced to 0xFF).
 //! - **Modes** (10): configuration after reset (CANSTAT = 0x80, CANCTRL = 0x87); normal,
