@@ -595,3 +595,55 @@ fn bus_faults_and_recording_reach_the_can_firmware_like_any_dut() {
     let heartbeats = log.lines().filter(|l| l.contains(" 701#")).count();
     assert!((149..=151).contains(&heartbeats), "{heartbeats} heartbeats");
 }
+
+#[test]
+fn an_spi_byte_takes_eight_sck_periods() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("spi-timing");
+    let fw = dir.join("spi_timing.elf");
+    let o = Command::new("avr-gcc")
+        .args([
+            "-mmcu=atmega2560",
+            "-DF_CPU=16000000UL",
+            "-Os",
+            "-Wall",
+            "-Werror",
+        ])
+        .arg("-o")
+        .arg(&fw)
+        .arg(repo().join("dut-adapters/firmware/probes/spi_timing.c"))
+        .output()
+        .expect("avr-gcc runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir.join("x.json");
+    let o = run_avr(CAN_SCENARIO, &fw, "1", &out);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = json(&out);
+    let message = v["cases"][0]["trials"][0]["end"]["message"]
+        .as_str()
+        .expect("message")
+        .to_string();
+    // The probe's UART line: cycles of one byte at F_CPU/2, /4 and /128.
+    let line = message
+        .rsplit("last lines: \"")
+        .next()
+        .and_then(|l| l.split('"').next())
+        .expect("a UART line");
+    let cycles: Vec<u64> = line
+        .split(' ')
+        .map(|n| n.parse().expect("a number"))
+        .collect();
+    // 8 SCK periods (16, 32, 1024 cycles), plus at most 16 cycles of the probe's own loop,
+    // where simavr 1.6 alone takes 100 µs (1600 cycles) for each.
+    for (got, sck) in cycles.iter().zip([16u64, 32, 1024]) {
+        assert!((sck..=sck + 16).contains(got), "{line}: {got} for {sck}");
+    }
+    assert_eq!(cycles.len(), 3, "{line}");
+}
