@@ -7,7 +7,7 @@
 //! | `cabi:PATH` | a C ABI shared library per trial (`docs/c-abi.md`), given each case's gains | yes | yes |
 //! | `socketcand[:ADDR]` | the first python-can/socketcand client of a server on ADDR (default 127.0.0.1:29536) | yes | yes |
 //! | `socketcan:IFACE` | whatever answers on a Linux CAN interface (build with `--features socketcan`) | no | yes |
-//! | `avr:FIRMWARE.elf` | AVR firmware on simavr, wired by the scenario's `[dut.avr]` pin map (build with `--features avr`) | yes | no |
+//! | `avr:FIRMWARE.elf` | AVR firmware on simavr, wired by the scenario's `[dut.avr]` pin map: pins, and/or CAN through an emulated MCP2515 (build with `--features avr`) | yes | no |
 //!
 //! A controller that cannot be handed a case's gains (`exec`, `socketcand`, `socketcan`, `avr`)
 //! runs one case: the scenario's only one, or the one `--case` picks.
@@ -269,7 +269,8 @@ pub fn install(
                 .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
             // Fail now, naming the file, rather than in the first trial.
             let dbc = composed.dbc.clone();
-            AvrDut::load(path, &cfg, &dbc).map_err(|e| match e {
+            let bitrate = composed.scenario.bitrate;
+            AvrDut::load(path, &cfg, &dbc, bitrate).map_err(|e| match e {
                 hilbench_dut::external::avr::AvrError::Wiring { .. } => {
                     anyhow::anyhow!("{file}: {e}")
                 }
@@ -277,7 +278,7 @@ pub fn install(
             })?;
             let path = path.clone();
             DutChoice::External(Box::new(move |_case, _seed| {
-                let d = AvrDut::load(&path, &cfg, &dbc).map_err(|e| e.to_string())?;
+                let d = AvrDut::load(&path, &cfg, &dbc, bitrate).map_err(|e| e.to_string())?;
                 Ok(Box::new(d) as Box<dyn Controller>)
             }))
         }

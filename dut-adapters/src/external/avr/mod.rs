@@ -12,6 +12,12 @@
 //!   `(width − center_us) / us_per_unit`, stamped (through [`Controller::tx_age`]) with the
 //!   time of that edge, which is when a servo acts on a pulse. A pulse outside
 //!   `min_us..=max_us`, or no edge for `max_gap_s`, ends the trial.
+//! - **a CAN controller** (`[dut.avr.mcp2515]`): an [`mcp2515::Mcp2515`] on the MCU's SPI bus,
+//!   selected by its CS pin, driving its INT pin. Each frame it transmits goes to the bus
+//!   stamped (through [`Controller::tx_age`]) with the time its transmission started; each
+//!   frame from the bus reaches it at the cycle it came off the wire. A controller that sends
+//!   nothing for `max_gap_s`, or goes error-passive (a bit rate other than the bus's), ends the
+//!   trial with its state.
 //! - **the UART**'s output is kept as lines (the last [`UART_LINES`], each cut at
 //!   [`UART_LINE_BYTES`]) and quoted in every failure reason.
 //!
@@ -27,6 +33,7 @@
 
 pub mod config;
 pub mod elf;
+pub mod mcp2515;
 pub mod pulse;
 #[cfg(feature = "avr")]
 pub mod sim;
@@ -118,6 +125,11 @@ impl UartLog {
 /// `t × f` in cycles, exactly (t in ns).
 pub fn cycles_at(t: SimTime, f_cpu_hz: u32) -> u64 {
     (u128::from(t.as_nanos()) * u128::from(f_cpu_hz) / 1_000_000_000) as u64
+}
+
+/// The first cycle at or after time `t` (t in ns).
+pub fn cycles_ceil(t: SimTime, f_cpu_hz: u32) -> u64 {
+    (u128::from(t.as_nanos()) * u128::from(f_cpu_hz)).div_ceil(1_000_000_000) as u64
 }
 
 /// The time of cycle `c`, rounded down to the ns.
