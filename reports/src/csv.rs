@@ -1,4 +1,5 @@
-//! CSV: one row per case and metric with mean, SD and counts (`summary`), and one row per trial
+//! CSV: one row per case and metric with mean, SD, counts, unit and the published figure
+//! (`summary`), and one row per trial
 //! and metric (`trials`), for spreadsheets and plotting.
 
 use hilbench_core::result::RunResult;
@@ -49,7 +50,24 @@ pub fn suite_summary(runs: &[RunResult]) -> String {
 }
 
 fn summary_header() -> &'static str {
-    "scenario,case,params,metric,mean,sd,n,missing\n"
+    "scenario,case,params,metric,mean,sd,n,missing,unit,published_mean,published_sd,published\n"
+}
+
+/// `unit,published_mean,published_sd,published`: the metric's unit and the figure the
+/// scenario's comparison prints for this case (empty where it has none).
+fn unit_and_published(
+    run: &RunResult,
+    c: &hilbench_core::result::CaseResult,
+    metric: &str,
+) -> String {
+    let unit = crate::table::unit_of(metric);
+    match run.comparison.as_ref().and_then(|cmp| {
+        cmp.find(&c.params, metric)
+            .map(|r| (r.mean, r.sd, cmp.label.as_str()))
+    }) {
+        Some((mean, sd, label)) => format!("{unit},{mean},{},{}", num(sd), quote(label)),
+        None => format!("{unit},,,"),
+    }
 }
 
 /// `scenario,case,params,metric,mean,sd,n,missing`, then case-level metrics with empty SD.
@@ -59,7 +77,7 @@ pub fn summary(run: &RunResult) -> String {
         for m in &c.summary {
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{}",
                 quote(&run.scenario),
                 quote(&c.label),
                 quote(&params(c)),
@@ -67,18 +85,20 @@ pub fn summary(run: &RunResult) -> String {
                 num(m.mean),
                 num(m.sd),
                 m.n,
-                m.missing
+                m.missing,
+                unit_and_published(run, c, &m.name)
             );
         }
         for m in &c.case_metrics {
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},,1,0",
+                "{},{},{},{},{},,1,0,{}",
                 quote(&run.scenario),
                 quote(&c.label),
                 quote(&params(c)),
                 m.name,
-                num(m.value)
+                num(m.value),
+                unit_and_published(run, c, &m.name)
             );
         }
     }

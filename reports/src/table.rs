@@ -23,6 +23,43 @@ pub fn display_name(metric: &str) -> (&str, &str) {
     }
 }
 
+/// A metric's unit in words for files (`s`, `°`, `%`, `lbf`), `""` for a count or a code:
+/// the catalogue's, or for a channel's metric (`knee_deg.mean_error`) the unit its name ends
+/// in (`_deg`, `_deg_s`, `_lbf`, `_counts`), seconds for its lag and trip time.
+pub fn unit_of(metric: &str) -> &'static str {
+    let (_, unit) = display_name(metric);
+    if !unit.is_empty() {
+        // display_name's units are literals.
+        return match unit {
+            "s" => "s",
+            "°" => "°",
+            "%" => "%",
+            "dB" => "dB",
+            "Hz" => "Hz",
+            _ => "",
+        };
+    }
+    let Some((channel, what)) = metric.split_once('.') else {
+        return "";
+    };
+    if what.ends_with("_s") {
+        return "s";
+    }
+    for (suffix, unit) in [
+        ("_deg_s", "°/s"),
+        ("_deg", "°"),
+        ("_lbf", "lbf"),
+        ("_counts", "counts"),
+        ("_in", "in"),
+        ("_pct", "%"),
+    ] {
+        if channel.ends_with(suffix) {
+            return unit;
+        }
+    }
+    ""
+}
+
 /// Decimal places for a metric's unit (003 prints three).
 fn places(metric: &str) -> usize {
     match metric {
@@ -360,6 +397,19 @@ mod tests {
     use super::*;
     use crate::baseline::tests::case;
     use hilbench_core::result::MetricSummary;
+
+    #[test]
+    fn units_come_from_the_catalogue_or_the_channel_name() {
+        assert_eq!(unit_of("overshoot_pct"), "%");
+        assert_eq!(unit_of("rise_time_s"), "s");
+        assert_eq!(unit_of("knee_deg.mean_error"), "°");
+        assert_eq!(unit_of("knee_velocity_deg_s.error_sd"), "°/s");
+        assert_eq!(unit_of("knee_deg.lag_s"), "s");
+        assert_eq!(unit_of("following_error_counts.max_abs_error"), "counts");
+        assert_eq!(unit_of("fault_code.max_abs_error"), "");
+        assert_eq!(unit_of("cycles.final_error"), "");
+        assert_eq!(unit_of("tension_triceps_lbf.mean_error"), "lbf");
+    }
 
     #[test]
     fn named_values_show_by_name_and_their_mean_and_sd_are_left_out() {

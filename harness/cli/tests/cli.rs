@@ -172,7 +172,7 @@ fn a_passing_run_exits_0_and_writes_what_was_asked() {
     assert_eq!(r["cases"][0]["label"], "Kp=2 Ki=0.2");
     assert!(std::fs::read_to_string(&csv)
         .expect("csv")
-        .starts_with("scenario,case,params,metric,mean,sd,n,missing\n"));
+        .starts_with("scenario,case,params,metric,mean,sd,n,missing,unit,published_mean,published_sd,published\n"));
     assert!(std::fs::read_to_string(&md)
         .expect("md")
         .contains("| Rise time | (s) |"));
