@@ -330,6 +330,10 @@ pub struct MergeArgs {
     /// The shards' results (`hilbench suite --shard K/N --json FILE`).
     #[arg(value_name = "IN.json", required = true)]
     pub inputs: Vec<PathBuf>,
+    /// Write one HTML page for the merged suite, as `suite --html` does, without the plots
+    /// (results keep no time series; `suite --html` on each shard has them).
+    #[arg(long, value_name = "FILE.html")]
+    pub html: Option<PathBuf>,
     /// Reports and the baseline.
     #[command(flatten)]
     pub report: SuiteReportArgs,

@@ -225,6 +225,19 @@ fn shards_merged_equal_the_unsharded_run_and_overlaps_are_refused() {
         read(&merged) == read(&all),
         "merged shards differ from the unsharded run"
     );
+    // OUT may be stdout (the report then on stderr), and merge writes a page like suite's.
+    let page = dir.join("merged.html");
+    let m = hilbench(&["merge", "-", s(&s2), s(&s1), "--html", s(&page)]);
+    assert_eq!(m.status.code(), Some(3), "{}", stderr(&m));
+    assert!(
+        m.stdout == read(&all),
+        "merge - writes the merged result to stdout"
+    );
+    assert!(stderr(&m).contains("FAIL"), "the report went to stderr");
+    let html = String::from_utf8(read(&page)).expect("UTF-8 page");
+    for name in &names {
+        assert!(html.contains(name), "{name} on the merged page");
+    }
 
     // The same shard twice, or a shard with the whole suite, overlaps.
     let bad = dir.join("bad.json");

@@ -138,8 +138,19 @@ pub fn run(args: MergeArgs) -> anyhow::Result<Outcome> {
             );
         }
     }
-    std::fs::write(&args.out, suite_json(&merged)?)
-        .with_context(|| format!("cannot write the merged result to {}", args.out.display()))?;
+    // OUT may be `-` (stdout; the report then goes to stderr), as may one other output.
+    super::take_stdout(
+        &[
+            ("OUT.json", Some(args.out.as_path())),
+            ("--html", args.html.as_deref()),
+            ("--junit", args.report.junit.as_deref()),
+            ("--markdown", args.report.markdown.as_deref()),
+            ("--latex", args.report.latex.as_deref()),
+            ("--csv", args.report.csv.as_deref()),
+        ],
+        &[],
+    )?;
+    super::write_output(&args.out, "merged result", &suite_json(&merged)?)?;
     let width = merged
         .runs
         .iter()
@@ -149,7 +160,13 @@ pub fn run(args: MergeArgs) -> anyhow::Result<Outcome> {
     for run in &merged.runs {
         outln!("{}", scenario_line(run, width, None));
     }
-    report(&merged, &args.report, None, 0, &[], None)
+    let sections: Vec<String> = merged
+        .runs
+        .iter()
+        .map(|r| hilbench_reports::html::section(r, &[]))
+        .collect();
+    let html = args.html.as_deref().map(|p| (p, sections.as_slice()));
+    report(&merged, &args.report, None, 0, &[], html)
 }
 
 /// Whether `path` holds a search finding (`search --json`) rather than a suite result.
@@ -164,9 +181,15 @@ fn is_finding(path: &Path) -> anyhow::Result<bool> {
 /// Merges the findings of a sharded search campaign; exit 3 when any shard found a violation.
 fn merge_campaign(args: &MergeArgs) -> anyhow::Result<Outcome> {
     let r = &args.report;
-    if r.junit.is_some() || r.markdown.is_some() || r.latex.is_some() || r.baseline.is_some() {
+    if r.junit.is_some()
+        || r.markdown.is_some()
+        || r.latex.is_some()
+        || r.csv.is_some()
+        || r.baseline.is_some()
+        || args.html.is_some()
+    {
         anyhow::bail!(
-            "--junit, --markdown, --latex and --baseline apply to suite results; these are search findings"
+            "--junit, --markdown, --latex, --csv, --html and --baseline apply to suite results; these are search findings"
         );
     }
     let mut inputs = Vec::with_capacity(args.inputs.len());
