@@ -222,11 +222,11 @@ pub fn rows(run: &RunResult, cases: &[CaseResult]) -> Rows {
             out.extend(named);
             continue;
         }
-        if let Some((label, unit)) = channel_label(&m) {
-            let unit = if unit.is_empty() {
-                String::new()
-            } else {
-                format!("({unit})")
+        if let Some((label, _)) = channel_label(&m) {
+            // The channel's own unit (from its name: `knee_deg` is in degrees), or seconds.
+            let unit = match unit_of(&m) {
+                "" => String::new(),
+                u => format!("({u})"),
             };
             out.push((label, unit, cases.iter().map(|c| cell(&m, c)).collect()));
             continue;
