@@ -157,9 +157,11 @@ fn describe(report: &ReplayReport) -> String {
 pub fn run(args: ReplayArgs) -> anyhow::Result<Outcome> {
     check_args(&args)?;
     let rec = read_recording(&args.recording)?;
-    // An index counts the recording's cases in their recorded order.
+    // An index counts the recording's cases in their recorded order; a label the recording
+    // lacks is refused by `select`, listing each case with its trials.
     let label = match &args.case {
         None => None,
+        Some(hilbench_cli::case::CaseSel::Label(l)) => Some(l.clone()),
         Some(sel) => {
             let cases = rec.cases();
             let i = sel
