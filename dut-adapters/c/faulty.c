@@ -11,10 +11,26 @@
  *   -DFAULT_NO_STEP       the library has no hb_step symbol
  *   -DFAULT_ABI           hb_abi_version returns 99
  *
+ * Faults only a child process survives (dut-adapters/tests/cabi_child.rs, tests/faults.rs), each
+ * from the third hb_step on:
+ *
+ *   -DFAULT_SEGV          writes through a null pointer (SIGSEGV)
+ *   -DFAULT_ABORT         calls abort() (SIGABRT)
+ *   -DFAULT_EXIT0         calls exit(0): the process ends "successfully" mid-trial
+ *   -DFAULT_EXIT3         calls exit(3)
+ *   -DFAULT_HANG          loops for ever
+ *   -DFAULT_SLEEP         sleeps 60 s
+ *   -DFAULT_PRINTF        well-behaved, but prints to stdout at every step (the host keeps the
+ *                         protocol on its own descriptor, so this changes nothing)
+ *
  * Params: "log=PATH" appends "init" and "shutdown" lines to PATH, so a test can check that the
  * adapter shuts every context down exactly once. Not an example of good practice: real
  * controllers do no I/O.
  */
+#if defined(FAULT_SLEEP)
+#define _POSIX_C_SOURCE 200809L
+#include <unistd.h>
+#endif
 #include "hilbench_dut.h"
 
 #include <stdio.h>
@@ -87,6 +103,22 @@ int hb_step(void *ctx, uint64_t now_ns, const hb_frame *rx, size_t n_rx, hb_fram
     *n_tx = 1;
 #if defined(FAULT_STEP_ERROR)
     if (c->steps >= 3) return 7;
+#elif defined(FAULT_SEGV)
+    if (c->steps >= 3) *(volatile int *)(size_t)c->log[sizeof c->log - 1] = 1;
+#elif defined(FAULT_ABORT)
+    if (c->steps >= 3) abort();
+#elif defined(FAULT_EXIT0)
+    if (c->steps >= 3) exit(0);
+#elif defined(FAULT_EXIT3)
+    if (c->steps >= 3) exit(3);
+#elif defined(FAULT_HANG)
+    if (c->steps >= 3)
+        for (volatile unsigned spin = 1; spin;) spin = 1;
+#elif defined(FAULT_SLEEP)
+    if (c->steps >= 3) sleep(60);
+#elif defined(FAULT_PRINTF)
+    printf("step %u\n", c->steps);
+    fflush(stdout);
 #elif defined(FAULT_TX_OVERFLOW)
     *n_tx = tx_cap + 1;
 #elif defined(FAULT_BAD_DLC)

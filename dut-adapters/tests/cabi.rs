@@ -10,6 +10,7 @@ use hilbench_core::dbc::Dbc;
 use hilbench_core::scenario::{DbcSource, Scenario};
 use hilbench_core::{CanFrame, Controller, ControllerError, SimTime, TimedFrame};
 use hilbench_dut::external::cabi::{params_string, CabiDut, CabiError};
+use hilbench_dut::external::cabi_host::{CabiChild, CabiChildError};
 use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use hilbench_engine::run::{run_scenario, CaseSpec, Rig, RunOutput};
 use hilbench_engine::trial::Pacing;
@@ -17,6 +18,11 @@ use hilbench_plants::servo::{Servo, ServoParams};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// The lockstep timeout of the child-process tests: long against a loaded machine.
+const T: Duration = Duration::from_secs(10);
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -62,8 +68,29 @@ fn shipped_dbc() -> Dbc {
     Dbc::parse(include_str!("../../scenarios/servo/servo.dbc")).expect("shipped DBC")
 }
 
+/// Which controller [`run_with`] runs.
+#[derive(Copy, Clone, Debug, PartialEq)]
+enum Via {
+    /// The in-process reference ServoPi.
+    Rust,
+    /// `servo_pi.c` loaded into this process.
+    InProcess,
+    /// `servo_pi.c` in a child process, through the `hilbench-cabi-host` binary.
+    Child,
+}
+
+/// The host binary this crate builds.
+fn host() -> Vec<String> {
+    vec![env!("CARGO_BIN_EXE_hilbench-cabi-host").to_string()]
+}
+
 /// Runs `scenario` with the C controller (`c = true`) or the reference ServoPi.
 fn run(scenario: &str, trials: Option<u32>, c: bool) -> RunOutput {
+    run_with(scenario, trials, if c { Via::InProcess } else { Via::Rust })
+}
+
+/// Runs `scenario` with the controller `via` gives.
+fn run_with(scenario: &str, trials: Option<u32>, via: Via) -> RunOutput {
     let mut sc =
         Scenario::load(&repo().join("scenarios/servo").join(scenario)).expect("scenario loads");
     if let Some(t) = trials {
@@ -91,10 +118,15 @@ fn run(scenario: &str, trials: Option<u32>, c: bool) -> RunOutput {
     let dut_params = sc.dut_params.clone();
     let mut build = |case: usize, seed: u64| -> Result<Rig, String> {
         let servo = Servo::new(&plant, seed).map_err(|e| e.to_string())?;
-        let dut: Box<dyn Controller> = if c {
-            let kv = params_string(&[("dut.gains", &gains[case]), ("dut.params", &dut_params)])
-                .map_err(|e| e.to_string())?;
+        let kv = params_string(&[("dut.gains", &gains[case]), ("dut.params", &dut_params)])
+            .map_err(|e| e.to_string())?;
+        let dut: Box<dyn Controller> = if via == Via::InProcess {
             Box::new(CabiDut::load(&lib, &kv, seed).map_err(|e| e.to_string())?)
+        } else if via == Via::Child {
+            Box::new(
+                CabiChild::spawn(&host(), &lib, &kv, seed, case as u32, T, Arc::default())
+                    .map_err(|e| e.to_string())?,
+            )
         } else {
             let g = Gains::from_table(&gains[case], "dut.gains").map_err(|e| e.to_string())?;
             Box::new(ServoPi::new(&dbc, g, params).map_err(|e| e.to_string())?)
@@ -393,4 +425,160 @@ fn every_context_is_shut_down_once() {
     }
     let text = std::fs::read_to_string(&log).expect("log");
     assert_eq!(text, "init\ninit\nshutdown\nshutdown\n");
+}
+
+/// issue 14: the same library in a child process (`--dut cabi:`) grades bit for bit as loaded
+/// into the harness (`cabi-inproc:`): every trace column, every metric, the name and version.
+#[test]
+fn a_library_in_a_child_process_matches_it_in_process_bit_for_bit() {
+    for (scenario, trials) in [
+        ("step.toml", Some(2)),
+        ("triangle.toml", Some(1)),
+        ("broken_no_clamp.toml", Some(1)),
+    ] {
+        let inproc = run_with(scenario, trials, Via::InProcess);
+        let child = run_with(scenario, trials, Via::Child);
+        assert_eq!(
+            (&child.result.dut.name, &child.result.dut.version),
+            (&inproc.result.dut.name, &inproc.result.dut.version),
+            "a name with spaces and parentheses crosses the ready line"
+        );
+        assert!(
+            child
+                .result
+                .dut
+                .transport
+                .starts_with("C ABI in a child process ("),
+            "{:?}",
+            child.result.dut
+        );
+        assert_traces_identical(&inproc, &child, scenario);
+        assert_eq!(
+            format!("{:?}", inproc.result.cases),
+            format!("{:?}", child.result.cases),
+            "{scenario}"
+        );
+        assert!(
+            child.result.cases[0].trials[0].dut_wakeups > 100,
+            "{scenario}"
+        );
+    }
+}
+
+fn child(lib: &Path, params: &str) -> Result<CabiChild, CabiChildError> {
+    CabiChild::spawn(&host(), lib, params, 1, 0, T, Arc::default())
+}
+
+/// Steps until the controller fails (at most 10 steps), returning the error.
+fn step_until_error(dut: &mut dyn Controller) -> ControllerError {
+    let mut tx = Vec::new();
+    for k in 0..10 {
+        if let Err(e) = dut.step(SimTime::from_millis(k), &[], &mut tx) {
+            return e;
+        }
+    }
+    panic!("no error in 10 steps");
+}
+
+/// issue 14: what would take the harness down in process ends the trial with the child's status.
+#[test]
+fn a_crash_an_abort_or_an_exit_in_the_child_is_reported_with_its_status() {
+    for (name, define, status) in [
+        ("child_segv", "FAULT_SEGV", "signal: 11 (SIGSEGV)"),
+        ("child_abort", "FAULT_ABORT", "signal: 6 (SIGABRT)"),
+        ("child_exit0", "FAULT_EXIT0", "exit status: 0"),
+        ("child_exit3", "FAULT_EXIT3", "exit status: 3"),
+    ] {
+        let lib = build_c(name, "faulty.c", &[define]);
+        let mut dut = child(&lib, "").expect("starts");
+        match step_until_error(&mut dut) {
+            ControllerError::Exited { status: s, .. } => {
+                assert!(s.starts_with(status), "{define}: {s}");
+                assert!(s.contains(&lib.display().to_string()), "{define}: {s}");
+            }
+            other => panic!("{define}: {other:?}"),
+        }
+    }
+}
+
+/// issue 14: a loop or a `sleep` in hb_step times out like any controller, and the child is
+/// killed; the stop flag ends the wait at once.
+#[test]
+fn a_hang_in_the_child_times_out_and_a_stop_ends_the_wait() {
+    for (name, define) in [("child_hang", "FAULT_HANG"), ("child_sleep", "FAULT_SLEEP")] {
+        let lib = build_c(name, "faulty.c", &[define]);
+        let mut dut = CabiChild::spawn(
+            &host(),
+            &lib,
+            "",
+            1,
+            0,
+            Duration::from_millis(300),
+            Arc::default(),
+        )
+        .expect("starts");
+        match step_until_error(&mut dut) {
+            ControllerError::TimedOut(m) => {
+                assert!(m.contains("no `done 2`") && m.contains("killed"), "{m}");
+                assert!(m.contains(&lib.display().to_string()), "{m}");
+            }
+            other => panic!("{define}: {other:?}"),
+        }
+        let stop = Arc::new(AtomicBool::new(false));
+        let mut dut =
+            CabiChild::spawn(&host(), &lib, "", 1, 0, T, Arc::clone(&stop)).expect("starts");
+        let setter = {
+            let stop = Arc::clone(&stop);
+            std::thread::spawn(move || {
+                std::thread::sleep(Duration::from_millis(200));
+                stop.store(true, Ordering::SeqCst);
+            })
+        };
+        let t0 = Instant::now();
+        match step_until_error(&mut dut) {
+            ControllerError::Interrupted(m) => assert!(m.contains("done 2"), "{m}"),
+            other => panic!("{define}: {other:?}"),
+        }
+        // A hang guard only (the timeout is 10 s): the stop, not the timeout, ended it.
+        assert!(t0.elapsed() < T, "{define}: {:?}", t0.elapsed());
+        setter.join().expect("setter");
+    }
+}
+
+/// The child reports a nonzero return code, an invalid frame and a load error exactly as the
+/// in-process adapter does, and a library that prints to stdout cannot corrupt the protocol.
+#[test]
+fn errors_from_the_child_are_the_in_process_errors() {
+    let step_err = build_c("faulty_step", "faulty.c", &["FAULT_STEP_ERROR"]);
+    let bad_dlc = build_c("faulty_dlc", "faulty.c", &["FAULT_BAD_DLC"]);
+    for lib in [&step_err, &bad_dlc] {
+        let mut inproc = CabiDut::load(lib, "", 1).expect("loads");
+        let mut dut = child(lib, "").expect("starts");
+        let (a, b) = (step_until_error(&mut inproc), step_until_error(&mut dut));
+        assert_eq!(format!("{a:?}"), format!("{b:?}"), "{}", lib.display());
+    }
+    for (name, define) in [
+        ("faulty_init", "FAULT_INIT_ERROR"),
+        ("faulty_abi", "FAULT_ABI"),
+    ] {
+        let lib = build_c(name, "faulty.c", &[define]);
+        let inproc = CabiDut::load(&lib, "", 1).expect_err("refused").to_string();
+        match child(&lib, "") {
+            Err(CabiChildError::Load(m)) => assert_eq!(m, inproc, "{define}"),
+            other => panic!("{define}: {other:?}"),
+        }
+    }
+    let printf = build_c("faulty_printf", "faulty.c", &["FAULT_PRINTF"]);
+    let none = build_c("faulty_none", "faulty.c", &["FAULT_NONE"]);
+    let mut a = child(&printf, "").expect("starts");
+    let mut b = CabiDut::load(&none, "", 1).expect("loads");
+    let (mut ta, mut tb) = (Vec::new(), Vec::new());
+    for k in 0..50 {
+        a.step(SimTime::from_millis(k), &[], &mut ta)
+            .expect("printing child");
+        b.step(SimTime::from_millis(k), &[], &mut tb)
+            .expect("in process");
+    }
+    assert_eq!(ta, tb);
+    assert_eq!(ta.len(), 50);
 }

@@ -275,6 +275,9 @@ pub fn end_phrase(end: &EndReason) -> Option<String> {
         EndReason::DutTimedOut { message, t_s } => {
             Some(format!("the controller timed out at {t_s:.3} s: {message}"))
         }
+        EndReason::ControllerFlood { message, t_s } => Some(format!(
+            "controller flood at {t_s:.3} s: {message}; the trial ended"
+        )),
         EndReason::WatchdogExpired {
             last_command_s,
             timeout_s,

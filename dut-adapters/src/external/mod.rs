@@ -10,6 +10,8 @@
 //! - [`stdio`]: [`StdioDut`], a child process per trial speaking a line protocol on its
 //!   stdin/stdout, lockstep by construction.
 //! - [`cabi`]: a shared library behind `dut-adapters/c/hilbench_dut.h`, loaded per trial.
+//! - [`cabi_host`]: the same library in a child process ([`cabi_host::CabiChild`]), so that a
+//!   crash, `exit()`, loop or `sleep` inside it ends its trial, not the harness.
 //! - [`avr`]: AVR firmware (an `.elf`) on simavr, wired to the DBC through its pins (ADC
 //!   inputs, a servo pulse output, the UART), in lockstep virtual time (feature `avr`).
 //! - `socketcan` (feature `socketcan`): a CAN interface as the DUT, and a runner that puts any
@@ -35,6 +37,7 @@
 
 pub mod avr;
 pub mod cabi;
+pub mod cabi_host;
 pub mod server;
 #[cfg(feature = "socketcan")]
 pub mod socketcan;
@@ -52,6 +55,17 @@ use hilbench_core::{CanFrame, ControllerError, Frame, Id, SimTime, StandardId};
 /// A quarter of a 1 ms control period, about one frame's wire time at 500 kbit/s; shorter polls
 /// keep the pacer spinning for good on a small machine.
 pub const REALTIME_POLL: SimTime = SimTime::from_micros(250);
+
+/// How often a wait on an external controller (its handshake, its answer to a tick, its
+/// connection) looks at the run's stop flag: a signal is honoured within this, plus the time to
+/// kill the controller, whatever the controller is doing.
+pub const STOP_POLL: std::time::Duration = std::time::Duration::from_millis(20);
+
+/// The most frames an external controller may send in one lockstep step before finishing it
+/// (`done K` on stdio, `DutSyncAck` on socketcand). A controller sends a handful per step; one
+/// that sends more is flooding, and its trial ends with [`ControllerError::Flood`] rather than
+/// the harness buffering without bound (about 100 bytes a frame: 400 KiB at the limit).
+pub const MAX_FRAMES_PER_STEP: usize = 4096;
 
 /// `HarnessSync` flag: the first tick of a trial; the controller resets its state.
 pub const FLAG_FIRST_TICK: u8 = 1;

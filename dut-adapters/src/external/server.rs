@@ -22,7 +22,10 @@ use super::socketcand::{
     error_element, format_frame, parse_command, truncate, Chunk, Command, Framer, Stamp,
     DEFAULT_PORT, ECHO, HI, OK,
 };
-use super::{received_ack_tick, sync_frame, SyncIds, FLAG_FIRST_TICK, FLAG_TRIAL_OVER};
+use super::{
+    received_ack_tick, sync_frame, SyncIds, FLAG_FIRST_TICK, FLAG_TRIAL_OVER, MAX_FRAMES_PER_STEP,
+    STOP_POLL,
+};
 use hilbench_core::{
     CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, SimTime, TimedFrame,
 };
@@ -31,7 +34,7 @@ use std::io::{self, Read, Write};
 use std::net::{IpAddr, Ipv4Addr, Ipv6Addr, Shutdown, SocketAddr, TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TryRecvError};
-use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard, OnceLock};
 use std::thread::{self, JoinHandle};
 use std::time::{Duration, Instant};
 
@@ -230,6 +233,14 @@ struct Shared {
     observers: Mutex<Vec<(u64, Arc<OutQueue>)>>,
     /// A handle on every open connection, to shut them down with the server.
     streams: Mutex<Vec<(u64, TcpStream)>>,
+    /// The run's stop flag, polled by every wait on the DUT ([`SocketcandServer::stop_on`]).
+    stop: OnceLock<Arc<AtomicBool>>,
+}
+
+impl Shared {
+    fn stopped(&self) -> bool {
+        self.stop.get().is_some_and(|s| s.load(Ordering::Relaxed))
+    }
 }
 
 impl Shared {
@@ -270,6 +281,7 @@ impl SocketcandServer {
             dut_ready: Condvar::new(),
             observers: Mutex::new(Vec::new()),
             streams: Mutex::new(Vec::new()),
+            stop: OnceLock::new(),
         });
         let s = Arc::clone(&shared);
         let acceptor = thread::Builder::new()
@@ -291,6 +303,13 @@ impl SocketcandServer {
         &self.shared.cfg
     }
 
+    /// Makes every wait on the DUT (for its connection, for each lockstep ack) end within
+    /// [`STOP_POLL`] of `stop` being set, with [`ControllerError::Interrupted`]. Set once; a
+    /// second call is ignored.
+    pub fn stop_on(&self, stop: Arc<AtomicBool>) {
+        let _ = self.shared.stop.set(stop);
+    }
+
     /// Blocks until a client has completed `< open CHANNEL >` and `< rawmode >` (the DUT), or
     /// `timeout` passes ([`ControllerError::TimedOut`]).
     pub fn wait_for_dut(&self, timeout: Duration) -> Result<(), ControllerError> {
@@ -302,6 +321,12 @@ impl SocketcandServer {
                 .is_some_and(|l| l.alive.load(Ordering::Acquire))
             {
                 return Ok(());
+            }
+            if self.shared.stopped() {
+                return Err(ControllerError::Interrupted(format!(
+                    "waiting for a socketcand client on {}",
+                    self.shared.local
+                )));
             }
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {
@@ -315,7 +340,7 @@ impl SocketcandServer {
             dut = self
                 .shared
                 .dut_ready
-                .wait_timeout(dut, left)
+                .wait_timeout(dut, left.min(STOP_POLL))
                 .map(|(g, _)| g)
                 .unwrap_or_else(|p| p.into_inner().0);
         }
@@ -783,7 +808,8 @@ impl SocketcandDut {
         let k = self.tick;
         if k == 0 {
             // Whatever the DUT sent after the previous trial's last ack belongs to no tick.
-            loop {
+            // Bounded: a client that keeps flooding cannot hold the harness here.
+            for _ in 0..=shared.cfg.queue_frames {
                 match link.events.try_recv() {
                     Ok(DutEvent::Frame(..)) => {}
                     Ok(DutEvent::Bad(m)) => return Err(ControllerError::Protocol(m)),
@@ -817,13 +843,29 @@ impl SocketcandDut {
         let mut other_ack = None;
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
-            match link.events.recv_timeout(left) {
+            if shared.stopped() {
+                tx.truncate(start);
+                return Err(ControllerError::Interrupted(format!(
+                    "waiting for the DutSyncAck for tick {k} of trial {}",
+                    self.trial
+                )));
+            }
+            match link.events.recv_timeout(left.min(STOP_POLL)) {
+                Err(RecvTimeoutError::Timeout) if !left.is_zero() => {}
                 Ok(DutEvent::Frame(f, _)) if f.id() == self.sync.ack => {
                     match received_ack_tick(&f, k)? {
                         t if t == k => break,
                         // A stale ack (or one for another tick) is ignored.
                         t => other_ack = Some(t),
                     }
+                }
+                Ok(DutEvent::Frame(_, _)) if tx.len() - start >= MAX_FRAMES_PER_STEP => {
+                    tx.truncate(start);
+                    return Err(ControllerError::Flood(format!(
+                        "the socketcand client sent more than {MAX_FRAMES_PER_STEP} frames at \
+                         tick {k} of trial {} without its DutSyncAck (the limit per step)",
+                        self.trial
+                    )));
                 }
                 Ok(DutEvent::Frame(f, _)) => tx.push(f),
                 Ok(DutEvent::Bad(m)) => return Err(ControllerError::Protocol(m)),

@@ -19,6 +19,7 @@
 //! reports.
 
 use super::socketcand::{hex_bytes, parse_id, truncate};
+use super::{MAX_FRAMES_PER_STEP, STOP_POLL};
 use hilbench_core::{
     CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, Id, SimTime, TimedFrame,
 };
@@ -26,6 +27,7 @@ use std::collections::VecDeque;
 use std::fmt::Write as _;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::process::{Child, ChildStdin, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::thread;
@@ -118,9 +120,24 @@ pub struct StdioDut {
     stderr_done: Receiver<()>,
     name: String,
     version: Option<String>,
+    /// NAME and VERSION of the `ready` line as sent (bounded by [`MAX_LINE`]).
+    ready: (String, Option<String>),
     timeout: Duration,
     tick: u32,
     exited: Option<ExitStatus>,
+    stop: Arc<AtomicBool>,
+}
+
+/// The controller's program as messages name it: for `/bin/sh -c "exec CMD"` (what `--dut
+/// exec:CMD` runs), CMD as the user typed it, not the shell.
+fn display_name(cmd: &[String]) -> String {
+    match cmd {
+        [sh, c, script] if sh == "/bin/sh" && c == "-c" => {
+            truncate(script.strip_prefix("exec ").unwrap_or(script).trim(), 80)
+        }
+        [program, ..] => program.clone(),
+        [] => String::new(),
+    }
 }
 
 fn quote(line: &str) -> String {
@@ -131,6 +148,29 @@ impl StdioDut {
     /// Spawns `cmd` (program and arguments) for trial `trial` and waits up to `timeout` for its
     /// `ready` line; `timeout` also bounds each step's wait for `done`.
     pub fn spawn(cmd: &[String], trial: u32, timeout: Duration) -> Result<Self, ControllerError> {
+        Self::spawn_until(cmd, trial, timeout, Arc::default())
+    }
+
+    /// [`StdioDut::spawn`], with every wait on the child (the handshake, each step's `done`)
+    /// also ending, within [`STOP_POLL`], when `stop` is set: the child is killed and the wait
+    /// returns [`ControllerError::Interrupted`].
+    pub fn spawn_until(
+        cmd: &[String],
+        trial: u32,
+        timeout: Duration,
+        stop: Arc<AtomicBool>,
+    ) -> Result<Self, ControllerError> {
+        Self::spawn_as(cmd, &display_name(cmd), trial, timeout, stop)
+    }
+
+    /// [`StdioDut::spawn_until`], with messages naming the controller `label`.
+    pub(crate) fn spawn_as(
+        cmd: &[String],
+        label: &str,
+        trial: u32,
+        timeout: Duration,
+        stop: Arc<AtomicBool>,
+    ) -> Result<Self, ControllerError> {
         let Some((program, args)) = cmd.split_first() else {
             return Err(ControllerError::Crashed(
                 "cannot start the DUT: the command is empty".into(),
@@ -142,7 +182,9 @@ impl StdioDut {
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
-            .map_err(|e| ControllerError::Crashed(format!("cannot start `{program}`: {e}")))?;
+            .map_err(|e| ControllerError::Crashed(format!("cannot start `{label}`: {e}")))?;
+        // Messages name the controller's own program, not the shell `exec:` starts it with.
+        let program = &label.to_string();
         let (Some(stdin), Some(stdout), Some(stderr)) =
             (child.stdin.take(), child.stdout.take(), child.stderr.take())
         else {
@@ -172,9 +214,11 @@ impl StdioDut {
             stderr_done,
             name: program.clone(),
             version: None,
+            ready: (String::new(), None),
             timeout,
             tick: 0,
             exited: None,
+            stop,
         };
         dut.send(format!(
             "hello hilbench-stdio {PROTOCOL_VERSION} trial {trial}\n"
@@ -189,6 +233,7 @@ impl StdioDut {
                         (Some("ready"), Some(name), version, None) => {
                             dut.name = truncate(name, 64);
                             dut.version = version.map(|v| truncate(v, 64));
+                            dut.ready = (name.to_string(), version.map(str::to_string));
                             return Ok(dut);
                         }
                         _ => {
@@ -294,8 +339,21 @@ impl StdioDut {
         deadline: Instant,
         waiting_for: &str,
     ) -> Result<String, ControllerError> {
-        let left = deadline.saturating_duration_since(Instant::now());
-        match self.lines.recv_timeout(left) {
+        let event = loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left.min(STOP_POLL)) {
+                Err(RecvTimeoutError::Timeout) if self.stop.load(Ordering::Relaxed) => {
+                    self.kill();
+                    return Err(ControllerError::Interrupted(format!(
+                        "waiting for {waiting_for} from `{}` (killed)",
+                        self.program
+                    )));
+                }
+                Err(RecvTimeoutError::Timeout) if !left.is_zero() => {}
+                other => break other,
+            }
+        };
+        match event {
             Ok(LineEvent::Line(l)) => Ok(l),
             Ok(LineEvent::TooLong(start)) => Err(ControllerError::Protocol(format!(
                 "line longer than {MAX_LINE} bytes from `{}`: {}",
@@ -312,6 +370,12 @@ impl StdioDut {
                 )))
             }
         }
+    }
+
+    /// NAME and VERSION as the `ready` line gave them, untruncated (the C ABI host encodes a
+    /// library's name there).
+    pub(crate) fn ready_words(&self) -> (&str, Option<&str>) {
+        (&self.ready.0, self.ready.1.as_deref())
     }
 
     fn kill(&mut self) {
@@ -428,6 +492,15 @@ impl Controller for StdioDut {
             let line = self.next_line(deadline, &format!("`done {k}`"))?;
             match self.answer(&line, k, tx) {
                 Ok(true) => break,
+                Ok(false) if tx.len() - start > MAX_FRAMES_PER_STEP => {
+                    tx.truncate(start);
+                    self.kill();
+                    return Err(ControllerError::Flood(format!(
+                        "`{}` sent more than {MAX_FRAMES_PER_STEP} frames at tick {k} without \
+                         `done {k}` (the limit per step; killed)",
+                        self.program
+                    )));
+                }
                 Ok(false) => {}
                 Err(e) => {
                     tx.truncate(start);

@@ -4,7 +4,8 @@
 //! |---|---|---|---|
 //! | `reference` (default) | the plant's in-process reference controller, with each case's gains | yes | yes |
 //! | `exec:CMD ARGS…` | a child process per trial over the stdio line protocol (`docs/dut-protocols.md`) | yes | no |
-//! | `cabi:PATH` | a C ABI shared library per trial (`docs/c-abi.md`), given each case's gains | yes | yes |
+//! | `cabi:PATH` | a C ABI shared library per trial (`docs/c-abi.md`), given each case's gains, in a child process (a crash, `exit` or hang in it ends its trial, not the run) | yes | yes |
+//! | `cabi-inproc:PATH` | the same library loaded into the harness's process: no process per trial and no pipe per step, but a crash in it takes the harness down | yes | yes |
 //! | `socketcand[:ADDR]` | the first python-can/socketcand client of a server on ADDR (default 127.0.0.1:29536) | yes | yes |
 //! | `socketcan:IFACE` | whatever answers on a Linux CAN interface (build with `--features socketcan`) | no | yes |
 //! | `avr:FIRMWARE.elf` | AVR firmware on simavr, wired by the scenario's `[dut.avr]` pin map (build with `--features avr`) | yes | no |
@@ -15,10 +16,11 @@
 use crate::compose::{Composed, DutChoice};
 use hilbench_core::Controller;
 use hilbench_dut::external::cabi::{params_string, CabiDut};
+use hilbench_dut::external::cabi_host::{CabiChild, HOST_ARG};
 use hilbench_dut::external::{Mode, ServerConfig, SocketcandServer, StdioDut, SyncIds};
 use std::net::SocketAddr;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -32,8 +34,10 @@ pub enum DutSpec {
     Reference,
     /// A child process: the program and its arguments.
     Exec(Vec<String>),
-    /// A shared library.
+    /// A shared library, in a child process.
     Cabi(PathBuf),
+    /// A shared library, loaded into the harness's process.
+    CabiInProcess(PathBuf),
     /// A socketcand server's first client.
     Socketcand(SocketAddr),
     /// A SocketCAN interface.
@@ -52,6 +56,7 @@ impl std::fmt::Display for DutSpec {
                 argv.last().map_or("", |c| c.trim_start_matches("exec "))
             ),
             DutSpec::Cabi(p) => write!(f, "cabi:{}", p.display()),
+            DutSpec::CabiInProcess(p) => write!(f, "cabi-inproc:{}", p.display()),
             DutSpec::Socketcand(a) => write!(f, "socketcand:{a}"),
             DutSpec::SocketCan(i) => write!(f, "socketcan:{i}"),
             DutSpec::Avr(p) => write!(f, "avr:{}", p.display()),
@@ -62,8 +67,8 @@ impl std::fmt::Display for DutSpec {
 impl DutSpec {
     /// Parses `--dut`, naming the accepted forms on failure.
     pub fn parse(s: &str) -> Result<DutSpec, String> {
-        let forms = "reference, exec:CMD [ARGS…], cabi:PATH, socketcand[:ADDR], socketcan:IFACE, \
-                     avr:FIRMWARE.elf";
+        let forms = "reference, exec:CMD [ARGS…], cabi:PATH, cabi-inproc:PATH, \
+                     socketcand[:ADDR], socketcan:IFACE, avr:FIRMWARE.elf";
         let (kind, rest) = match s.split_once(':') {
             Some((k, r)) => (k, Some(r)),
             None => (s, None),
@@ -79,6 +84,9 @@ impl DutSpec {
             ])),
             ("exec", _) => Err("--dut exec: needs a command, e.g. exec:python3 ctl.py".into()),
             ("cabi", Some(p)) if !p.is_empty() => Ok(DutSpec::Cabi(PathBuf::from(p))),
+            ("cabi-inproc", Some(p)) if !p.is_empty() => {
+                Ok(DutSpec::CabiInProcess(PathBuf::from(p)))
+            }
             ("socketcand", None) => Ok(DutSpec::Socketcand(
                 DEFAULT_SOCKETCAND.parse().map_err(|e| format!("{e}"))?,
             )),
@@ -96,6 +104,7 @@ impl DutSpec {
         match self {
             DutSpec::Reference
             | DutSpec::Cabi(_)
+            | DutSpec::CabiInProcess(_)
             | DutSpec::Socketcand(_)
             | DutSpec::SocketCan(_) => (true, true),
             DutSpec::Exec(_) | DutSpec::Avr(_) => (true, false),
@@ -104,7 +113,10 @@ impl DutSpec {
 
     /// Whether each case's gains reach it.
     pub fn takes_gains(&self) -> bool {
-        matches!(self, DutSpec::Reference | DutSpec::Cabi(_))
+        matches!(
+            self,
+            DutSpec::Reference | DutSpec::Cabi(_) | DutSpec::CabiInProcess(_)
+        )
     }
 }
 
@@ -119,6 +131,9 @@ pub struct DutOptions {
     pub connect_timeout: Duration,
     /// The socketcand channel name clients must open.
     pub channel: String,
+    /// The run's stop flag (SIGINT, SIGTERM, SIGHUP): every wait on an external controller
+    /// polls it, so a signal is honoured whatever the controller is doing.
+    pub stop: Arc<AtomicBool>,
 }
 
 /// Puts the controller `spec` names into `composed`. Checks the mode and the cases first, and
@@ -168,16 +183,18 @@ pub fn install(
     let trial = Arc::new(AtomicU32::new(0));
     let next_trial = move || trial.fetch_add(1, Ordering::SeqCst);
     let timeout = opts.lockstep_timeout;
+    let stop = Arc::clone(&opts.stop);
     let choice = match spec {
         DutSpec::Reference => DutChoice::Reference,
         DutSpec::Exec(argv) => {
             let argv = argv.clone();
             DutChoice::External(Box::new(move |_case, _seed| {
-                let d = StdioDut::spawn(&argv, next_trial(), timeout).map_err(|e| e.to_string())?;
+                let d = StdioDut::spawn_until(&argv, next_trial(), timeout, Arc::clone(&stop))
+                    .map_err(|e| e.to_string())?;
                 Ok(Box::new(d) as Box<dyn Controller>)
             }))
         }
-        DutSpec::Cabi(path) => {
+        DutSpec::Cabi(path) | DutSpec::CabiInProcess(path) => {
             if !path.is_file() {
                 anyhow::bail!("--dut cabi:{}: no such file", path.display());
             }
@@ -199,11 +216,29 @@ pub fn install(
                 })
                 .collect::<anyhow::Result<_>>()?;
             let path = path.clone();
-            DutChoice::External(Box::new(move |case, seed| {
-                let p = params.get(case).map_or("", String::as_str);
-                let d = CabiDut::load(&path, p, seed).map_err(|e| e.to_string())?;
-                Ok(Box::new(d) as Box<dyn Controller>)
-            }))
+            if matches!(spec, DutSpec::CabiInProcess(_)) {
+                DutChoice::External(Box::new(move |case, seed| {
+                    let p = params.get(case).map_or("", String::as_str);
+                    let d = CabiDut::load(&path, p, seed).map_err(|e| e.to_string())?;
+                    Ok(Box::new(d) as Box<dyn Controller>)
+                }))
+            } else {
+                let host = cabi_host()?;
+                DutChoice::External(Box::new(move |case, seed| {
+                    let p = params.get(case).map_or("", String::as_str);
+                    let d = CabiChild::spawn(
+                        &host,
+                        &path,
+                        p,
+                        seed,
+                        next_trial(),
+                        timeout,
+                        Arc::clone(&stop),
+                    )
+                    .map_err(|e| e.to_string())?;
+                    Ok(Box::new(d) as Box<dyn Controller>)
+                }))
+            }
         }
         DutSpec::Socketcand(addr) => {
             let server = SocketcandServer::bind(ServerConfig {
@@ -212,6 +247,7 @@ pub fn install(
                 ..ServerConfig::default()
             })
             .map_err(|e| anyhow::anyhow!("cannot listen on {addr}: {e}"))?;
+            server.stop_on(Arc::clone(&stop));
             eprintln!(
                 "socketcand server on {} (channel {}): waiting up to {:.0} s for the controller \
                  to connect, e.g. can.Bus(interface=\"socketcand\", host=\"{}\", port={}, \
@@ -294,6 +330,22 @@ pub fn install(
     Ok(())
 }
 
+/// The C ABI host: this very binary, run as `hilbench __cabi-host` (`main` hands that argument
+/// to the host before parsing anything), so an installed or freshly built `hilbench` always has
+/// the host of its own version.
+fn cabi_host() -> anyhow::Result<Vec<String>> {
+    let exe = std::env::current_exe().map_err(|e| {
+        anyhow::anyhow!("--dut cabi: cannot find this program to host the library: {e}")
+    })?;
+    let exe = exe.into_os_string().into_string().map_err(|p| {
+        anyhow::anyhow!(
+            "--dut cabi: this program's path {} is not UTF-8; use cabi-inproc:",
+            std::path::Path::new(&p).display()
+        )
+    })?;
+    Ok(vec![exe, HOST_ARG.into()])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -350,5 +402,15 @@ mod tests {
             Ok(DutSpec::Avr("fw/servo_pi.elf".into()))
         );
         assert!(DutSpec::parse("avr:").is_err());
+        assert_eq!(
+            DutSpec::parse("cabi:lib.so"),
+            Ok(DutSpec::Cabi("lib.so".into()))
+        );
+        let inproc = DutSpec::parse("cabi-inproc:./lib.so").expect("cabi-inproc");
+        assert_eq!(inproc, DutSpec::CabiInProcess("./lib.so".into()));
+        assert_eq!(inproc.to_string(), "cabi-inproc:./lib.so");
+        assert!(inproc.takes_gains());
+        assert_eq!(inproc.modes(), (true, true));
+        assert!(DutSpec::parse("cabi-inproc:").is_err());
     }
 }

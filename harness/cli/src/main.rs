@@ -29,6 +29,18 @@ pub enum Outcome {
 }
 
 fn main() -> ExitCode {
+    // `hilbench __cabi-host LIB SEED PARAMS`: this binary as the child process that hosts a C ABI
+    // library (`--dut cabi:`), before anything else (no argument parsing, no signal handlers).
+    let mut raw = std::env::args_os().skip(1);
+    if raw.next().as_deref()
+        == Some(std::ffi::OsStr::new(
+            hilbench_dut::external::cabi_host::HOST_ARG,
+        ))
+    {
+        let rest: Vec<std::ffi::OsString> = raw.collect();
+        let code = hilbench_dut::external::cabi_host::host_main(&rest);
+        return ExitCode::from(u8::try_from(code).unwrap_or(1));
+    }
     let args = cli::Cli::parse();
     match commands::dispatch(args) {
         Ok(Outcome::Pass) => ExitCode::SUCCESS,

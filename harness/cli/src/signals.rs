@@ -55,6 +55,11 @@ impl Stop {
         &self.flag
     }
 
+    /// The flag, shared: for the waits on external controllers, which outlive a borrow.
+    pub fn shared(&self) -> Arc<AtomicBool> {
+        Arc::clone(&self.flag)
+    }
+
     /// Whether a signal has asked the run to stop.
     pub fn requested(&self) -> bool {
         self.flag.load(Ordering::SeqCst)

@@ -409,27 +409,22 @@ fn a_c_abi_library_named_without_a_slash_is_loaded_from_the_working_directory() 
         .status()
         .expect("a C compiler (set CC)");
     assert!(built.success(), "{cc} failed on dut-adapters/c/servo_pi.c");
-    let out = Command::new(env!("CARGO_BIN_EXE_hilbench"))
-        .args([
-            "run",
-            "--trials",
-            "1",
-            "-q",
-            "--case",
-            "8",
-            "--dut",
-            "cabi:libservo_pi_cwd.so",
-        ])
-        .arg(repo().join("scenarios/servo/step.toml"))
-        .current_dir(&dir)
-        .output()
-        .expect("runs");
-    // Graded (not exit 1: the library was found and loaded).
-    assert!(
-        matches!(out.status.code(), Some(0 | 3)),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    // In a child process (`cabi:`) and in process (`cabi-inproc:`).
+    for kind in ["cabi", "cabi-inproc"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_hilbench"))
+            .args(["run", "--trials", "1", "-q", "--case", "8", "--dut"])
+            .arg(format!("{kind}:libservo_pi_cwd.so"))
+            .arg(repo().join("scenarios/servo/step.toml"))
+            .current_dir(&dir)
+            .output()
+            .expect("runs");
+        // Graded (not exit 1: the library was found and loaded).
+        assert!(
+            matches!(out.status.code(), Some(0 | 3)),
+            "{kind}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
 }
 
 /// issue 14: a controller that fails to start in trial 2 of 4 fails that trial, with the

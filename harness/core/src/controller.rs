@@ -67,6 +67,14 @@ pub enum ControllerError {
     /// The controller sent something the harness cannot accept.
     #[error("controller protocol error: {0}")]
     Protocol(String),
+    /// The controller sent more than the harness buffers for one step without finishing it
+    /// (its `done`, its `DutSyncAck`): the message names the limit.
+    #[error("controller flood: {0}")]
+    Flood(String),
+    /// A signal (SIGINT, SIGTERM, SIGHUP) asked the run to stop while the harness waited on the
+    /// controller: the trial ends as interrupted, not as the controller's failure.
+    #[error("interrupted while {0}")]
+    Interrupted(String),
 }
 
 /// The controller under test.

@@ -93,6 +93,14 @@ pub enum EndReason {
         /// When, s.
         t_s: f64,
     },
+    /// The controller sent more frames in one step than the harness buffers (a flood without
+    /// its `done` or `DutSyncAck`); the message names the limit.
+    ControllerFlood {
+        /// What it sent and the limit.
+        message: String,
+        /// When, s.
+        t_s: f64,
+    },
     /// No valid command for longer than the watchdog timeout: the harness stopped the actuators
     /// (as a drive would) and ended the trial.
     WatchdogExpired {

@@ -494,6 +494,14 @@ where
                 if let Err(e) = result {
                     let t_s = now.as_secs_f64();
                     end = match e {
+                        // A signal came while the harness waited on the controller, or the
+                        // controller died of the terminal's Ctrl-C with the harness: the user
+                        // stopped the trial, the controller did not fail it.
+                        _ if stop.load(Ordering::Relaxed) => EndReason::Interrupted,
+                        ControllerError::Interrupted(_) => EndReason::Interrupted,
+                        ControllerError::Flood(message) => {
+                            EndReason::ControllerFlood { message, t_s }
+                        }
                         ControllerError::Exited {
                             status,
                             stderr_tail,

@@ -94,7 +94,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
         let outs: Vec<(&str, Option<&Path>)> = outs.iter().map(|(f, p)| (*f, Some(*p))).collect();
         super::take_stdout(&outs, &["--record", "--candump"])?;
     }
-    hilbench_cli::dut::install(
+    // SIGINT, SIGTERM, SIGHUP: the trial in progress ends, no other starts, and everything
+    // below still runs, so the recordings are finalised and the results written with
+    // `interrupted` set. Installed before the controller is, so that its waits (a socketcand
+    // client connecting, a handshake) end on a signal too.
+    let stop = Stop::install();
+    let installed = hilbench_cli::dut::install(
         &mut composed,
         &args.dut,
         &hilbench_cli::dut::DutOptions {
@@ -102,9 +107,19 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
             lockstep_timeout: std::time::Duration::from_millis(args.lockstep_timeout_ms),
             connect_timeout: std::time::Duration::from_secs(args.connect_timeout_s),
             channel: args.channel.clone(),
+            stop: stop.shared(),
         },
         args.case,
-    )?;
+    );
+    match installed {
+        // Stopped while waiting for the controller (socketcand's client): nothing ran.
+        Err(_) if stop.requested() => {
+            return Ok(Outcome::Interrupted {
+                signal: stop.signal(),
+            })
+        }
+        r => r?,
+    }
     if args.realtime {
         // Asked for before anything is written: a refusal leaves no files.
         let scheduling = match args.rt_priority {
@@ -130,10 +145,6 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
             let _ = std::io::stderr().flush();
         }
     };
-    // SIGINT, SIGTERM, SIGHUP: the trial in progress ends, no other starts, and everything
-    // below still runs, so the recordings are finalised and the results written with
-    // `interrupted` set.
-    let stop = Stop::install();
     // The HTML report plots traces too.
     let keep_traces = args.trace.is_some() || args.html.is_some();
     // Before the recordings are created: a run refused for its memory leaves no files.

@@ -202,6 +202,9 @@ impl<'a> Run<'a> {
         rec.begin_trial(label, k)
             .map_err(|e| setup::record_error(sc, label, k, e))?;
         let outcome = match build(ci, trial_seed(sc.seed, k)) {
+            // A signal during the controller's start (a handshake it never finishes): the run
+            // stops here as interrupted, with the trials before this one, not as an error.
+            Err(_) if stop.load(Ordering::Relaxed) => return Ok(()),
             // Once a trial has run (the set-up is sound), a controller that cannot start fails
             // its own trial. Before that, it is the run's set-up error.
             Err(message) => match &self.bound {
@@ -391,6 +394,8 @@ pub fn run_scenario_parallel(
                         break;
                     }
                     let outcome = match build(ci, trial_seed(sc.seed, k)) {
+                        // Stopped by a signal during the controller's start: as run_scenario.
+                        Err(_) if stop.load(Ordering::Relaxed) => break,
                         Err(message) => graded::could_not_start(inputs, ci, k, &message, &mut ()),
                         Ok((mut plant, mut dut)) => graded::trial(
                             inputs,
