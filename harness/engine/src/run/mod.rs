@@ -199,12 +199,16 @@ impl<'a> Run<'a> {
     ) -> Result<(), RunError> {
         let sc = self.inputs.sc;
         let label = &self.inputs.cases[ci].label;
+        let built = build(ci, trial_seed(sc.seed, k));
+        // A signal during the controller's start (a handshake it never finishes): the run stops
+        // here as interrupted, with the trials before this one, not as an error; nothing of
+        // this trial is recorded.
+        if built.is_err() && stop.load(Ordering::Relaxed) {
+            return Ok(());
+        }
         rec.begin_trial(label, k)
             .map_err(|e| setup::record_error(sc, label, k, e))?;
-        let outcome = match build(ci, trial_seed(sc.seed, k)) {
-            // A signal during the controller's start (a handshake it never finishes): the run
-            // stops here as interrupted, with the trials before this one, not as an error.
-            Err(_) if stop.load(Ordering::Relaxed) => return Ok(()),
+        let outcome = match built {
             // Once a trial has run (the set-up is sound), a controller that cannot start fails
             // its own trial. Before that, it is the run's set-up error.
             Err(message) => match &self.bound {
