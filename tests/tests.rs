@@ -8,6 +8,7 @@ mod cpm_closed_loop;
 mod determinism;
 mod elbow_closed_loop;
 mod faults;
+mod fuzz;
 mod issue_13_cpm_grading;
 mod rig_scenarios;
 mod servo_thesis;

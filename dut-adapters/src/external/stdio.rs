@@ -423,35 +423,61 @@ impl StdioDut {
 
     /// Parses one line of the child's answer to tick `k`: `true` on `done k`.
     fn answer(&self, line: &str, k: u32, tx: &mut Vec<CanFrame>) -> Result<bool, ControllerError> {
-        let protocol = |why: &str| {
-            ControllerError::Protocol(format!(
-                "{why} from `{}` at tick {k}: {}",
-                self.program,
-                quote(line)
-            ))
-        };
-        let mut w = line.split_ascii_whitespace();
-        match (w.next(), w.next(), w.next(), w.next()) {
-            (None, ..) => Ok(false), // blank lines are allowed
-            (Some("frame"), Some(id), data, None) => {
-                let id: Id = parse_id(id).map_err(|e| protocol(&format!("bad frame id ({e})")))?;
-                let (buf, len) = hex_bytes(data.unwrap_or(""))
-                    .ok_or_else(|| protocol("bad frame data (0-8 bytes of contiguous hex)"))?;
-                let f =
-                    CanFrame::from_parts(id, buf, len).ok_or_else(|| protocol("bad frame data"))?;
+        match parse_answer(line, k) {
+            Ok(Answer::Blank) => Ok(false),
+            Ok(Answer::Frame(f)) => {
                 tx.push(f);
                 Ok(false)
             }
-            (Some("done"), Some(n), None, None) => match n.parse::<u32>() {
-                Ok(n) if n == k => Ok(true),
-                Ok(_) => Err(protocol(&format!(
-                    "`done` for the wrong tick (expected done {k})"
-                ))),
-                Err(_) => Err(protocol("`done` without a tick number")),
-            },
-            (Some("frame" | "done"), ..) => Err(protocol("wrong number of fields")),
-            (Some(_), ..) => Err(protocol("unknown verb (expected `frame` or `done`)")),
+            Ok(Answer::Done) => Ok(true),
+            Err(why) => Err(ControllerError::Protocol(format!(
+                "{why} from `{}` at tick {k}: {}",
+                self.program,
+                quote(line)
+            ))),
         }
+    }
+}
+
+/// One line of a child's answer to a tick.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Answer {
+    /// An empty or all-blank line (allowed, ignored).
+    Blank,
+    /// `frame ID DATAHEX`.
+    Frame(CanFrame),
+    /// `done K` for the tick being answered.
+    Done,
+}
+
+/// Parses one line of a child's answer to tick `k` (sans I/O: the adapter and the fuzz target
+/// call it). The error says what is wrong; the adapter adds the program and the line.
+///
+/// ```
+/// use hilbench_dut::external::stdio::{parse_answer, Answer};
+/// assert!(matches!(parse_answer("frame 020 30FD", 3), Ok(Answer::Frame(_))));
+/// assert_eq!(parse_answer("done 3", 3), Ok(Answer::Done));
+/// assert!(parse_answer("done 2", 3).unwrap_err().contains("expected done 3"));
+/// ```
+pub fn parse_answer(line: &str, k: u32) -> Result<Answer, String> {
+    let mut w = line.split_ascii_whitespace();
+    match (w.next(), w.next(), w.next(), w.next()) {
+        (None, ..) => Ok(Answer::Blank),
+        (Some("frame"), Some(id), data, None) => {
+            let id: Id = parse_id(id).map_err(|e| format!("bad frame id ({e})"))?;
+            let (buf, len) = hex_bytes(data.unwrap_or(""))
+                .ok_or_else(|| "bad frame data (0-8 bytes of contiguous hex)".to_string())?;
+            CanFrame::from_parts(id, buf, len)
+                .map(Answer::Frame)
+                .ok_or_else(|| "bad frame data".to_string())
+        }
+        (Some("done"), Some(n), None, None) => match n.parse::<u32>() {
+            Ok(n) if n == k => Ok(Answer::Done),
+            Ok(_) => Err(format!("`done` for the wrong tick (expected done {k})")),
+            Err(_) => Err("`done` without a tick number".into()),
+        },
+        (Some("frame" | "done"), ..) => Err("wrong number of fields".into()),
+        (Some(_), ..) => Err("unknown verb (expected `frame` or `done`)".into()),
     }
 }
 
