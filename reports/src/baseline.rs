@@ -36,8 +36,36 @@ pub struct SuiteResult {
     /// `(k, n)`: the runs are shard k of n (scenarios whose sorted index i has i % n == k - 1);
     /// `None` for a whole suite or a merged one.
     pub shard: Option<(u32, u32)>,
+    /// `suite --trials N`: every scenario ran N trials (`None`: each its own). `merge` refuses
+    /// shards that disagree.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trials: Option<u32>,
+    /// The suite's scenario tree: a fingerprint of every scenario file it was given (before
+    /// sharding), their paths and texts, so the seeds, trials and everything else they set.
+    /// Shards of one suite on one tree share it; `merge` refuses shards that disagree.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tree: Option<String>,
     /// One run per scenario.
     pub runs: Vec<RunResult>,
+}
+
+/// [`SuiteResult::tree`] for `files` (path and text each): FNV-1a 64 over them in order, as 16
+/// hex digits. Stable across builds and platforms, unlike std's hasher.
+pub fn tree_fingerprint<'a>(files: impl IntoIterator<Item = (&'a str, &'a [u8])>) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for &b in bytes {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for (path, text) in files {
+        eat(path.as_bytes());
+        eat(&[0]);
+        eat(&(text.len() as u64).to_le_bytes());
+        eat(text);
+    }
+    format!("{h:016x}")
 }
 
 /// How far a figure may move before it counts: `max(abs, rel·|baseline|)`.
@@ -108,6 +136,39 @@ impl Baseline {
         self.scenarios
             .get(scenario)
             .is_some_and(|s| s.contains_key(label))
+    }
+
+    /// Refuses a tolerance whose key is not `default` and names no metric the baseline records
+    /// (a misspelt key would otherwise be ignored, and its metric compared with the default;
+    /// not checked while the baseline records nothing),
+    /// and a negative or non-finite tolerance. The message lists the recorded names.
+    pub fn check(&self) -> Result<(), String> {
+        let known: std::collections::BTreeSet<&str> = self
+            .scenarios
+            .values()
+            .flat_map(|cases| cases.values())
+            .flat_map(|figures| figures.keys())
+            .map(String::as_str)
+            .collect();
+        for (key, t) in &self.tolerance {
+            // An empty baseline (before its first --update-baseline) has nothing to check against.
+            if key != "default" && !known.is_empty() && !known.contains(key.as_str()) {
+                return Err(format!(
+                    "tolerance.{key}{}: no metric the baseline records has this name; allowed \
+                     `default` or one of {}",
+                    hilbench_core::suggest::did_you_mean(key, known.iter().copied()),
+                    known.iter().copied().collect::<Vec<_>>().join(", ")
+                ));
+            }
+            for (what, v) in [("abs", t.abs), ("rel", t.rel)] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(format!(
+                        "tolerance.{key}.{what} = {v}: allowed a finite value >= 0"
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The tolerance for `metric`: its own, else `default`, else [`Tolerance::DEFAULT`].
@@ -876,6 +937,28 @@ pub(crate) mod tests {
             None
         );
         let none: Baseline = serde_json::from_str(r#"{ "scenarios": {} }"#).expect("parses");
+        // issue 14: a misspelt tolerance key was ignored; it is refused, with a suggestion.
+        let typo: Baseline = serde_json::from_str(
+            r#"{ "tolerance": { "overshot_pct": { "abs": 0.1 } },
+                 "scenarios": { "s": { "c": { "overshoot_pct": 1.0 } } } }"#,
+        )
+        .expect("parses");
+        let e = typo.check().expect_err("misspelt");
+        assert!(e.contains("did you mean \"overshoot_pct\""), "{e}");
+        let fine: Baseline = serde_json::from_str(
+            r#"{ "tolerance": { "default": { "abs": 1e-9 }, "overshoot_pct": { "abs": 0.1 } },
+                 "scenarios": { "s": { "c": { "overshoot_pct": 1.0 } } } }"#,
+        )
+        .expect("parses");
+        assert_eq!(fine.check(), Ok(()));
+        let negative: Baseline = serde_json::from_str(
+            r#"{ "tolerance": { "default": { "abs": -1 } }, "scenarios": {} }"#,
+        )
+        .expect("parses");
+        assert!(negative
+            .check()
+            .expect_err("negative")
+            .contains("tolerance.default.abs"));
         assert_eq!(none.tolerance_for("x"), Tolerance::DEFAULT);
         let e = serde_json::from_str::<Baseline>(r#"{ "scenarios": {}, "tolerances": {} }"#);
         assert!(e.is_err(), "unknown fields are errors");

@@ -589,6 +589,23 @@ mod tests {
         assert_eq!(read_bounded(&mut r, 10, &mut buf), None);
     }
 
+    /// issue 14: every stdio error named `/bin/sh`, the shell `exec:` starts the program with.
+    #[test]
+    fn messages_name_the_program_not_the_shell() {
+        let sh = |s: &str| vec!["/bin/sh".to_string(), "-c".into(), s.into()];
+        assert_eq!(
+            display_name(&sh("exec python3 ctl.py 2")),
+            "python3 ctl.py 2"
+        );
+        assert_eq!(display_name(&sh("ctl --fast")), "ctl --fast");
+        assert_eq!(display_name(&["./ctl".into(), "-v".into()]), "./ctl");
+        let err = StdioDut::spawn(&sh("exec sleep 30"), 0, Duration::from_millis(200))
+            .expect_err("never ready");
+        let text = err.to_string();
+        assert!(text.contains("from `sleep 30`"), "{text}");
+        assert!(!text.contains("/bin/sh"), "{text}");
+    }
+
     #[test]
     fn stderr_ring_keeps_the_last_lines_within_bounds() {
         let mut ring = Ring::default();

@@ -81,9 +81,41 @@ pub enum ComposeError {
         /// What (naming the file already where the engine's error does).
         message: String,
     },
+    /// A value of one `[[dut.gains]]` entry (a case) is wrong: the message names the entry,
+    /// `dut.gains[2].plant.…` or `dut.gains[2].…`, not the table it overrides.
+    #[error("{file}: {message}")]
+    InCase {
+        /// The scenario file.
+        file: String,
+        /// What, naming the entry.
+        message: String,
+    },
     /// The run would need more memory than the budget allows.
     #[error(transparent)]
     OverBudget(#[from] Box<OverBudget>),
+}
+
+/// The error of case `i`'s merged table (`base` with the entry's `over` on top), named after the
+/// entry when the entry is what made it fail: `base` alone parses, or the message names one of
+/// `over`'s keys. `base_name` (`plant_params`, `dut.params`) is replaced in the text by
+/// `entry` (`dut.gains[i].plant`, `dut.gains[i]`); `None` when the base table is at fault.
+fn entry_error(
+    text: &str,
+    over: &toml::Table,
+    base_alone_ok: bool,
+    base_name: &str,
+    entry: &str,
+) -> Option<String> {
+    let names_a_key = over
+        .keys()
+        .any(|k| text.contains(&format!("`{k}`")) || text.contains(&format!("{base_name}.{k} ")));
+    if over.is_empty() || !(base_alone_ok || names_a_key) {
+        return None;
+    }
+    Some(match text.strip_prefix(base_name) {
+        Some(rest) => format!("{entry}{rest}"),
+        None => format!("{entry}: {text}"),
+    })
 }
 
 /// A scenario ready to run.
@@ -276,6 +308,16 @@ struct CaseTable {
     controller: toml::Table,
 }
 
+impl CaseTable {
+    /// The entry's `plant` sub-table as written.
+    fn plant_over(&self) -> toml::Table {
+        match self.written.get("plant") {
+            Some(toml::Value::Table(t)) => t.clone(),
+            _ => toml::Table::new(),
+        }
+    }
+}
+
 /// The cases of `sc`, one empty case when it has no `[[dut.gains]]`.
 fn case_tables(sc: &Scenario) -> Result<Vec<CaseTable>, DutError> {
     let tables: Vec<toml::Table> = if sc.gains.is_empty() {
@@ -307,22 +349,6 @@ fn case_tables(sc: &Scenario) -> Result<Vec<CaseTable>, DutError> {
         .collect()
 }
 
-/// Levenshtein distance, for "did you mean".
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut prev = row[0];
-        row[0] = i + 1;
-        for (j, cb) in b.iter().enumerate() {
-            let cur = row[j + 1];
-            row[j + 1] = (prev + usize::from(ca != *cb)).min(row[j] + 1).min(cur + 1);
-            prev = cur;
-        }
-    }
-    row[b.len()]
-}
-
 /// Checks everything a run needs: plant, parameters, gains, DBC.
 pub fn compose(scenario: Scenario) -> Result<Composed, ComposeError> {
     let file = scenario.file.clone();
@@ -351,11 +377,7 @@ pub fn compose(scenario: Scenario) -> Result<Composed, ComposeError> {
         if !PLANTS.contains(&scenario.plant.as_str()) || known.contains(&kind.as_str()) {
             continue;
         }
-        let hint = known
-            .iter()
-            .min_by_key(|k| edit_distance(k, kind))
-            .filter(|k| edit_distance(k, kind) <= 3)
-            .map_or(String::new(), |k| format!(" (did you mean \"{k}\"?)"));
+        let hint = hilbench_core::suggest::did_you_mean(kind, known.iter().copied());
         return Err(ComposeError::Scenario(ScenarioError::Invalid {
             file: file.clone(),
             field: format!("grading.pass.forbid_events[{i}]"),
@@ -430,7 +452,23 @@ pub fn compose(scenario: Scenario) -> Result<Composed, ComposeError> {
             let mut plants = Vec::with_capacity(tables.len());
             let mut gains = Vec::with_capacity(tables.len());
             for (i, c) in tables.iter().enumerate() {
-                plants.push(CpmParams::from_table(&c.plant).map_err(plant_err)?);
+                plants.push(CpmParams::from_table(&c.plant).map_err(|e| {
+                    let base_ok = CpmParams::from_table(&scenario.plant_params).is_ok();
+                    let over = c.plant_over();
+                    match entry_error(
+                        &e.to_string(),
+                        &over,
+                        base_ok,
+                        "plant_params",
+                        &format!("dut.gains[{i}].plant"),
+                    ) {
+                        Some(message) => ComposeError::InCase {
+                            file: file.clone(),
+                            message,
+                        },
+                        None => plant_err(e),
+                    }
+                })?);
                 let g = NiGains::from_table(&c.controller, &format!("dut.gains[{i}]"))
                     .map_err(dut_err)?;
                 g.validate(&format!("dut.gains[{i}]")).map_err(dut_err)?;
@@ -460,26 +498,60 @@ pub fn compose(scenario: Scenario) -> Result<Composed, ComposeError> {
             let tables = case_tables(&scenario).map_err(dut_err)?;
             let mut plants = Vec::with_capacity(tables.len());
             let mut dut_tables = Vec::with_capacity(tables.len());
-            for c in &tables {
-                plants.push(ElbowParams::from_table(&c.plant).map_err(plant_err)?);
+            for (i, c) in tables.iter().enumerate() {
+                plants.push(ElbowParams::from_table(&c.plant).map_err(|e| {
+                    let base_ok = ElbowParams::from_table(&scenario.plant_params).is_ok();
+                    match entry_error(
+                        &e.to_string(),
+                        &c.plant_over(),
+                        base_ok,
+                        "plant_params",
+                        &format!("dut.gains[{i}].plant"),
+                    ) {
+                        Some(message) => ComposeError::InCase {
+                            file: file.clone(),
+                            message,
+                        },
+                        None => plant_err(e),
+                    }
+                })?);
                 dut_tables.push(merged(&dut_params, &c.controller));
             }
+            // A controller table that fails only with a case's keys over `[dut.params]` is that
+            // case's error.
+            let case_err = |i: usize, e: DutError, base_ok: bool| match entry_error(
+                &e.to_string(),
+                &tables[i].controller,
+                base_ok,
+                "dut.params",
+                &format!("dut.gains[{i}]"),
+            ) {
+                Some(message) => ComposeError::InCase {
+                    file: file.clone(),
+                    message,
+                },
+                None => dut_err(e),
+            };
             let controller = match which.as_str() {
                 "hybrid" => {
+                    let base_ok = HybridParams::from_table(&dut_params).is_ok();
                     let ps = dut_tables
                         .iter()
-                        .map(HybridParams::from_table)
-                        .collect::<Result<Vec<_>, _>>()
-                        .map_err(dut_err)?;
+                        .enumerate()
+                        .map(|(i, t)| {
+                            HybridParams::from_table(t).map_err(|e| case_err(i, e, base_ok))
+                        })
+                        .collect::<Result<Vec<_>, _>>()?;
                     ElbowHybrid::new(&dbc, &ps[0]).map_err(dbc_err)?;
                     ElbowController::Hybrid(ps)
                 }
                 "fe_only" => {
+                    let base_ok = FeParams::from_table(&dut_params).is_ok();
                     let ps = dut_tables
                         .iter()
-                        .map(FeParams::from_table)
-                        .collect::<Result<Vec<_>, _>>()
-                        .map_err(dut_err)?;
+                        .enumerate()
+                        .map(|(i, t)| FeParams::from_table(t).map_err(|e| case_err(i, e, base_ok)))
+                        .collect::<Result<Vec<_>, _>>()?;
                     ElbowFe::new(&dbc, &ps[0]).map_err(dbc_err)?;
                     ElbowController::FeOnly(ps)
                 }
@@ -515,19 +587,23 @@ pub fn compose(scenario: Scenario) -> Result<Composed, ComposeError> {
             message: format!("{file}: {message}"),
             file: file.clone(),
         })?;
-    hilbench_engine::run::preflight(&composed.scenario, &composed.dbc, plant.as_ref()).map_err(
-        |e| {
-            let message = e.to_string();
-            ComposeError::Preflight {
-                message: if message.starts_with(&file) {
-                    message
-                } else {
-                    format!("{file}: {message}")
-                },
-                file: file.clone(),
-            }
-        },
-    )?;
+    hilbench_engine::run::preflight(
+        &composed.scenario,
+        &composed.dbc,
+        &composed.cases,
+        plant.as_ref(),
+    )
+    .map_err(|e| {
+        let message = e.to_string();
+        ComposeError::Preflight {
+            message: if message.starts_with(&file) {
+                message
+            } else {
+                format!("{file}: {message}")
+            },
+            file: file.clone(),
+        }
+    })?;
     Ok(composed)
 }
 

@@ -42,7 +42,13 @@ fn main() -> ExitCode {
         return ExitCode::from(u8::try_from(code).unwrap_or(1));
     }
     let args = cli::Cli::parse();
-    match commands::dispatch(args) {
+    let outcome = commands::dispatch(args);
+    // Standard output that could not be written (a full disk; not a reader that closed it) lost
+    // results: an I/O error, whatever the verdict (the message was printed when it happened).
+    if stdout::failed() && !matches!(outcome, Ok(Outcome::Interrupted { .. }) | Err(_)) {
+        return ExitCode::from(1);
+    }
+    match outcome {
         Ok(Outcome::Pass) => ExitCode::SUCCESS,
         Ok(Outcome::Fail) => ExitCode::from(3),
         // 128 + the signal, as shells report a process the signal ended.

@@ -12,6 +12,15 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// Set once a write to stdout failed: its reader is gone.
 static CLOSED: AtomicBool = AtomicBool::new(false);
 
+/// Set when a write to stdout failed for another reason than a closed reader (a full disk): the
+/// command then exits 1, as for any output file it could not write.
+static FAILED: AtomicBool = AtomicBool::new(false);
+
+/// Whether stdout lost text for another reason than its reader closing it.
+pub fn failed() -> bool {
+    FAILED.load(Ordering::Relaxed)
+}
+
 /// Set when an output flag names `-`: stdout carries that output alone, and the report
 /// (`out!`/`outln!`) goes to stderr so the two never interleave.
 static TAKEN: AtomicBool = AtomicBool::new(false);
@@ -42,7 +51,8 @@ pub fn write_stdout(args: std::fmt::Arguments<'_>) {
         // A closed pipe is the reader's choice; anything else (a full disk) the user must hear
         // of, once.
         if e.kind() != std::io::ErrorKind::BrokenPipe {
-            eprintln!("warning: cannot write to standard output ({e}); the rest of it is dropped");
+            FAILED.store(true, Ordering::Relaxed);
+            eprintln!("error: cannot write to standard output ({e}); the rest of it is dropped");
         }
     }
 }

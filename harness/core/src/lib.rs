@@ -27,6 +27,7 @@ pub mod reference;
 pub mod result;
 pub mod rng;
 pub mod scenario;
+pub mod suggest;
 pub mod time;
 
 pub use can::{CanFrame, ExtendedId, Frame, Id, StandardId, TimedFrame};

@@ -21,6 +21,7 @@ use crate::trace::Trace;
 use hilbench_core::plant::{signal_index, SignalSpec};
 use hilbench_core::result::{Check, Metric};
 use hilbench_core::scenario::{Channel, ChannelReference};
+use hilbench_core::suggest::did_you_mean;
 
 /// Where a channel's reference comes from in a trace.
 #[derive(Clone, Debug, PartialEq)]
@@ -67,8 +68,15 @@ pub fn resolve(
                 None => match bindings.reports.iter().position(|r| *r == c.probe) {
                     Some(k) => Column::Report(k),
                     None => {
+                        let hint = did_you_mean(
+                            &c.probe,
+                            probes
+                                .iter()
+                                .map(|p| p.name)
+                                .chain(bindings.reports.iter().map(String::as_str)),
+                        );
                         return Err(format!(
-                            "grading.channels[{i}].probe = \"{}\": the plant's probes are {}{}",
+                            "grading.channels[{i}].probe = \"{}\"{hint}: the plant's probes are {}{}",
                             c.probe,
                             probes.iter().map(|p| p.name).collect::<Vec<_>>().join(", "),
                             if bindings.reports.is_empty() {
@@ -89,7 +97,18 @@ pub fn resolve(
                     .position(|(h, _)| h == n)
                     .map(RefColumn::Harness)
                     .ok_or_else(|| {
-                        format!("grading.channels[{i}].reference = \"{n}\": no such harness signal")
+                        format!(
+                            "grading.channels[{i}].reference = \"{n}\"{}: no such harness \
+                             signal (the harness sends {})",
+                            did_you_mean(
+                                n,
+                                std::iter::once(primary).chain(harness.iter().map(|(h, _)| h.as_str()))
+                            ),
+                            std::iter::once(primary)
+                                .chain(harness.iter().map(|(h, _)| h.as_str()))
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        )
                     })?,
                 ChannelReference::Report(n) => bindings
                     .reports
@@ -98,8 +117,9 @@ pub fn resolve(
                     .map(RefColumn::Report)
                     .ok_or_else(|| {
                         format!(
-                            "grading.channels[{i}].reference = \"{n}\": the DBC's controller \
+                            "grading.channels[{i}].reference = \"{n}\"{}: the DBC's controller \
                              messages report {}",
+                            did_you_mean(n, bindings.reports.iter().map(String::as_str)),
                             if bindings.reports.is_empty() {
                                 "nothing".to_string()
                             } else {
@@ -125,9 +145,10 @@ impl ResolvedChannel {
         if let RefColumn::CaseParam(p) = &self.reference {
             let v = hilbench_core::result::metric(params, p).ok_or_else(|| {
                 format!(
-                    "grading channel `{}`: target_param = \"{p}\", but the case's parameters \
+                    "grading channel `{}`: target_param = \"{p}\"{}, but the case's parameters \
                      are {}",
                     self.channel.name,
+                    did_you_mean(p, params.iter().map(|m| m.name.as_str())),
                     params
                         .iter()
                         .map(|m| m.name.as_str())

@@ -38,6 +38,34 @@ pub fn merge(inputs: &[(PathBuf, SuiteResult)]) -> anyhow::Result<SuiteResult> {
             );
         }
     }
+    // One suite: the same `--trials` and the same scenario tree (its seeds, trials and every
+    // other setting), or the merged result would grade a mixture as one suite.
+    for (path, s) in inputs {
+        if s.trials != first.trials {
+            let say = |t: Option<u32>| {
+                t.map_or("each scenario's own trials".into(), |n| {
+                    format!("--trials {n}")
+                })
+            };
+            anyhow::bail!(
+                "{} ran with {} but {} with {}: shards of one suite run the same trials",
+                path.display(),
+                say(s.trials),
+                first_path.display(),
+                say(first.trials)
+            );
+        }
+        if let (Some(a), Some(b)) = (&s.tree, &first.tree) {
+            if a != b {
+                anyhow::bail!(
+                    "{} ran on scenario tree {a} but {} on {b}: shards of one suite run the same \
+                     scenario files (seeds, trials and settings); rerun them from one checkout",
+                    path.display(),
+                    first_path.display()
+                );
+            }
+        }
+    }
     let shards: Vec<(&PathBuf, (u32, u32))> = inputs
         .iter()
         .filter_map(|(p, s)| s.shard.map(|k| (p, k)))
@@ -92,6 +120,8 @@ pub fn merge(inputs: &[(PathBuf, SuiteResult)]) -> anyhow::Result<SuiteResult> {
     Ok(SuiteResult {
         hilbench_version: version,
         shard: None,
+        trials: first.trials,
+        tree: first.tree.clone(),
         runs: runs.into_iter().map(|(_, r)| r).collect(),
     })
 }

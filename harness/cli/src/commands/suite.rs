@@ -77,8 +77,10 @@ fn load_baseline(args: &SuiteReportArgs) -> anyhow::Result<Option<Baseline>> {
             path.display()
         )
     })?;
-    let b = serde_json::from_str(&text)
+    let b: Baseline = serde_json::from_str(&text)
         .with_context(|| format!("{}: not a hilbench baseline", path.display()))?;
+    b.check()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     Ok(Some(b))
 }
 
@@ -385,6 +387,15 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
         let paths: Vec<String> = args.paths.iter().map(|p| p.display().to_string()).collect();
         anyhow::bail!("no *.toml scenario files in {}", paths.join(", "));
     }
+    // The whole suite's files, before sharding: every shard of it computes the same.
+    let texts: Vec<(String, Vec<u8>)> = files
+        .iter()
+        .map(|f| {
+            let text = hilbench_core::files::read_text(f).unwrap_or_default();
+            (f.display().to_string(), text.into_bytes())
+        })
+        .collect();
+    let tree = baseline::tree_fingerprint(texts.iter().map(|(p, t)| (p.as_str(), t.as_slice())));
     let shard = hilbench_cli::shard::from_args(args.shard).map_err(anyhow::Error::msg)?;
     if let Some((k, n)) = shard {
         let k = k as usize - 1;
@@ -516,6 +527,8 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
     let suite = SuiteResult {
         hilbench_version: env!("CARGO_PKG_VERSION").into(),
         shard,
+        trials: args.trials,
+        tree: Some(tree),
         runs,
     };
     if let Some(path) = &args.json {

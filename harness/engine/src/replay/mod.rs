@@ -315,6 +315,8 @@ struct TrialAcc {
     frames: Vec<(u32, RecordedFrame)>,
     result: Option<(SimTime, TrialResultHead)>,
     last_event: Option<SimTime>,
+    /// Whether the trial has its CAN channel (a recording without it has lost its frames).
+    has_can: bool,
 }
 
 /// What a channel is, for the reader.
@@ -496,6 +498,9 @@ pub fn parse_recording(bytes: &[u8], path: &Path) -> Result<Recording, ReplayErr
                     }
                     _ => None,
                 };
+                if let (Kind::Can, Some(i)) = (kind, trial) {
+                    accs[i].has_can = true;
+                }
                 channels.insert(c.id, (kind, trial));
             }
             Record::Message { header, data } => {
@@ -549,6 +554,14 @@ pub fn parse_recording(bytes: &[u8], path: &Path) -> Result<Recording, ReplayErr
         return Err(ReplayError::NoChannels {
             path: path.to_path_buf(),
         });
+    }
+    // Without its frames a trial would replay as "every command extra", a divergence (exit 3)
+    // that is really a damaged file (issue 14).
+    if let Some(((case, trial), _)) = order.iter().zip(&accs).find(|(_, a)| !a.has_can) {
+        return Err(malformed(format!(
+            "case \"{case}\" trial {trial} has no CAN channel (schema `{CAN_SCHEMA_NAME}`): the \
+             recording has lost its frames, so there is nothing to replay"
+        )));
     }
     let trials = order
         .into_iter()

@@ -165,20 +165,7 @@ impl<'a> Run<'a> {
         let inputs = &self.inputs;
         if self.bound.is_none() {
             let (bindings, channels) = setup::bind_plant(inputs.sc, inputs.dbc, plant)?;
-            let case_channels = inputs
-                .cases
-                .iter()
-                .map(|case| {
-                    channels
-                        .iter()
-                        .map(|ch| ch.for_case(&case.params))
-                        .collect::<Result<Vec<_>, _>>()
-                })
-                .collect::<Result<Vec<_>, _>>()
-                .map_err(|message| RunError::Unsupported {
-                    file: inputs.sc.file.clone(),
-                    message,
-                })?;
+            let case_channels = setup::case_channels(inputs.sc, &channels, inputs.cases)?;
             self.bound = Some(Bound {
                 bindings,
                 channels,

@@ -1,7 +1,7 @@
 //! What a run checks and resolves before its first step: the DBC bound to the plant, the
 //! graded probes, the faults, each trial's reference, and the thresholds that apply.
 
-use super::RunError;
+use super::{CaseSpec, RunError};
 use crate::binding::{bind_with, Bindings, NODE_NAMES};
 use crate::bus::{resolve, ResolvedFault};
 use crate::channels::{resolve as resolve_channels, ResolvedChannel};
@@ -48,6 +48,28 @@ pub(super) fn bind_plant(
     Ok((b, channels))
 }
 
+/// Each case's grading channels: a `target_param` channel takes the case's value, and a
+/// parameter the case does not have is refused, naming the channel and the case's parameters.
+pub(super) fn case_channels(
+    sc: &Scenario,
+    channels: &[ResolvedChannel],
+    cases: &[CaseSpec],
+) -> Result<Vec<Vec<ResolvedChannel>>, RunError> {
+    cases
+        .iter()
+        .map(|case| {
+            channels
+                .iter()
+                .map(|ch| ch.for_case(&case.params))
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|message| RunError::Unsupported {
+            file: sc.file.clone(),
+            message,
+        })
+}
+
 /// The probe indices of `plant`'s ground truth and of the signal the scenario grades.
 pub(super) fn graded_indices(sc: &Scenario, plant: &dyn Plant) -> Result<(usize, usize), RunError> {
     let (truth_name, measured_name) = plant.graded_probes();
@@ -69,9 +91,15 @@ pub(super) fn graded_indices(sc: &Scenario, plant: &dyn Plant) -> Result<(usize,
 /// harness's and the reference's signals, every grading channel resolves, and every reference
 /// the harness sends stays encodable over the whole run. `validate` runs it, so it accepts
 /// only what `run` then starts.
-pub fn preflight(sc: &Scenario, dbc: &Dbc, plant: &dyn Plant) -> Result<(), RunError> {
+pub fn preflight(
+    sc: &Scenario,
+    dbc: &Dbc,
+    cases: &[CaseSpec],
+    plant: &dyn Plant,
+) -> Result<(), RunError> {
     resolve_faults(sc, dbc)?;
-    bind_plant(sc, dbc, plant)?;
+    let (_, channels) = bind_plant(sc, dbc, plant)?;
+    case_channels(sc, &channels, cases)?;
     graded_indices(sc, plant)?;
     // The references: each sampled every millisecond over the run (at most a million
     // samples) and at its end, through its DBC signal's encoder.
