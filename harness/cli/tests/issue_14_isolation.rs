@@ -209,6 +209,16 @@ fn ctrl_c_during_a_c_library_that_loops_or_sleeps_exits_130() {
     }
 }
 
+/// Whether the tests that need `python3` are skipped on purpose (`HILBENCH_SKIP_PYTHON=1`;
+/// CI never sets it, and without python3 they fail, saying so).
+fn python_skipped() -> bool {
+    let skip = std::env::var("HILBENCH_SKIP_PYTHON").as_deref() == Ok("1");
+    if skip {
+        eprintln!("SKIP: HILBENCH_SKIP_PYTHON=1: the socketcand fault client is Python");
+    }
+    skip
+}
+
 /// Runs the socketcand fault client in `mode` against a `hilbench run` listening on a port
 /// the system picks, read from its stderr. Returns the harness and the client.
 fn socketcand_run(dir: &Path, mode: &str, lockstep_ms: &str) -> (Child, Child) {
@@ -251,12 +261,15 @@ fn socketcand_run(dir: &Path, mode: &str, lockstep_ms: &str) -> (Child, Child) {
         .args([mode, host, port])
         .stdout(Stdio::null())
         .spawn()
-        .expect("python3 runs");
+        .expect("python3 runs (the socketcand fault client; HILBENCH_SKIP_PYTHON=1 skips)");
     (child, client)
 }
 
 #[test]
 fn ctrl_c_during_a_socketcand_client_that_never_acks_exits_130() {
+    if python_skipped() {
+        return;
+    }
     let dir = scratch("int-socketcand");
     let (child, mut client) = socketcand_run(&dir, "hang", "600000");
     interrupt(&dir, child, "socketcand hang");
@@ -462,6 +475,9 @@ fn every_misbehaving_controller_ends_with_its_reason_exit_code_and_a_readable_re
         check_fault(transport, fault, dut, want, &run);
     }
     // socketcand: a client that never acks, floods, sends garbage or disconnects.
+    if python_skipped() {
+        return;
+    }
     for (mode, kind, why) in [
         ("hang", "dut_timed_out", "no DutSyncAck for tick 0"),
         ("flood", "controller_flood", "4096 frames"),
