@@ -30,9 +30,27 @@ pub enum Outcome {
 }
 
 fn main() -> ExitCode {
+    // `hilbench __cabi-host LIB SEED PARAMS`: this binary as the child process that hosts a C ABI
+    // library (`--dut cabi:`), before anything else (no argument parsing, no signal handlers).
+    let mut raw = std::env::args_os().skip(1);
+    if raw.next().as_deref()
+        == Some(std::ffi::OsStr::new(
+            hilbench_dut::external::cabi_host::HOST_ARG,
+        ))
+    {
+        let rest: Vec<std::ffi::OsString> = raw.collect();
+        let code = hilbench_dut::external::cabi_host::host_main(&rest);
+        return ExitCode::from(u8::try_from(code).unwrap_or(1));
+    }
     let args = cli::Cli::parse();
     stdout::set_color(args.color);
-    match commands::dispatch(args) {
+    let outcome = commands::dispatch(args);
+    // Standard output that could not be written (a full disk; not a reader that closed it) lost
+    // results: an I/O error, whatever the verdict (the message was printed when it happened).
+    if stdout::failed() && !matches!(outcome, Ok(Outcome::Interrupted { .. }) | Err(_)) {
+        return ExitCode::from(1);
+    }
+    match outcome {
         Ok(Outcome::Pass) => ExitCode::SUCCESS,
         Ok(Outcome::Fail) => ExitCode::from(3),
         // 128 + the signal, as shells report a process the signal ended.

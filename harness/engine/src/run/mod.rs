@@ -165,20 +165,7 @@ impl<'a> Run<'a> {
         let inputs = &self.inputs;
         if self.bound.is_none() {
             let (bindings, channels) = setup::bind_plant(inputs.sc, inputs.dbc, plant)?;
-            let case_channels = inputs
-                .cases
-                .iter()
-                .map(|case| {
-                    channels
-                        .iter()
-                        .map(|ch| ch.for_case(&case.params))
-                        .collect::<Result<Vec<_>, _>>()
-                })
-                .collect::<Result<Vec<_>, _>>()
-                .map_err(|message| RunError::Unsupported {
-                    file: inputs.sc.file.clone(),
-                    message,
-                })?;
+            let case_channels = setup::case_channels(inputs.sc, &channels, inputs.cases)?;
             self.bound = Some(Bound {
                 bindings,
                 channels,
@@ -199,9 +186,16 @@ impl<'a> Run<'a> {
     ) -> Result<(), RunError> {
         let sc = self.inputs.sc;
         let label = &self.inputs.cases[ci].label;
+        let built = build(ci, trial_seed(sc.seed, k));
+        // A signal during the controller's start (a handshake it never finishes): the run stops
+        // here as interrupted, with the trials before this one, not as an error; nothing of
+        // this trial is recorded.
+        if built.is_err() && stop.load(Ordering::Relaxed) {
+            return Ok(());
+        }
         rec.begin_trial(label, k)
             .map_err(|e| setup::record_error(sc, label, k, e))?;
-        let outcome = match build(ci, trial_seed(sc.seed, k)) {
+        let outcome = match built {
             // Once a trial has run (the set-up is sound), a controller that cannot start fails
             // its own trial. Before that, it is the run's set-up error.
             Err(message) => match &self.bound {
@@ -393,6 +387,8 @@ pub fn run_scenario_parallel(
                         break;
                     }
                     let outcome = match build(ci, trial_seed(sc.seed, k)) {
+                        // Stopped by a signal during the controller's start: as run_scenario.
+                        Err(_) if stop.load(Ordering::Relaxed) => break,
                         Err(message) => graded::could_not_start(inputs, ci, k, &message, &mut ()),
                         Ok((mut plant, mut dut)) => graded::trial(
                             inputs,
