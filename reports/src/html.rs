@@ -23,11 +23,15 @@
 
 use crate::table::{is_sweep, rows};
 use crate::text::{stability_phrase, sweep_table, verdict, BLOCK};
+use hilbench_core::plot::RigPlots;
 use hilbench_core::result::{BusSummary, CaseResult, RunResult, TrialResult};
 use hilbench_core::scenario::GradedSignal;
 use plotters::prelude::{
     ChartBuilder, Color, IntoDrawingArea, LineSeries, RGBColor, SVGBackend, WHITE,
 };
+use plotters::prelude::{DashedLineSeries, Text};
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters::style::IntoFont;
 use std::fmt::Write;
 
 /// Most points drawn per series.
@@ -39,7 +43,8 @@ const MAX_EVENTS: usize = 100;
 /// A named time series sampled at a [`TrialPlot`]'s `t_s`.
 #[derive(Clone, Copy, Debug)]
 pub struct Series<'a> {
-    /// Its name, e.g. the plant's probe name (`servo_write`, `drive`).
+    /// Its name: the trace column's (`reference`, a probe such as `knee_deg`, a harness
+    /// signal, a `report_*` signal, `bus_load_pct`), as the rig's [`RigPlots`] names it.
     pub name: &'a str,
     /// One value per sample time.
     pub values: &'a [f64],
@@ -54,14 +59,18 @@ pub struct TrialPlot<'a> {
     pub trial: u32,
     /// Sample times, s.
     pub t_s: &'a [f64],
-    /// The reference, deg.
-    pub reference: &'a [f64],
-    /// The angle as measured (what the controller reads), deg.
-    pub measured: &'a [f64],
-    /// The ground-truth angle, deg (empty: not plotted).
-    pub truth: &'a [f64],
-    /// Further series, each plotted in its own panel (e.g. command, drive).
-    pub extra: Vec<Series<'a>>,
+    /// The trace's columns by name; the rig's plots pick theirs from these.
+    pub columns: Vec<Series<'a>>,
+}
+
+impl<'a> TrialPlot<'a> {
+    /// The column named `name`, if the trial recorded it.
+    pub fn column(&self, name: &str) -> Option<&'a [f64]> {
+        self.columns
+            .iter()
+            .find(|c| c.name == name)
+            .map(|c| c.values)
+    }
 }
 
 /// `s` with `&`, `<`, `>`, `"` and `'` replaced by entities, safe in text and attribute values
@@ -132,11 +141,11 @@ pub fn downsample(t: &[f64], v: &[f64], max_points: usize) -> Vec<(f64, f64)> {
 }
 
 /// The whole page.
-pub fn render(run: &RunResult, plots: &[TrialPlot]) -> String {
+pub fn render(run: &RunResult, plots: &[TrialPlot], rig: &RigPlots) -> String {
     let (_, word) = badge(run);
     page(
         &format!("{} — {word} — hilbench", escape(&run.scenario)),
-        &section(run, plots),
+        &section(run, plots, rig),
         &format!(
             "Written by hilbench {}. The run is in virtual time: the same scenario and seed give \
              the same figures.",
@@ -147,12 +156,12 @@ pub fn render(run: &RunResult, plots: &[TrialPlot]) -> String {
 
 /// One run's part of a suite's page: its header, tables and plots, without the document around
 /// them.
-pub fn section(run: &RunResult, plots: &[TrialPlot]) -> String {
+pub fn section(run: &RunResult, plots: &[TrialPlot], rig: &RigPlots) -> String {
     let mut s = String::new();
     let (badge_class, badge) = badge(run);
     header(&mut s, run, badge_class, badge);
     tables(&mut s, run);
-    plots_section(&mut s, run, plots);
+    crate::html_plots::plots_section(&mut s, run, plots, rig);
     s
 }
 
@@ -335,71 +344,11 @@ fn tables(s: &mut String, run: &RunResult) {
     s.push_str("</section>\n");
 }
 
-fn plots_section(s: &mut String, run: &RunResult, plots: &[TrialPlot]) {
-    s.push_str("<section id=\"plots\">\n<h2>Time series</h2>\n");
-    let first_only = plots.iter().all(|p| p.trial == 0);
-    let which = match (run.trials, first_only) {
-        (1, _) => "Each case ran one trial, plotted below.".to_string(),
-        (n, true) => format!(
-            "One trial per case is plotted (the first, trial 0): plotting all {n} would make \
-             the page too big. The tables above cover every trial."
-        ),
-        (_, false) => "The plotted trial is named in each case's heading; the tables above \
-                       cover every trial."
-            .to_string(),
-    };
-    let _ = writeln!(
-        s,
-        "<p class=\"note\">{which} Series longer than {MAX_POINTS} points are drawn from each \
-         pixel's minimum and maximum, so single-sample spikes stay visible.</p>"
-    );
-    if plots.is_empty() {
-        s.push_str("<p>No time series were recorded for this run.</p>\n");
-    }
-    let shown: Vec<(usize, &CaseResult)> = run
-        .cases
-        .iter()
-        .enumerate()
-        .filter(|(_, c)| plots.iter().any(|p| p.case == c.label))
-        .collect();
-    if shown.len() > 1 {
-        s.push_str("<nav><span>Cases:</span>");
-        for (k, c) in &shown {
-            let class = if c.passed { "pass" } else { "fail" };
-            let _ = write!(
-                s,
-                " <a class=\"{class}\" href=\"#case-{k}\">{}</a>",
-                escape(&c.label)
-            );
-        }
-        s.push_str("</nav>\n");
-    }
-    for (k, c) in &shown {
-        for (i, p) in plots.iter().filter(|p| p.case == c.label).enumerate() {
-            // The first plot of a case is the navigation's target; any further one is its own.
-            let id = match i {
-                0 => format!("case-{k}"),
-                _ => format!("case-{k}-trial-{}-{i}", p.trial),
-            };
-            case_plots(s, &id, Some(c), p);
-        }
-    }
-    // Plots of a case the result does not name are still shown, without its figures.
-    for (i, p) in plots
-        .iter()
-        .enumerate()
-        .filter(|(_, p)| !run.cases.iter().any(|c| c.label == p.case))
-    {
-        case_plots(s, &format!("plot-{i}"), None, p);
-    }
-    s.push_str("</section>\n");
-}
-
 /// Colours (Okabe–Ito, distinguishable with the common colour-vision deficiencies).
 pub(crate) const REFERENCE: RGBColor = RGBColor(0xB0, 0xB0, 0xB0);
 pub(crate) const MEASURED: RGBColor = RGBColor(0x00, 0x72, 0xB2);
 pub(crate) const TRUTH: RGBColor = RGBColor(0xD5, 0x5E, 0x00);
-const EXTRA: [RGBColor; 4] = [
+pub(crate) const EXTRA: [RGBColor; 4] = [
     RGBColor(0x00, 0x9E, 0x73),
     RGBColor(0xCC, 0x79, 0xA7),
     RGBColor(0x56, 0xB4, 0xE9),
@@ -408,6 +357,8 @@ const EXTRA: [RGBColor; 4] = [
 
 /// One line of a plot.
 pub(crate) struct Line {
+    /// The trace column it draws (the legend's `data-series`); the label when not a column.
+    pub(crate) column: String,
     label: String,
     colour: RGBColor,
     width: u32,
@@ -417,112 +368,28 @@ pub(crate) struct Line {
 impl Line {
     pub(crate) fn new(label: &str, colour: RGBColor, width: u32, t: &[f64], v: &[f64]) -> Line {
         Line {
+            column: label.into(),
             label: label.into(),
             colour,
             width,
             points: downsample(t, v, MAX_POINTS),
         }
     }
-}
 
-fn case_plots(s: &mut String, id: &str, case: Option<&CaseResult>, p: &TrialPlot) {
-    let n = p.t_s.len().min(p.reference.len()).min(p.measured.len());
-    let t = &p.t_s[..n];
-    let trial = case.and_then(|c| c.trials.iter().find(|t| t.trial == p.trial));
-    let _ = write!(s, "<section class=\"case\" id=\"{}\">\n<h3>", escape(id));
-    let _ = write!(s, "{}", escape(p.case));
-    if let Some(c) = case {
-        let (class, word) = if c.passed {
-            ("pass", "PASS")
-        } else {
-            ("fail", "FAIL")
-        };
-        let _ = write!(s, " <span class=\"badge small {class}\">{word}</span>");
-    }
-    let _ = writeln!(s, " <span class=\"trial\">trial {}</span></h3>", p.trial);
-    if let Some(tr) = trial {
-        let _ = writeln!(s, "<p class=\"summary\">{}</p>", escape(&trial_summary(tr)));
+    /// The points drawn.
+    pub(crate) fn points(&self) -> &[(f64, f64)] {
+        &self.points
     }
 
-    // (a) the angles. The reference is a wide light band; the noisy measured line goes under
-    // the ground truth, so both stay visible where they coincide.
-    let has_truth = p.truth.len() >= n && n > 0;
-    let mut lines = vec![
-        Line::new("reference", REFERENCE, 4, t, &p.reference[..n]),
-        Line::new(
-            "measured (as the controller reads it)",
-            MEASURED,
-            1,
-            t,
-            &p.measured[..n],
-        ),
-    ];
-    if has_truth {
-        lines.push(Line::new(
-            "ground truth (shaft angle)",
-            TRUTH,
-            2,
-            t,
-            &p.truth[..n],
-        ));
+    /// Redrawn in `colour` at `width`.
+    pub(crate) fn set_colour(&mut self, colour: RGBColor, width: u32) {
+        self.colour = colour;
+        self.width = width;
     }
-    figure(
-        s,
-        "Reference, measured and ground-truth angle",
-        "Angle (deg)",
-        (1100, 420),
-        &lines,
-    );
-
-    // (b) the errors.
-    let err = |v: &[f64]| -> Vec<f64> {
-        v.iter()
-            .zip(&p.reference[..n])
-            .map(|(v, r)| v - r)
-            .collect()
-    };
-    let mut lines = vec![Line::new(
-        "measured − reference",
-        MEASURED,
-        1,
-        t,
-        &err(&p.measured[..n]),
-    )];
-    if has_truth {
-        lines.push(Line::new(
-            "truth − reference",
-            TRUTH,
-            2,
-            t,
-            &err(&p.truth[..n]),
-        ));
-    }
-    figure(s, "Error against time", "Error (deg)", (1100, 320), &lines);
-
-    // (c) command, drive and any other series.
-    let extra: Vec<&Series> = p.extra.iter().filter(|x| x.values.len() >= n).collect();
-    if !extra.is_empty() {
-        s.push_str("<div class=\"panels\">\n");
-        for (i, x) in extra.iter().enumerate() {
-            let (title, axis) = series_label(x.name);
-            let line = Line::new(x.name, EXTRA[i % EXTRA.len()], 2, t, &x.values[..n]);
-            figure(s, &title, &axis, (545, 300), &[line]);
-        }
-        s.push_str("</div>\n");
-    }
-
-    // (d) the bus and the events.
-    if let (Some(c), Some(tr)) = (case, trial) {
-        s.push_str("<div class=\"details\">\n");
-        bus_summary(s, c, tr);
-        events(s, tr);
-        s.push_str("</div>\n");
-    }
-    s.push_str("</section>\n");
 }
 
 /// `passed · stable · ended …` for the plotted trial.
-fn trial_summary(tr: &TrialResult) -> String {
+pub(crate) fn trial_summary(tr: &TrialResult) -> String {
     let mut parts = vec![
         format!(
             "Trial {}: {}",
@@ -545,23 +412,8 @@ fn trial_summary(tr: &TrialResult) -> String {
     parts.join(" · ")
 }
 
-/// A panel's title and y-axis label for a series name.
-fn series_label(name: &str) -> (String, String) {
-    match name {
-        "servo_write" => (
-            "Command sent by the controller (servo_write, −90..90)".into(),
-            "Command (servo-write)".into(),
-        ),
-        "drive" => (
-            "Motor drive applied by the amplifier (drive, duty −1..1)".into(),
-            "Drive (duty)".into(),
-        ),
-        other => (other.into(), other.into()),
-    }
-}
-
 /// The bus figures in words: load, frames and every fault counter (named when not zero).
-fn bus_summary(s: &mut String, c: &CaseResult, tr: &TrialResult) {
+pub(crate) fn bus_summary(s: &mut String, c: &CaseResult, tr: &TrialResult) {
     /// A counter's name and how to read it.
     type Counter = (&'static str, fn(&BusSummary) -> u64);
     const COUNTERS: [Counter; 10] = [
@@ -635,7 +487,7 @@ fn bus_summary(s: &mut String, c: &CaseResult, tr: &TrialResult) {
     );
 }
 
-fn events(s: &mut String, tr: &TrialResult) {
+pub(crate) fn events(s: &mut String, tr: &TrialResult) {
     let _ = writeln!(
         s,
         "<div class=\"box\"><h4>Events of trial {} ({})</h4>",
@@ -674,14 +526,60 @@ fn events(s: &mut String, tr: &TrialResult) {
 
 /// A `<figure>`: caption, legend (HTML, so it never hides data) and the SVG plot.
 pub(crate) fn figure(s: &mut String, title: &str, y_desc: &str, size: (u32, u32), lines: &[Line]) {
-    let _ = write!(s, "<figure>\n<figcaption>{}", escape(title));
-    if lines.len() > 1 {
+    figure_with(s, title, y_desc, size, lines, &Decor::default());
+}
+
+/// A horizontal limit line or a vertical mark on a plot: where, its label, its colour.
+#[derive(Clone, Debug)]
+pub(crate) struct Mark {
+    pub at: f64,
+    pub label: String,
+    pub colour: RGBColor,
+}
+
+/// What a figure draws besides its lines.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Decor {
+    /// `data-plot` of the figure (the rig's plot id), for tests and scripts.
+    pub id: Option<String>,
+    /// Horizontal limit lines (dashed, labelled at the right).
+    pub levels: Vec<Mark>,
+    /// Vertical marks at times (dashed, labelled at the top; an empty label draws the line
+    /// alone).
+    pub marks: Vec<Mark>,
+    /// The time axis's range, when not the lines' own.
+    pub x_range: Option<(f64, f64)>,
+    /// The y axis's range, when not the lines' and levels' own; values beyond it are drawn at
+    /// its edge.
+    pub y_range: Option<(f64, f64)>,
+    /// A sentence under the plot (what was marked, what lies beyond the axis).
+    pub note: Option<String>,
+}
+
+/// [`figure`] with limit lines, marks, a time window and a note.
+pub(crate) fn figure_with(
+    s: &mut String,
+    title: &str,
+    y_desc: &str,
+    size: (u32, u32),
+    lines: &[Line],
+    decor: &Decor,
+) {
+    match &decor.id {
+        Some(id) => {
+            let _ = writeln!(s, "<figure data-plot=\"{}\">", escape(id));
+        }
+        None => s.push_str("<figure>\n"),
+    }
+    let _ = write!(s, "<figcaption>{}", escape(title));
+    if lines.len() > 1 || !decor.levels.is_empty() {
         s.push_str("<span class=\"legend\">");
         for l in lines {
             let RGBColor(r, g, b) = l.colour;
             let _ = write!(
                 s,
-                "<span><i style=\"background:#{r:02x}{g:02x}{b:02x};height:{}px\"></i>{}</span>",
+                "<span data-series=\"{}\"><i style=\"background:#{r:02x}{g:02x}{b:02x};height:{}px\"></i>{}</span>",
+                escape(&l.column),
                 l.width.max(2) + 1,
                 escape(&l.label)
             );
@@ -689,11 +587,14 @@ pub(crate) fn figure(s: &mut String, title: &str, y_desc: &str, size: (u32, u32)
         s.push_str("</span>");
     }
     s.push_str("</figcaption>\n");
-    match svg(y_desc, size, lines) {
+    match svg(y_desc, size, lines, decor) {
         Ok(svg) => s.push_str(&svg),
         Err(e) => {
             let _ = write!(s, "<p class=\"none\">The plot failed: {}</p>", escape(&e));
         }
+    }
+    if let Some(note) = &decor.note {
+        let _ = write!(s, "\n<p class=\"marks\">{}</p>", escape(note));
     }
     s.push_str("\n</figure>\n");
 }
@@ -722,20 +623,32 @@ fn tick(v: &f64) -> String {
 }
 
 /// The plot as SVG, drawn with plotters' SVG backend (it escapes the text it writes).
-fn svg(y_desc: &str, (w, h): (u32, u32), lines: &[Line]) -> Result<String, String> {
+fn svg(y_desc: &str, (w, h): (u32, u32), lines: &[Line], decor: &Decor) -> Result<String, String> {
     let pts = || lines.iter().flat_map(|l| l.points.iter());
-    let (x0, x1) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-        (a.min(p.0), b.max(p.0))
-    });
-    let (y0, y1) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-        (a.min(p.1), b.max(p.1))
-    });
+    let (x0, x1) = match decor.x_range {
+        Some(r) => r,
+        None => pts().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.0), b.max(p.0))
+        }),
+    };
+    let (y0, y1) = match decor.y_range {
+        Some(r) => r,
+        None => pts()
+            .map(|p| p.1)
+            .chain(decor.levels.iter().map(|l| l.at))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+                (a.min(y), b.max(y))
+            }),
+    };
     let (x0, x1) = if x0.is_finite() && x1 > x0 {
         (x0, x1)
     } else {
         padded(x0, x1)
     };
-    let (y0, y1) = padded(y0, y1);
+    let (y0, y1) = match decor.y_range {
+        Some((a, b)) if a.is_finite() && b > a => (a, b),
+        _ => padded(y0, y1),
+    };
     let mut buf = String::new();
     {
         let root = SVGBackend::with_string(&mut buf, (w, h)).into_drawing_area();
@@ -746,7 +659,7 @@ fn svg(y_desc: &str, (w, h): (u32, u32), lines: &[Line]) -> Result<String, Strin
             .margin_left(8)
             .margin_bottom(6)
             .x_label_area_size(52)
-            .y_label_area_size(78)
+            .y_label_area_size(86)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|e| e.to_string())?;
         let grid = RGBColor(0xDD, 0xDD, 0xDD);
@@ -775,7 +688,72 @@ fn svg(y_desc: &str, (w, h): (u32, u32), lines: &[Line]) -> Result<String, Strin
         for l in lines {
             let style = l.colour.stroke_width(l.width);
             chart
-                .draw_series(LineSeries::new(l.points.iter().copied(), style))
+                .draw_series(LineSeries::new(
+                    l.points
+                        .iter()
+                        .filter(|p| (x0..=x1).contains(&p.0))
+                        .map(|p| (p.0, p.1.clamp(y0, y1))),
+                    style,
+                ))
+                .map_err(|e| e.to_string())?;
+        }
+        let label_font = |c: RGBColor, pos: Pos| ("sans-serif", 15).into_font().color(&c).pos(pos);
+        let mut placed: Vec<(f64, bool)> = Vec::new();
+        for lv in decor.levels.iter().filter(|l| (y0..=y1).contains(&l.at)) {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(x0, lv.at), (x1, lv.at)],
+                    8,
+                    5,
+                    lv.colour.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?;
+            // A label close to one already written goes to the other end of its line.
+            let close = placed
+                .iter()
+                .filter(|(at, _)| (lv.at - at).abs() < 0.06 * (y1 - y0))
+                .count();
+            let left = close % 2 == 1;
+            placed.push((lv.at, left));
+            let (x, h) = if left {
+                (x0, HPos::Left)
+            } else {
+                (x1, HPos::Right)
+            };
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    format!(" {} ", lv.label),
+                    (x, lv.at),
+                    label_font(lv.colour, Pos::new(h, VPos::Bottom)),
+                )))
+                .map_err(|e| e.to_string())?;
+        }
+        // Labels of marks close together are staggered down so they do not overwrite each
+        // other.
+        let mut last_label: Option<f64> = None;
+        let mut row = 0u32;
+        for m in decor.marks.iter().filter(|m| (x0..=x1).contains(&m.at)) {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(m.at, y0), (m.at, y1)],
+                    6,
+                    4,
+                    m.colour.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?;
+            if m.label.is_empty() {
+                continue;
+            }
+            let near = last_label.is_some_and(|t| (m.at - t).abs() < 0.12 * (x1 - x0));
+            row = if near { (row + 1) % 4 } else { 0 };
+            last_label = Some(m.at);
+            let y = y1 - (y1 - y0) * (0.01 + 0.07 * f64::from(row));
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    format!(" {}", m.label),
+                    (m.at, y),
+                    label_font(m.colour, Pos::new(HPos::Left, VPos::Top)),
+                )))
                 .map_err(|e| e.to_string())?;
         }
         root.present().map_err(|e| e.to_string())?;
@@ -852,5 +830,7 @@ table.events td:nth-child(2), table.events td:nth-child(3), table.events th:nth-
 table.events th:nth-child(3) { text-align: left; }
 table.events td:nth-child(2) { font-family: ui-monospace, "DejaVu Sans Mono", monospace; }
 .none { color: var(--muted); margin: 0; font-size: 14px; }
+.marks { color: var(--muted); margin: 4px 0 0; font-size: 14px; }
+h3.overlay { margin-top: 24px; }
 footer { margin-top: 40px; color: var(--muted); font-size: 13px; }
 "#;

@@ -24,6 +24,7 @@ pub mod baseline;
 pub mod csv;
 pub mod fit_page;
 pub mod html;
+mod html_plots;
 pub mod junit;
 pub mod markdown;
 pub mod score;

@@ -3,10 +3,115 @@
 //! tags, every inserted string escaped, no external resource, the tables' numbers, the verdict,
 //! and the plots; and that downsampling keeps a one-sample spike.
 
+use hilbench_core::plot::{Level, PlotLine, PlotSpec, RigPlots, Style, Window};
 use hilbench_core::result::*;
 use hilbench_core::scenario::{GradedSignal, Thresholds};
 use hilbench_core::DutInfo;
-use hilbench_reports::html::{downsample, escape, render, Series, TrialPlot, MAX_POINTS};
+use hilbench_reports::html::{downsample, escape, Series, TrialPlot, MAX_POINTS};
+
+/// The page with the test rig's plots.
+fn render(run: &RunResult, plots: &[TrialPlot]) -> String {
+    hilbench_reports::html::render(run, plots, &RIG)
+}
+
+const REF: PlotLine = PlotLine {
+    column: "reference",
+    label: "reference",
+    style: Style::Reference,
+};
+const MEAS: PlotLine = PlotLine {
+    column: "measured_angle_deg",
+    label: "measured",
+    style: Style::Measured,
+};
+const TRUTH: PlotLine = PlotLine {
+    column: "shaft_angle_deg",
+    label: "ground truth",
+    style: Style::Truth,
+};
+
+/// A rig described as the servo is: a zoomed step, the whole trial, the command and the drive
+/// (the command with limit lines, one of them far beyond its data), a plot of a column no trial
+/// records, and every case's measured angle overlaid.
+const RIG: RigPlots = RigPlots {
+    plots: &[
+        PlotSpec {
+            id: "step",
+            title: "Step response (the transient)",
+            y_label: "Angle (deg)",
+            lines: &[REF, MEAS, TRUTH],
+            levels: &[],
+            window: Window::Step,
+            panel: false,
+        },
+        PlotSpec {
+            id: "angle",
+            title: "Whole trial",
+            y_label: "Angle (deg)",
+            lines: &[REF, MEAS, TRUTH],
+            levels: &[],
+            window: Window::Whole,
+            panel: false,
+        },
+        PlotSpec {
+            id: "command",
+            title: "Command sent by the controller (servo_write)",
+            y_label: "Command (servo-write)",
+            lines: &[PlotLine {
+                column: "servo_write",
+                label: "servo_write",
+                style: Style::Other,
+            }],
+            levels: &[
+                Level {
+                    value: 40.0,
+                    label: "clamp +40",
+                },
+                Level {
+                    value: -9000.0,
+                    label: "far away",
+                },
+            ],
+            window: Window::Whole,
+            panel: true,
+        },
+        PlotSpec {
+            id: "drive",
+            title: "Motor drive applied by the amplifier (drive)",
+            y_label: "Drive (duty)",
+            lines: &[PlotLine {
+                column: "drive",
+                label: "drive",
+                style: Style::Other,
+            }],
+            levels: &[],
+            window: Window::Whole,
+            panel: true,
+        },
+        PlotSpec {
+            id: "absent",
+            title: "A column nobody records",
+            y_label: "x",
+            lines: &[PlotLine {
+                column: "no_such_column",
+                label: "x",
+                style: Style::Other,
+            }],
+            levels: &[],
+            window: Window::Whole,
+            panel: false,
+        },
+    ],
+    overlay: Some(PlotSpec {
+        id: "cases",
+        title: "Every case's measured angle",
+        y_label: "Angle (deg)",
+        lines: &[MEAS, REF],
+        levels: &[],
+        window: Window::Step,
+        panel: false,
+    }),
+};
 
 /// A label with every character HTML gives a meaning to.
 const NASTY: &str = "Kp=2 <blink>Ki</blink> & \"q\" 'x'";
@@ -19,6 +124,7 @@ fn trial(k: u32, overshoot: f64, events: Vec<EventRecord>) -> TrialResult {
         metrics: vec![
             Metric::new("rise_time_s", Some(0.2)),
             Metric::new("overshoot_pct", Some(overshoot)),
+            Metric::new("settling_time_s", Some(0.4)),
         ],
         stability: Stability::Stable,
         checks: vec![Check {
@@ -137,6 +243,7 @@ struct Columns {
     measured: Vec<f64>,
     command: Vec<f64>,
     drive: Vec<f64>,
+    bus_load: Vec<f64>,
 }
 
 fn columns(n: usize) -> Columns {
@@ -171,6 +278,7 @@ fn columns(n: usize) -> Columns {
         .zip(&truth)
         .map(|(r, y)| ((r - y) / 10.0).clamp(-1.0, 1.0))
         .collect();
+    let bus_load = t.iter().map(|t| 8.0 + (t * 3.0).sin()).collect();
     Columns {
         t,
         reference,
@@ -178,28 +286,25 @@ fn columns(n: usize) -> Columns {
         measured,
         command,
         drive,
+        bus_load,
     }
 }
 
 fn plots<'a>(run: &'a RunResult, c: &'a Columns) -> Vec<TrialPlot<'a>> {
+    let col = |name, values: &'a [f64]| Series { name, values };
     run.cases
         .iter()
         .map(|case| TrialPlot {
             case: &case.label,
             trial: 0,
             t_s: &c.t,
-            reference: &c.reference,
-            measured: &c.measured,
-            truth: &c.truth,
-            extra: vec![
-                Series {
-                    name: "servo_write",
-                    values: &c.command,
-                },
-                Series {
-                    name: "drive",
-                    values: &c.drive,
-                },
+            columns: vec![
+                col("reference", &c.reference),
+                col("measured_angle_deg", &c.measured),
+                col("shaft_angle_deg", &c.truth),
+                col("servo_write", &c.command),
+                col("drive", &c.drive),
+                col("bus_load_pct", &c.bus_load),
             ],
         })
         .collect()
@@ -262,8 +367,9 @@ fn page_is_well_formed_and_self_contained() {
     let html = render(&r, &plots(&r, &c));
     assert!(html.starts_with("<!DOCTYPE html>\n<html lang=\"en\">"));
     assert!(html.trim_end().ends_with("</html>"));
-    // Two cases, each with (a) angles, (b) errors, (c) command and drive.
-    assert_eq!(check_markup(&html), 2 * 4);
+    // The overlay, then two cases, each with the step, the whole trial, the command, the drive
+    // and the bus load (the plot of a column no trial records is left out).
+    assert_eq!(check_markup(&html), 1 + 2 * 5);
     assert_eq!(html.matches("<svg").count(), html.matches("</svg>").count());
     // Nothing to fetch, nothing to run: the only URL is the SVG namespace.
     for banned in ["<script", "<link", " src=", "url(", "@import", "<iframe"] {
@@ -275,9 +381,10 @@ fn page_is_well_formed_and_self_contained() {
     );
     // Axes labelled with units.
     // (plotters writes each text on a line of its own.)
-    assert_eq!(html.matches(">\nTime (s)\n</text>").count(), 8);
-    assert_eq!(html.matches(">\nAngle (deg)\n</text>").count(), 2);
-    assert_eq!(html.matches(">\nError (deg)\n</text>").count(), 2);
+    assert_eq!(html.matches(">\nTime (s)\n</text>").count(), 11);
+    assert_eq!(html.matches(">\nAngle (deg)\n</text>").count(), 5);
+    assert_eq!(html.matches(">\nBus load (%)\n</text>").count(), 2);
+    assert!(!html.contains("A column nobody records"));
 }
 
 #[test]
@@ -359,7 +466,7 @@ fn cases_show_trial_zero_its_bus_and_its_events() {
         html.contains("<tr><td>2.5000</td><td>end_stop</td><td>shaft at the 270° stop</td></tr>")
     );
     assert!(html.contains("Events of trial 0 (0)"));
-    // The extra series get their own panels.
+    // The rig's other plots, as it describes them.
     assert!(html.contains("Command sent by the controller (servo_write"));
     assert!(html.contains("Motor drive applied by the amplifier (drive"));
 }
@@ -418,4 +525,125 @@ fn the_markup_check_catches_a_raw_lt() {
 #[should_panic(expected = "closes")]
 fn the_markup_check_catches_misnested_tags() {
     check_markup("<div><svg></div></svg>");
+}
+
+/// The `<figure>`s of plot `id`, in page order.
+fn figures<'a>(html: &'a str, id: &str) -> Vec<&'a str> {
+    let open = format!("<figure data-plot=\"{id}\">");
+    html.match_indices(&open)
+        .map(|(i, _)| {
+            let rest = &html[i..];
+            &rest[..rest.find("</figure>").expect("a closed figure")]
+        })
+        .collect()
+}
+
+/// The numbers written as text in an SVG (its tick labels among them).
+fn svg_numbers(figure: &str) -> Vec<f64> {
+    figure
+        .split("</text>")
+        .filter_map(|t| t.rsplit('>').next())
+        .filter_map(|t| t.trim().replace('\u{2212}', "-").parse::<f64>().ok())
+        .collect()
+}
+
+/// The time axis's tick labels of an SVG plot (plotters centres them under their ticks; the
+/// y axis's are right-aligned).
+fn time_ticks(figure: &str) -> Vec<f64> {
+    figure
+        .split("</text>")
+        .filter_map(|t| t.rsplit_once("<text ").map(|(_, el)| el))
+        .filter(|el| el.contains("text-anchor=\"middle\""))
+        .filter_map(|el| el.rsplit('>').next())
+        .filter_map(|t| t.trim().replace('\u{2212}', "-").parse::<f64>().ok())
+        .collect()
+}
+
+#[test]
+fn the_step_plot_is_zoomed_with_its_band_limits_and_marks() {
+    let r = run();
+    let c = columns(5000);
+    let html = render(&r, &plots(&r, &c));
+    let steps = figures(&html, "step");
+    assert_eq!(steps.len(), 2, "one per case");
+    let step = steps[0];
+    // The band and the scenario's overshoot limit as labelled lines, the rise marks where the
+    // measured line crosses 10 % and 90 %, the settling mark from the trial's metric.
+    for label in [
+        "+5 % band",
+        "−5 % band",
+        "overshoot limit 5 %",
+        "10 %",
+        "90 %",
+        "settled 0.4 s",
+    ] {
+        assert!(step.contains(label), "{label}");
+    }
+    assert!(step.contains("Rise time (10 % → 90 %) 0.2 s."));
+    assert!(step.contains("Overshoot 3.1 % (limit 5 %)."));
+    // Zoomed: the time axis spans the transient (4 × the settling time after the 1 s step),
+    // not the 5 s trial, which the whole-trial plot still shows.
+    let ticks = time_ticks(step);
+    assert!(!ticks.is_empty());
+    assert!(ticks.iter().all(|t| (0.8..2.7).contains(t)), "{ticks:?}");
+    let whole = time_ticks(figures(&html, "angle")[0]);
+    assert!(whole.iter().any(|t| *t >= 4.0), "{whole:?}");
+}
+
+#[test]
+fn events_are_marked_on_the_time_axis_of_their_trial_only() {
+    let r = run();
+    let c = columns(5000);
+    let html = render(&r, &plots(&r, &c));
+    let [first, second] = figures(&html, "angle")[..] else {
+        panic!("one whole-trial plot per case");
+    };
+    // Case 0's trial 0 had a bus fault at 1.235 s and an end stop at 2.5 s.
+    assert!(
+        first.contains(">\n bus_fault\n</text>"),
+        "labelled on the plot"
+    );
+    assert!(first.contains(">\n end_stop\n</text>"));
+    assert!(first.contains("Events marked: bus_fault at 1.235 s, end_stop at 2.5 s."));
+    // Case 1's had none.
+    assert!(!second.contains("bus_fault") && !second.contains("Events marked"));
+    // The bus load plot of every trial carries them too.
+    let bus = figures(&html, "bus_load");
+    assert_eq!(bus.len(), 2);
+    assert!(bus[0].contains("Events marked: bus_fault"));
+}
+
+#[test]
+fn limit_lines_are_drawn_or_named_when_beyond_the_axis() {
+    let r = run();
+    let c = columns(5000);
+    let html = render(&r, &plots(&r, &c));
+    let cmd = figures(&html, "command")[0];
+    assert!(
+        cmd.contains(">\n clamp +40 \n</text>"),
+        "drawn and labelled"
+    );
+    assert!(!cmd.contains(">\n far away \n</text>"), "not drawn");
+    assert!(cmd.contains("Beyond the axis"), "{cmd}");
+    assert!(cmd.contains(": far away."));
+    // The far line does not squash the axis: no tick below -1000.
+    assert!(svg_numbers(cmd).iter().all(|v| *v > -1000.0));
+}
+
+#[test]
+fn every_case_is_overlaid_in_one_plot() {
+    let r = run();
+    let c = columns(5000);
+    let html = render(&r, &plots(&r, &c));
+    let [overlay] = figures(&html, "cases")[..] else {
+        panic!("one overlay");
+    };
+    let legend = &overlay[..overlay.find("</figcaption>").expect("a caption")];
+    assert!(legend.contains(&escape(NASTY)) && legend.contains("Kp=6 Ki=0.5"));
+    assert!(legend.contains(">reference</span>"));
+    // One case alone has nothing to overlay.
+    let mut one = run();
+    one.cases.truncate(1);
+    let html = render(&one, &plots(&one, &c));
+    assert!(figures(&html, "cases").is_empty());
 }

@@ -26,6 +26,10 @@ pub enum Command {
     /// Feed a recorded run's sensor stream to a controller and report where its commands
     /// diverge from the recorded ones (exit 3 if they do).
     Replay(ReplayArgs),
+    /// Draw a run's HTML page after the fact: from a recording (run --record RUN.mcap: the same
+    /// page as run --html, plots included) or from a JSON result (run --json: tables, verdict
+    /// and events, no plots).
+    Plot(PlotArgs),
     /// Run every scenario of a directory (or one shard of them), optionally in parallel and
     /// against a regression baseline (exit 3 on a failing case, or with --baseline on a
     /// regression).
@@ -200,6 +204,17 @@ pub struct ValidateArgs {
     /// Scenario files or directories (searched for *.toml).
     #[arg(required = true)]
     pub paths: Vec<PathBuf>,
+}
+
+/// `hilbench plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// The recording (`hilbench run --record RUN.mcap`) or JSON result (`hilbench run --json`).
+    #[arg(value_name = "RUN.mcap|RESULT.json")]
+    pub input: PathBuf,
+    /// Write the page here (`-`: standard output).
+    #[arg(long, short, value_name = "FILE.html")]
+    pub out: PathBuf,
 }
 
 /// `hilbench replay`.

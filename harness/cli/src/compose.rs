@@ -30,6 +30,17 @@ pub const SERVO_DBC: &str = include_str!("../../../scenarios/servo/servo.dbc");
 /// Plants this build knows.
 pub const PLANTS: &[&str] = &["servo", "elbow", "cpm"];
 
+/// The plots of plant `plant`'s HTML page, as its module describes them
+/// ([`hilbench_core::plot`]); none for a plant this build does not know.
+pub fn rig_plots(plant: &str) -> &'static hilbench_core::plot::RigPlots {
+    match plant {
+        "servo" => &hilbench_plants::servo::PLOTS,
+        "elbow" => &hilbench_plants::elbow::PLOTS,
+        "cpm" => &hilbench_plants::cpm::PLOTS,
+        _ => &hilbench_core::plot::RigPlots::NONE,
+    }
+}
+
 /// Why a scenario cannot be set up.
 #[derive(Debug, thiserror::Error)]
 pub enum ComposeError {

@@ -14,5 +14,6 @@ pub mod compose;
 pub mod dut;
 pub mod fit;
 pub mod outputs;
+pub mod plot;
 pub mod search;
 pub mod shard;

@@ -173,7 +173,7 @@ fn a_passing_run_exits_0_and_writes_what_was_asked() {
     let text =
         std::fs::read_to_string(files[0].as_ref().expect("entry").path()).expect("trace csv");
     let mut lines = text.lines();
-    assert_eq!(lines.next(), Some("t_s,reference,shaft_angle_deg,shaft_speed_dps,pot_angle_deg,measured_angle_deg,servo_write,drive"));
+    assert_eq!(lines.next(), Some("t_s,reference,shaft_angle_deg,shaft_speed_dps,pot_angle_deg,measured_angle_deg,servo_write,drive,bus_load_pct"));
     // 3 s at 5 ms: samples at 0, 5, …, 3000 ms.
     assert_eq!(lines.count(), 601);
 }

@@ -22,6 +22,7 @@ pub mod faults;
 pub mod files;
 pub mod pchip;
 pub mod plant;
+pub mod plot;
 pub mod record;
 pub mod reference;
 pub mod result;

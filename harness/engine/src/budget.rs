@@ -52,7 +52,7 @@ pub struct Shape {
     pub trace_period_s: f64,
     /// `loop_period.period_s`.
     pub loop_period_s: f64,
-    /// Trace columns: time, reference, the plant's probes, harness signals, reports.
+    /// Trace columns: time, reference, the plant's probes, harness signals, reports, bus load.
     pub columns: usize,
     /// Graded channels (each keeps its measured column for every trial of a case).
     pub channels: usize,
@@ -83,7 +83,7 @@ impl Shape {
             trial_durations_s,
             trace_period_s: sc.trace_period.as_secs_f64(),
             loop_period_s: sc.loop_period.as_secs_f64(),
-            columns: 2 + n_probes + sc.harness_signals.len() + n_reports,
+            columns: 3 + n_probes + sc.harness_signals.len() + n_reports,
             channels: sc.grading.channels.len(),
             cases,
         }

@@ -19,7 +19,7 @@ use crate::binding::{Bindings, Source, Target, NODES, NODE_DUT, NODE_NAMES};
 use crate::bus::{BusError, Delivered, FaultEvent, NodeId, ResolvedFault, SimBus};
 use crate::loop_period::LoopPeriod;
 use crate::sched::Calendar;
-use crate::trace::Trace;
+use crate::trace::{Trace, BUS_LOAD_COLUMN};
 use hilbench_core::dbc::{Dbc, EncodeError};
 use hilbench_core::record::{RecordError, RecordSink};
 use hilbench_core::reference::Reference;
@@ -317,6 +317,9 @@ where
         .collect();
     let report_names: Vec<&str> = bindings.reports.iter().map(String::as_str).collect();
     let mut harness_now = vec![0.0; n_harness];
+    // (time, bus busy time) at the trace samples of the last BUS_LOAD_WINDOW, for the load.
+    let mut busy_before: std::collections::VecDeque<(SimTime, SimTime)> =
+        std::collections::VecDeque::new();
     let mut reports = vec![f64::NAN; n_reports];
     let widest = dbc.widest_message();
     let mut values = vec![0.0; widest];
@@ -544,6 +547,9 @@ where
                     *v = h.value(now.as_secs_f64());
                 }
                 trace.push_extra(&harness_now, &reports);
+                let busy = bus.stats().busy;
+                let load_pct = bus_load_pct(&mut busy_before, now, busy);
+                trace.push_bus_load(load_pct);
                 rec.values(now, "truth", &probe_names, &probes)?;
                 rec.values(now, "reference", &["reference"], &[r])?;
                 if n_harness > 0 {
@@ -552,6 +558,7 @@ where
                 if n_reports > 0 {
                     rec.values(now, "reports", &report_names, &reports)?;
                 }
+                rec.values(now, "bus", &[BUS_LOAD_COLUMN], &[load_pct])?;
                 cal.set(slot_trace, now + cfg.trace_period);
             }
             s if s == slot_watchdog => {
@@ -765,4 +772,31 @@ fn deliver_command<P: Plant + ?Sized>(
         }
     }
     got
+}
+
+/// The window of the trace's bus load ([`Trace::bus_load`]): long enough to hold several frames
+/// of every periodic message, so the load does not flicker with which frames happened to
+/// complete in one trace interval.
+pub const BUS_LOAD_WINDOW: SimTime = SimTime::from_millis(100);
+
+/// The bus load over the last [`BUS_LOAD_WINDOW`] (from the latest trace sample at or before
+/// its start, or from the first), %, given the busy time `busy` at `now`; `history` holds the
+/// earlier samples' (time, busy time) and is updated.
+fn bus_load_pct(
+    history: &mut std::collections::VecDeque<(SimTime, SimTime)>,
+    now: SimTime,
+    busy: SimTime,
+) -> f64 {
+    history.push_back((now, busy));
+    let start = now.saturating_sub(BUS_LOAD_WINDOW);
+    while history.len() > 1 && history.get(1).is_some_and(|s| s.0 <= start) {
+        history.pop_front();
+    }
+    let Some(&(t0, b0)) = history.front() else {
+        return 0.0;
+    };
+    match now.saturating_sub(t0).as_nanos() {
+        0 => 0.0,
+        dt => (busy.saturating_sub(b0).as_nanos() as f64 / dt as f64 * 100.0).min(100.0),
+    }
 }

@@ -38,9 +38,11 @@
 
 mod linkage;
 mod params;
+mod plots;
 
 pub use linkage::{Linkage, LinkagePoint, TABLE_KNEE_DEG, TABLE_SLIDER_IN};
 pub use params::{CpmParams, Loads, G, KG_PER_LB, M_PER_IN, NM_PER_OZ_IN};
+pub use plots::PLOTS;
 
 use crate::params::ParamError;
 use hilbench_core::blocks::{Adc, Block, GaussianNoise, MainsHum};

@@ -36,10 +36,12 @@
 
 mod anatomy;
 mod params;
+mod plots;
 mod positioner;
 
 pub use anatomy::{MomentArm, Pwl};
 pub use params::ElbowParams;
+pub use plots::PLOTS;
 pub use positioner::{Dir, Drive, Plc, Positioner};
 
 use crate::params::ParamError;

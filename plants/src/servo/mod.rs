@@ -23,8 +23,10 @@
 //! to the 0-5 V range.
 
 mod params;
+mod plots;
 
 pub use params::ServoParams;
+pub use plots::PLOTS;
 
 use crate::params::ParamError;
 use hilbench_core::blocks::{

@@ -2,6 +2,7 @@
 
 mod fit;
 mod merge;
+mod plot;
 mod replay;
 mod run;
 mod scorecard;
@@ -66,6 +67,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<Outcome> {
         }
         Command::Validate(args) => validate::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Plot(args) => plot::run(args),
         Command::Suite(args) => suite::run(args),
         Command::Merge(args) => merge::run(args),
         Command::Search(args) => search::run(args),

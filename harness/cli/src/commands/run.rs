@@ -187,7 +187,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
             let file = std::fs::File::create(&path)
                 .with_context(|| format!("cannot create {}", path.display()))?;
             trace
-                .write_csv(std::io::BufWriter::new(file), &out.probe_names)
+                .write_csv(std::io::BufWriter::new(file), &out.columns)
                 .with_context(|| format!("cannot write {}", path.display()))?;
         }
         if !args.quiet {
@@ -246,50 +246,22 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     })
 }
 
-/// The HTML report: the tables and, for each case, the plots of its first recorded trial. The
-/// columns are looked up by the plant's probe names: its graded pair (measured, ground truth)
-/// and, when present, the command and the motor drive.
+/// The HTML report: the tables and, for each case, the plots of its first recorded trial,
+/// drawn as the rig's module describes them ([`hilbench_cli::compose::rig_plots`]).
 fn html_report(out: &hilbench_engine::run::RunOutput, composed: &Composed) -> String {
-    hilbench_reports::html::render(&out.result, &html_plots(out, composed))
+    hilbench_reports::html::render(
+        &out.result,
+        &html_plots(out, composed),
+        hilbench_cli::compose::rig_plots(&composed.scenario.plant),
+    )
 }
 
-/// The plots of a run's HTML report (or of its section of a suite's page).
+/// The plots of a run's HTML report (or of its section of a suite's page): each case's first
+/// recorded trial (trial 0 unless interrupted), every trace column by name.
 pub(super) fn html_plots<'a>(
     out: &'a hilbench_engine::run::RunOutput,
     composed: &'a Composed,
 ) -> Vec<hilbench_reports::html::TrialPlot<'a>> {
-    use hilbench_reports::html::{Series, TrialPlot};
-    let (truth, measured) = composed.graded_probes();
-    let column = |name: &str| out.probe_names.iter().position(|n| *n == name);
-    let mut plots = Vec::new();
-    for (case, spec) in composed.cases.iter().enumerate() {
-        // The first trial of the case that was recorded (trial 0 unless interrupted).
-        let Some((_, trial, trace)) = out
-            .traces
-            .iter()
-            .filter(|(c, _, _)| *c == case)
-            .min_by_key(|(_, t, _)| *t)
-        else {
-            continue;
-        };
-        let probe = |name: &str| column(name).map_or(&[][..], |i| &trace.probes[i][..]);
-        plots.push(TrialPlot {
-            case: &spec.label,
-            trial: *trial,
-            t_s: &trace.t_s,
-            reference: &trace.reference,
-            measured: probe(measured),
-            truth: probe(truth),
-            extra: ["servo_write", "drive"]
-                .into_iter()
-                .filter_map(|name| {
-                    column(name).map(|i| Series {
-                        name,
-                        values: &trace.probes[i],
-                    })
-                })
-                .collect(),
-        });
-    }
-    plots
+    let labels: Vec<&str> = composed.cases.iter().map(|c| c.label.as_str()).collect();
+    hilbench_cli::plot::trial_plots(&labels, &out.traces, &out.columns)
 }

@@ -332,7 +332,11 @@ pub(super) fn run_all(
                         .map(|out| {
                             if html {
                                 let plots = super::run::html_plots(&out, c);
-                                page = Some(hilbench_reports::html::section(&out.result, &plots));
+                                page = Some(hilbench_reports::html::section(
+                                    &out.result,
+                                    &plots,
+                                    hilbench_cli::compose::rig_plots(&c.scenario.plant),
+                                ));
                             }
                             out.result
                         })

@@ -346,7 +346,7 @@ pub const MAX_DECOMPRESSED_BYTES: u64 = 16 * hilbench_core::files::MAX_INPUT_BYT
 /// bytes and aborted the process (issue 14). A chunk must name a compression this build reads
 /// ("" or "zstd"), an uncompressed chunk must be as long as it says, and the chunks together
 /// may decompress to at most [`MAX_DECOMPRESSED_BYTES`].
-fn check_chunks(bytes: &[u8]) -> Result<(), String> {
+pub(crate) fn check_chunks(bytes: &[u8]) -> Result<(), String> {
     let mut total = 0u64;
     for (i, record) in ::mcap::read::LinearReader::new(bytes)
         .map_err(|e| format!("corrupt or truncated MCAP: {e}"))?
@@ -392,14 +392,14 @@ pub const MAX_RECORD_BYTES: usize = 64 << 20;
 /// is sized for it (a corrupted length inside a chunk made `ChunkFlattener` ask for 6.9e18
 /// bytes), and each chunk's CRC is checked. After an error it yields nothing more (the crate's
 /// reader may repeat its error forever).
-struct BoundedRecords<'a> {
+pub(crate) struct BoundedRecords<'a> {
     buf: &'a [u8],
     reader: ::mcap::sans_io::LinearReader,
     failed: bool,
 }
 
 impl<'a> BoundedRecords<'a> {
-    fn new(buf: &'a [u8]) -> Self {
+    pub(crate) fn new(buf: &'a [u8]) -> Self {
         BoundedRecords {
             buf,
             reader: ::mcap::sans_io::LinearReader::new_with_options(
@@ -873,3 +873,6 @@ fn could_be_in_flight(
 
 #[cfg(test)]
 mod tests;
+
+mod traces;
+pub use traces::{read_traces, RecordedRun, RecordedTraces};

@@ -18,7 +18,7 @@ pub use setup::{preflight, trials_per_case};
 use crate::binding::{BindError, Bindings};
 use crate::bus::ResolvedFault;
 use crate::channels::ResolvedChannel;
-use crate::trace::Trace;
+use crate::trace::{Trace, TraceColumns};
 use crate::trial::{Pacing, TrialError};
 use graded::Outcome;
 use hilbench_core::dbc::Dbc;
@@ -57,6 +57,9 @@ pub struct RunOutput {
     pub traces: Vec<(usize, u32, Trace)>,
     /// The plant's probe names (the trace columns after `t_s` and `reference`).
     pub probe_names: Vec<&'static str>,
+    /// The names of every trace column after `t_s` and `reference` (the probes, the harness
+    /// signals, the controller's reports), for [`Trace::columns`].
+    pub columns: TraceColumns,
 }
 
 /// Why a run could not be carried out (bad set-up, not a graded failure).
@@ -242,6 +245,11 @@ impl<'a> Run<'a> {
         stop: &AtomicBool,
     ) -> Result<RunOutput, RunError> {
         let sc = self.inputs.sc;
+        let reports = self
+            .bound
+            .as_ref()
+            .map(|b| b.bindings.reports.clone())
+            .unwrap_or_default();
         let channels = self.bound.map(|s| s.channels).unwrap_or_default();
         let mut out_cases = Vec::with_capacity(self.inputs.cases.len());
         let mut traces = Vec::new();
@@ -303,10 +311,16 @@ impl<'a> Run<'a> {
             .map_err(|e| setup::record_error(sc, "run", 0, RecordError::Format(e.to_string())))?;
         rec.result(SimTime::ZERO, &json)
             .map_err(|e| setup::record_error(sc, "run", 0, e))?;
+        let columns = TraceColumns {
+            probes: probe_names.clone(),
+            harness: sc.harness_signals.iter().map(|(n, _)| n.clone()).collect(),
+            reports,
+        };
         Ok(RunOutput {
             result,
             traces,
             probe_names,
+            columns,
         })
     }
 }

@@ -1,0 +1,240 @@
+//! The time series and the result of a recorded run, read back for plotting
+//! (`hilbench plot RUN.mcap`).
+//!
+//! Every trace sample of a trial is recorded as one message on each of its values channels
+//! (`truth`: the plant's probes; `reference`; `harness`: the named harness signals; `reports`:
+//! the controller's `report_*` signals; `bus`: the bus load), all at the sample's time; a
+//! `null` (a value that was not finite) reads back as NaN. The other values channels (the
+//! decoded frames, one per DBC message) are not read. The columns come back named as the
+//! run's [`crate::trace::Trace::columns`] names them, in the order of the channels' schemas.
+
+use super::{check_chunks, BoundedRecords, ReplayError};
+use crate::record::mcap::RUN_RESULT_TOPIC;
+use ::mcap::records::Record;
+use hilbench_core::SimTime;
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::path::{Path, PathBuf};
+
+/// The recorded trace of one trial.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordedTraces {
+    /// The case label (channel metadata `case`).
+    pub case: String,
+    /// The trial index.
+    pub trial: u32,
+    /// Sample times, s (as the run's traces have them: `SimTime::as_secs_f64`).
+    pub t_s: Vec<f64>,
+    /// Every column by name, one value per sample time (NaN where a channel had no message at
+    /// that time, or recorded `null`).
+    pub columns: Vec<(String, Vec<f64>)>,
+}
+
+/// A recorded run, for plotting.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordedRun {
+    /// The file.
+    pub path: PathBuf,
+    /// The run's result JSON (`/run/result`), `None` if the recording has none (a run that
+    /// never finished writing it).
+    pub result_json: Option<String>,
+    /// The `hilbench` metadata record's pairs (`hilbench_version`, `seed`, …).
+    pub metadata: BTreeMap<String, String>,
+    /// Per trial, its trace, in the order the trials' first channels appear.
+    pub trials: Vec<RecordedTraces>,
+}
+
+/// The values channels the trial loop writes at each trace sample (the others, one per DBC
+/// message, are written at each frame's time and are not trace columns).
+const TRACE_CHANNELS: &[&str] = &["truth", "reference", "harness", "reports", "bus"];
+
+/// A values channel being read.
+struct ValuesChannel {
+    trial: usize,
+    names: Vec<String>,
+}
+
+/// One trial being read: its sample times and, per column, its values by sample time.
+#[derive(Default)]
+struct Acc {
+    times: Vec<u64>,
+    seen: HashSet<u64>,
+    columns: Vec<(String, HashMap<u64, f64>)>,
+}
+
+/// Reads the traces and the result of a recording written by `hilbench run --record`. The same
+/// bounded reader as [`super::read_recording`]: a truncated or corrupt file is an error naming
+/// it, never a panic or an unbounded allocation.
+pub fn read_traces(path: &Path) -> Result<RecordedRun, ReplayError> {
+    let bytes = hilbench_core::files::read_limited(path, hilbench_core::files::MAX_INPUT_BYTES)
+        .map_err(|source| ReplayError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    parse_traces(&bytes, path)
+}
+
+/// The value names of a `hilbench.values.*` schema: its `required` list without `t_ns`.
+fn schema_names(data: &[u8]) -> Option<Vec<String>> {
+    let v: serde_json::Value = serde_json::from_slice(data).ok()?;
+    let names = v.get("required")?.as_array()?;
+    names
+        .iter()
+        .map(|n| n.as_str().map(str::to_string))
+        .filter(|n| n.as_deref() != Some("t_ns"))
+        .collect()
+}
+
+/// [`read_traces`] on the file's bytes; `path` names it in errors.
+pub fn parse_traces(bytes: &[u8], path: &Path) -> Result<RecordedRun, ReplayError> {
+    let malformed = |detail: String| ReplayError::Malformed {
+        path: path.to_path_buf(),
+        detail,
+    };
+    if !bytes.starts_with(::mcap::MAGIC) {
+        return Err(ReplayError::NotMcap {
+            path: path.to_path_buf(),
+        });
+    }
+    check_chunks(bytes).map_err(malformed)?;
+    // Schema id → the value names of a values schema (`None`: another kind).
+    let mut schemas: HashMap<u16, Option<Vec<String>>> = HashMap::new();
+    let mut values: HashMap<u16, ValuesChannel> = HashMap::new();
+    let mut seen_channels: HashSet<u16> = HashSet::new();
+    let mut run_result_channel: Option<u16> = None;
+    let mut order: Vec<(String, u32)> = Vec::new();
+    let mut accs: Vec<Acc> = Vec::new();
+    let mut result_json = None;
+    let mut metadata = BTreeMap::new();
+    for record in BoundedRecords::new(bytes) {
+        let record = record.map_err(|e| malformed(format!("corrupt or truncated MCAP: {e}")))?;
+        match record {
+            Record::Schema { header, data } => {
+                let trace_channel = header
+                    .name
+                    .strip_prefix("hilbench.values.")
+                    .is_some_and(|c| TRACE_CHANNELS.contains(&c));
+                let names = trace_channel.then(|| schema_names(&data)).flatten();
+                if trace_channel && names.is_none() {
+                    return Err(malformed(format!(
+                        "schema `{}` has no list of value names",
+                        header.name
+                    )));
+                }
+                schemas.insert(header.id, names);
+            }
+            Record::Channel(c) => {
+                if !seen_channels.insert(c.id) {
+                    continue; // the summary section repeats the channels
+                }
+                if c.topic == RUN_RESULT_TOPIC {
+                    run_result_channel = Some(c.id);
+                    continue;
+                }
+                let Some(Some(names)) = schemas.get(&c.schema_id) else {
+                    continue;
+                };
+                let (Some(case), Some(trial)) = (c.metadata.get("case"), c.metadata.get("trial"))
+                else {
+                    continue;
+                };
+                let trial: u32 = trial.parse().map_err(|_| {
+                    malformed(format!(
+                        "channel `{}`: metadata trial = {trial:?} is not a trial index",
+                        c.topic
+                    ))
+                })?;
+                let key = (case.clone(), trial);
+                let i = match order.iter().position(|k| *k == key) {
+                    Some(i) => i,
+                    None => {
+                        order.push(key);
+                        accs.push(Acc::default());
+                        accs.len() - 1
+                    }
+                };
+                values.insert(
+                    c.id,
+                    ValuesChannel {
+                        trial: i,
+                        names: names.clone(),
+                    },
+                );
+            }
+            Record::Message { header, data } => {
+                if Some(header.channel_id) == run_result_channel {
+                    let text = String::from_utf8(data.into_owned())
+                        .map_err(|_| malformed("the run's result is not UTF-8".into()))?;
+                    result_json = Some(text);
+                    continue;
+                }
+                let Some(ch) = values.get(&header.channel_id) else {
+                    continue;
+                };
+                let msg: serde_json::Map<String, serde_json::Value> = serde_json::from_slice(&data)
+                    .map_err(|e| {
+                        malformed(format!(
+                            "values message at t = {}: {e}",
+                            SimTime::from_nanos(header.log_time)
+                        ))
+                    })?;
+                let t = header.log_time;
+                let acc = &mut accs[ch.trial];
+                if acc.seen.insert(t) {
+                    acc.times.push(t);
+                }
+                for name in &ch.names {
+                    let v = msg
+                        .get(name)
+                        .and_then(serde_json::Value::as_f64)
+                        .unwrap_or(f64::NAN);
+                    let col = match acc.columns.iter().position(|(n, _)| n == name) {
+                        Some(k) => k,
+                        None => {
+                            acc.columns.push((name.clone(), HashMap::new()));
+                            acc.columns.len() - 1
+                        }
+                    };
+                    acc.columns[col].1.insert(t, v);
+                }
+            }
+            Record::Metadata(m) if m.name == super::METADATA_NAME => metadata = m.metadata,
+            _ => {}
+        }
+    }
+    let trials = order
+        .into_iter()
+        .zip(accs)
+        .map(|((case, trial), mut acc)| {
+            acc.times.sort_unstable();
+            let t_s = acc
+                .times
+                .iter()
+                .map(|&t| SimTime::from_nanos(t).as_secs_f64())
+                .collect();
+            let columns = acc
+                .columns
+                .into_iter()
+                .map(|(name, by_t)| {
+                    let v = acc
+                        .times
+                        .iter()
+                        .map(|t| by_t.get(t).copied().unwrap_or(f64::NAN))
+                        .collect();
+                    (name, v)
+                })
+                .collect();
+            RecordedTraces {
+                case,
+                trial,
+                t_s,
+                columns,
+            }
+        })
+        .collect();
+    Ok(RecordedRun {
+        path: path.to_path_buf(),
+        result_json,
+        metadata,
+        trials,
+    })
+}
