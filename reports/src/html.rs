@@ -572,7 +572,7 @@ pub(crate) fn figure_with(
         None => s.push_str("<figure>\n"),
     }
     let _ = write!(s, "<figcaption>{}", escape(title));
-    if lines.len() > 1 || !decor.levels.is_empty() {
+    if !lines.is_empty() {
         s.push_str("<span class=\"legend\">");
         for l in lines {
             let RGBColor(r, g, b) = l.colour;

@@ -45,20 +45,37 @@ const LARGE_CELL: &[Level] = &[
     },
 ];
 
-/// One cable's panel: its tension (truth), its load cell's reading and, if the controller
-/// reports one, its reference load.
+/// One cable's panel: its tension (truth), its load cell's reading and, for a cable whose
+/// reference load the controller reports (`with_reference`), that reference.
 macro_rules! cable {
-    ($id:literal, $title:literal, $m:literal, $levels:expr) => {
+    ($id:literal, $title:literal, $m:literal, $levels:expr, with_reference) => {
         PlotSpec {
-            id: $id,
-            title: $title,
-            y_label: "Load (lbf)",
             lines: &[
                 PlotLine {
                     column: concat!("report_", $m, "_ref_lbf"),
                     label: "reference load (the controller's)",
                     style: Style::Reference,
                 },
+                PlotLine {
+                    column: concat!("load_sensor_", $m, "_lbf"),
+                    label: "load cell",
+                    style: Style::Measured,
+                },
+                PlotLine {
+                    column: concat!("tension_", $m, "_lbf"),
+                    label: "cable tension (ground truth)",
+                    style: Style::Truth,
+                },
+            ],
+            ..cable!($id, $title, $m, $levels)
+        }
+    };
+    ($id:literal, $title:literal, $m:literal, $levels:expr) => {
+        PlotSpec {
+            id: $id,
+            title: $title,
+            y_label: "Load (lbf)",
+            lines: &[
                 PlotLine {
                     column: concat!("load_sensor_", $m, "_lbf"),
                     label: "load cell",
@@ -142,7 +159,8 @@ pub const PLOTS: RigPlots = RigPlots {
             "load_pronator_teres",
             "Pronator teres load (25 lb cell)",
             "pronator_teres",
-            SMALL_CELL
+            SMALL_CELL,
+            with_reference
         ),
         cable!(
             "load_triceps",
