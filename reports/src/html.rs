@@ -817,7 +817,7 @@ figcaption { font-weight: 600; font-size: 15px; margin: 0 0 4px; display: flex; 
 .legend span { display: inline-flex; align-items: center; gap: 7px; }
 .legend i { display: inline-block; width: 26px; border-radius: 2px; }
 figure svg { display: block; width: 100%; height: auto; border: 1px solid #eaeef2; border-radius: 4px; }
-.panels { display: grid; grid-template-columns: repeat(auto-fit, minmax(420px, 1fr)); gap: 0 18px; }
+.panels { display: grid; grid-template-columns: repeat(auto-fill, minmax(420px, 1fr)); gap: 0 18px; }
 .details { display: grid; grid-template-columns: minmax(320px, 1fr) minmax(320px, 1.6fr); gap: 18px;
   margin-top: 18px; align-items: start; }
 .box { background: var(--bg2); border-radius: 6px; padding: 12px 16px; }

@@ -135,7 +135,23 @@ fn overlay(s: &mut String, run: &RunResult, plots: &[TrialPlot], spec: &PlotSpec
         return;
     }
     let first = per_case[0];
-    let window = window_of(run, first, spec, None);
+    // The window of the slowest case's trial, so that every case's transient is in it.
+    let trial_of = |p: &TrialPlot| {
+        run.cases
+            .iter()
+            .find(|c| c.label == p.case)
+            .and_then(|c| c.trials.iter().find(|t| t.trial == p.trial))
+    };
+    let slowest = per_case
+        .iter()
+        .map(|p| trial_of(p))
+        .max_by(|a, b| {
+            let settle =
+                |t: &Option<&TrialResult>| metric(*t, "settling_time_s").unwrap_or(f64::INFINITY);
+            settle(a).total_cmp(&settle(b))
+        })
+        .flatten();
+    let window = window_of(run, first, spec, slowest);
     let mut lines = Vec::new();
     for l in spec.lines.iter().skip(1) {
         if l.style == Style::Reference {
@@ -256,6 +272,17 @@ fn rig_plot(
     for l in spec.lines {
         let Some(v) = p.column(l.column) else {
             continue;
+        };
+        let difference: Vec<f64>;
+        let v = match l.minus {
+            None => v,
+            Some(r) => {
+                let Some(r) = p.column(r) else {
+                    continue;
+                };
+                difference = v.iter().zip(r).map(|(a, b)| a - b).collect();
+                &difference
+            }
         };
         let k = if l.style == Style::Other {
             others += 1;

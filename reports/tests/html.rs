@@ -18,16 +18,19 @@ const REF: PlotLine = PlotLine {
     column: "reference",
     label: "reference",
     style: Style::Reference,
+    minus: None,
 };
 const MEAS: PlotLine = PlotLine {
     column: "measured_angle_deg",
     label: "measured",
     style: Style::Measured,
+    minus: None,
 };
 const TRUTH: PlotLine = PlotLine {
     column: "shaft_angle_deg",
     label: "ground truth",
     style: Style::Truth,
+    minus: None,
 };
 
 /// A rig described as the servo is: a zoomed step, the whole trial, the command and the drive
@@ -61,6 +64,7 @@ const RIG: RigPlots = RigPlots {
                 column: "servo_write",
                 label: "servo_write",
                 style: Style::Other,
+                minus: None,
             }],
             levels: &[
                 Level {
@@ -83,6 +87,7 @@ const RIG: RigPlots = RigPlots {
                 column: "drive",
                 label: "drive",
                 style: Style::Other,
+                minus: None,
             }],
             levels: &[],
             window: Window::Whole,
@@ -96,6 +101,7 @@ const RIG: RigPlots = RigPlots {
                 column: "no_such_column",
                 label: "x",
                 style: Style::Other,
+                minus: None,
             }],
             levels: &[],
             window: Window::Whole,

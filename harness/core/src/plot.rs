@@ -14,7 +14,7 @@
 //!     id: "current",
 //!     title: "Motor current against the drive's limits",
 //!     y_label: "Current (A)",
-//!     lines: &[PlotLine { column: "motor_current_a", label: "motor current", style: Style::Truth }],
+//!     lines: &[PlotLine { column: "motor_current_a", label: "motor current", style: Style::Truth, minus: None }],
 //!     levels: &[Level { value: 5.0, label: "continuous 5 A" }],
 //!     window: Window::Whole,
 //!     panel: true,
@@ -44,6 +44,9 @@ pub struct PlotLine {
     pub label: &'static str,
     /// How it is drawn.
     pub style: Style,
+    /// When given, the line is `column − minus` (an error against a reference column), sample
+    /// by sample; not drawn where either is missing.
+    pub minus: Option<&'static str>,
 }
 
 /// A horizontal limit line (slack, full scale, a drive's current limit), in the plot's unit.
@@ -113,8 +116,10 @@ impl RigPlots {
         let mut out: Vec<&'static str> = Vec::new();
         for spec in self.plots.iter().chain(self.overlay.iter()) {
             for l in spec.lines {
-                if !out.contains(&l.column) {
-                    out.push(l.column);
+                for c in std::iter::once(l.column).chain(l.minus) {
+                    if !out.contains(&c) {
+                        out.push(c);
+                    }
                 }
             }
         }
@@ -137,11 +142,13 @@ mod tests {
                     column: "reference",
                     label: "r",
                     style: Style::Reference,
+                    minus: None,
                 },
                 PlotLine {
                     column: "x",
                     label: "x",
                     style: Style::Measured,
+                    minus: None,
                 },
             ],
             levels: &[],
@@ -155,6 +162,7 @@ mod tests {
                     column: "y",
                     label: "y",
                     style: Style::Other,
+                    minus: None,
                 }],
                 ..A
             }),

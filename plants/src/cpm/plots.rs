@@ -1,6 +1,7 @@
 //! What the CPM machine's page plots (see [`hilbench_core::plot`]): the knee against the
-//! trajectory the controller commands (what 002 section 5 grades), the NI following error
-//! against its trip limit, the motor current against the drive's limits.
+//! trajectory the controller commands (what 002 section 5 grades) and the error against the
+//! ±3° accuracy goal of 002 section 5, the NI following error against its trip limit, the motor
+//! current against the drive's limits.
 //!
 //! The limit lines are the defaults of [`super::CpmParams`] and of 002 section 4.1.1 (the
 //! 32,767-count following-error limit); a scenario that changes the drive's limits in
@@ -12,11 +13,13 @@ const COMMANDED: PlotLine = PlotLine {
     column: "report_commanded_deg",
     label: "commanded (the controller's PVT contour, report_commanded_deg)",
     style: Style::Reference,
+    minus: None,
 };
 const KNEE: PlotLine = PlotLine {
     column: "knee_deg",
     label: "knee angle (ground truth)",
     style: Style::Truth,
+    minus: None,
 };
 
 /// The knee, the following error and the motor current; every case's knee angle overlaid.
@@ -32,10 +35,42 @@ pub const PLOTS: RigPlots = RigPlots {
                     column: "pot_sensor_deg",
                     label: "potentiometer (as the rig reads it)",
                     style: Style::Measured,
+                    minus: None,
                 },
                 KNEE,
             ],
             levels: &[],
+            window: Window::Whole,
+            panel: false,
+        },
+        PlotSpec {
+            id: "knee_error",
+            title: "Knee angle error against the commanded trajectory",
+            y_label: "Error (deg)",
+            lines: &[
+                PlotLine {
+                    column: "pot_sensor_deg",
+                    label: "potentiometer − commanded",
+                    style: Style::Measured,
+                    minus: Some("report_commanded_deg"),
+                },
+                PlotLine {
+                    column: "knee_deg",
+                    label: "knee (ground truth) − commanded",
+                    style: Style::Truth,
+                    minus: Some("report_commanded_deg"),
+                },
+            ],
+            levels: &[
+                Level {
+                    value: 3.0,
+                    label: "goal +3°",
+                },
+                Level {
+                    value: -3.0,
+                    label: "goal −3°",
+                },
+            ],
             window: Window::Whole,
             panel: false,
         },
@@ -47,6 +82,7 @@ pub const PLOTS: RigPlots = RigPlots {
                 column: "report_following_error_counts",
                 label: "following error (report_following_error_counts)",
                 style: Style::Other,
+                minus: None,
             }],
             levels: &[
                 Level {
@@ -70,11 +106,13 @@ pub const PLOTS: RigPlots = RigPlots {
                     column: "drive_demand_a",
                     label: "drive demand (after its peak clip)",
                     style: Style::Reference,
+                    minus: None,
                 },
                 PlotLine {
                     column: "motor_current_a",
                     label: "motor current",
                     style: Style::Truth,
+                    minus: None,
                 },
             ],
             levels: &[

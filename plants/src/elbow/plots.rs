@@ -1,5 +1,6 @@
 //! What the elbow's page plots (see [`hilbench_core::plot`]): F/E and P/S against the
-//! references the controller tracked (what 000 section 4.1 grades), each cable's load against
+//! references the controller tracked (what 000 section 4.1 grades), the P/S error against the
+//! 1° goal for the held degree of freedom (000 section 4.1), each cable's load against
 //! its reference with the slack and overload lines, and the four positioners.
 //!
 //! The controller reports reference loads for the biceps and the pronator teres (Appendix A
@@ -14,6 +15,7 @@ const FE_MEASURED: PlotLine = PlotLine {
     column: "fe_sensor_deg",
     label: "inclinometer (as the controller reads it)",
     style: Style::Measured,
+    minus: None,
 };
 
 const SMALL_CELL: &[Level] = &[
@@ -55,16 +57,19 @@ macro_rules! cable {
                     column: concat!("report_", $m, "_ref_lbf"),
                     label: "reference load (the controller's)",
                     style: Style::Reference,
+                    minus: None,
                 },
                 PlotLine {
                     column: concat!("load_sensor_", $m, "_lbf"),
                     label: "load cell",
                     style: Style::Measured,
+                    minus: None,
                 },
                 PlotLine {
                     column: concat!("tension_", $m, "_lbf"),
                     label: "cable tension (ground truth)",
                     style: Style::Truth,
+                    minus: None,
                 },
             ],
             ..cable!($id, $title, $m, $levels)
@@ -80,11 +85,13 @@ macro_rules! cable {
                     column: concat!("load_sensor_", $m, "_lbf"),
                     label: "load cell",
                     style: Style::Measured,
+                    minus: None,
                 },
                 PlotLine {
                     column: concat!("tension_", $m, "_lbf"),
                     label: "cable tension (ground truth)",
                     style: Style::Truth,
+                    minus: None,
                 },
             ],
             levels: $levels,
@@ -106,12 +113,14 @@ pub const PLOTS: RigPlots = RigPlots {
                     column: "report_fe_ref_deg",
                     label: "reference (report_fe_ref_deg)",
                     style: Style::Reference,
+                    minus: None,
                 },
                 FE_MEASURED,
                 PlotLine {
                     column: "fe_deg",
                     label: "ground truth",
                     style: Style::Truth,
+                    minus: None,
                 },
             ],
             levels: &[],
@@ -127,19 +136,53 @@ pub const PLOTS: RigPlots = RigPlots {
                     column: "report_ps_ref_deg",
                     label: "reference (report_ps_ref_deg)",
                     style: Style::Reference,
+                    minus: None,
                 },
                 PlotLine {
                     column: "ps_sensor_deg",
                     label: "potentiometer (as the controller reads it)",
                     style: Style::Measured,
+                    minus: None,
                 },
                 PlotLine {
                     column: "ps_deg",
                     label: "ground truth",
                     style: Style::Truth,
+                    minus: None,
                 },
             ],
             levels: &[],
+            window: Window::Whole,
+            panel: false,
+        },
+        PlotSpec {
+            id: "ps_error",
+            title: "P/S error (the held DOF; 000's goal: mean, SD and precision under 1°)",
+            y_label: "P/S error (deg)",
+            lines: &[
+                PlotLine {
+                    column: "ps_sensor_deg",
+                    label: "potentiometer − reference",
+                    style: Style::Measured,
+                    minus: Some("report_ps_ref_deg"),
+                },
+                PlotLine {
+                    column: "ps_deg",
+                    label: "ground truth − reference",
+                    style: Style::Truth,
+                    minus: Some("report_ps_ref_deg"),
+                },
+            ],
+            levels: &[
+                Level {
+                    value: 1.0,
+                    label: "+1°",
+                },
+                Level {
+                    value: -1.0,
+                    label: "−1°",
+                },
+            ],
             window: Window::Whole,
             panel: false,
         },
@@ -147,7 +190,8 @@ pub const PLOTS: RigPlots = RigPlots {
             "load_biceps",
             "Biceps load (25 lb cell)",
             "biceps",
-            SMALL_CELL
+            SMALL_CELL,
+            with_reference
         ),
         cable!(
             "load_brachialis",
@@ -177,21 +221,25 @@ pub const PLOTS: RigPlots = RigPlots {
                     column: "positioner_biceps_in",
                     label: "biceps",
                     style: Style::Other,
+                    minus: None,
                 },
                 PlotLine {
                     column: "positioner_brachialis_in",
                     label: "brachialis",
                     style: Style::Other,
+                    minus: None,
                 },
                 PlotLine {
                     column: "positioner_pronator_teres_in",
                     label: "pronator teres",
                     style: Style::Other,
+                    minus: None,
                 },
                 PlotLine {
                     column: "positioner_triceps_in",
                     label: "triceps",
                     style: Style::Other,
+                    minus: None,
                 },
             ],
             levels: &[],

@@ -7,16 +7,19 @@ const REFERENCE: PlotLine = PlotLine {
     column: "reference",
     label: "reference",
     style: Style::Reference,
+    minus: None,
 };
 const MEASURED: PlotLine = PlotLine {
     column: "measured_angle_deg",
     label: "measured (pot through the 10-bit ADC, as the controller reads it)",
     style: Style::Measured,
+    minus: None,
 };
 const TRUTH: PlotLine = PlotLine {
     column: "shaft_angle_deg",
     label: "ground truth (shaft angle)",
     style: Style::Truth,
+    minus: None,
 };
 
 /// The angle plots, the command and the drive; every case's measured angle overlaid, zoomed on
@@ -58,6 +61,7 @@ pub const PLOTS: RigPlots = RigPlots {
                 column: "servo_write",
                 label: "servo_write",
                 style: Style::Other,
+                minus: None,
             }],
             levels: &[
                 Level {
@@ -80,6 +84,7 @@ pub const PLOTS: RigPlots = RigPlots {
                 column: "drive",
                 label: "drive",
                 style: Style::Other,
+                minus: None,
             }],
             levels: &[],
             window: Window::Whole,
