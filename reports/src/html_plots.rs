@@ -267,6 +267,10 @@ fn rig_plot(
     spec: &PlotSpec,
 ) -> Option<(Vec<Line>, Decor)> {
     let window = window_of(run, p, spec, trial);
+    // A step's plots without a step (a triangle, a sweep) would repeat the whole-trial plot.
+    if spec.window != Window::Whole && window.range.is_none() {
+        return None;
+    }
     let mut lines = Vec::new();
     let mut others = 0;
     for l in spec.lines {
@@ -387,8 +391,8 @@ struct Step {
     target: f64,
 }
 
-/// The first step of `reference`: the first sample that differs from the first, and the last
-/// sample's value; `None` when it never moves or ends where it began.
+/// The step of `reference`: the first sample that differs from the first, and the last sample's
+/// value; `None` unless the reference holds one value, jumps once and holds the other to the end.
 fn find_step(t: &[f64], reference: &[f64]) -> Option<Step> {
     let n = t.len().min(reference.len());
     let initial = *reference.first()?;
@@ -397,11 +401,15 @@ fn find_step(t: &[f64], reference: &[f64]) -> Option<Step> {
     let i = reference[..n]
         .iter()
         .position(|r| (r - initial).abs() > tol)?;
-    ((target - initial).abs() > tol && initial.is_finite() && target.is_finite()).then(|| Step {
-        t_s: t[i],
-        initial,
-        target,
-    })
+    // One jump and nothing else: a ramp, a triangle or a trace is not a step.
+    let held = reference[i..n].iter().all(|r| (r - target).abs() <= tol);
+    (held && (target - initial).abs() > tol && initial.is_finite() && target.is_finite()).then(
+        || Step {
+            t_s: t[i],
+            initial,
+            target,
+        },
+    )
 }
 
 fn metric(tr: Option<&TrialResult>, name: &str) -> Option<f64> {
@@ -640,8 +648,10 @@ mod tests {
         let s = find_step(&t, &r).expect("a step");
         assert_eq!((s.t_s, s.initial, s.target), (1.0, 0.0, 90.0));
         assert!(find_step(&t, &[3.0; 10]).is_none());
-        // A pulse that ends where it began is no step.
+        // A pulse that ends where it began is no step, nor is a ramp that ends elsewhere.
         let pulse: Vec<f64> = (0..10).map(|i| if i == 4 { 1.0 } else { 0.0 }).collect();
         assert!(find_step(&t, &pulse).is_none());
+        let ramp: Vec<f64> = (0..10).map(f64::from).collect();
+        assert!(find_step(&t, &ramp).is_none());
     }
 }

@@ -653,3 +653,17 @@ fn every_case_is_overlaid_in_one_plot() {
     let html = render(&one, &plots(&one, &c));
     assert!(figures(&html, "cases").is_empty());
 }
+
+#[test]
+fn a_reference_that_is_not_a_step_gets_no_step_plots() {
+    // A triangle-like ramp: the step and settle windows have nothing to zoom on.
+    let r = run();
+    let mut c = columns(5000);
+    c.reference = c.t.iter().map(|t| 20.0 * t).collect();
+    let html = render(&r, &plots(&r, &c));
+    assert!(figures(&html, "step").is_empty());
+    assert_eq!(figures(&html, "angle").len(), 2, "the whole trial still");
+    // The overlay falls back to the whole trial.
+    let ticks = time_ticks(figures(&html, "cases")[0]);
+    assert!(ticks.iter().any(|t| *t >= 4.0), "{ticks:?}");
+}

@@ -65,12 +65,14 @@ pub enum Window {
     Whole,
     /// The transient of a step in the `reference` column, with the settling band, the
     /// scenario's overshoot and settling-time limits and the rise and settling marks of the
-    /// trial's own metrics (003 section 3.2). Falls back to the whole trial when the reference
-    /// has no step.
+    /// trial's own metrics (003 section 3.2). When the reference is not a step (it must hold
+    /// one value, jump once and hold the other), the plot is left out; an overlay falls back to
+    /// the whole trial.
     Step,
     /// The same time window as [`Window::Step`], the y axis zoomed on the step's target: the
     /// settling band, the overshoot limit and the settling mark, where a 5 % band of a 90°
-    /// step is readable. Values beyond the axis are drawn at its edge.
+    /// step is readable. Values beyond the axis are drawn at its edge. Left out, as
+    /// [`Window::Step`], without a step.
     Settle,
 }
 

@@ -53,12 +53,13 @@ struct ValuesChannel {
     names: Vec<String>,
 }
 
-/// One trial being read: its sample times and, per column, its values by sample time.
+/// One trial being read: its sample times in the order first seen, each one's index, and per
+/// column its values by that index (NaN where missing).
 #[derive(Default)]
 struct Acc {
     times: Vec<u64>,
-    seen: HashSet<u64>,
-    columns: Vec<(String, HashMap<u64, f64>)>,
+    index: HashMap<u64, usize>,
+    columns: Vec<(String, Vec<f64>)>,
 }
 
 /// Reads the traces and the result of a recording written by `hilbench run --record`. The same
@@ -179,9 +180,14 @@ pub fn parse_traces(bytes: &[u8], path: &Path) -> Result<RecordedRun, ReplayErro
                     })?;
                 let t = header.log_time;
                 let acc = &mut accs[ch.trial];
-                if acc.seen.insert(t) {
-                    acc.times.push(t);
-                }
+                let at = match acc.index.get(&t) {
+                    Some(&i) => i,
+                    None => {
+                        acc.times.push(t);
+                        acc.index.insert(t, acc.times.len() - 1);
+                        acc.times.len() - 1
+                    }
+                };
                 for name in &ch.names {
                     let v = msg
                         .get(name)
@@ -190,11 +196,15 @@ pub fn parse_traces(bytes: &[u8], path: &Path) -> Result<RecordedRun, ReplayErro
                     let col = match acc.columns.iter().position(|(n, _)| n == name) {
                         Some(k) => k,
                         None => {
-                            acc.columns.push((name.clone(), HashMap::new()));
+                            acc.columns.push((name.clone(), Vec::new()));
                             acc.columns.len() - 1
                         }
                     };
-                    acc.columns[col].1.insert(t, v);
+                    let values = &mut acc.columns[col].1;
+                    if values.len() <= at {
+                        values.resize(at + 1, f64::NAN);
+                    }
+                    values[at] = v;
                 }
             }
             Record::Metadata(m) if m.name == super::METADATA_NAME => metadata = m.metadata,
@@ -204,21 +214,21 @@ pub fn parse_traces(bytes: &[u8], path: &Path) -> Result<RecordedRun, ReplayErro
     let trials = order
         .into_iter()
         .zip(accs)
-        .map(|((case, trial), mut acc)| {
-            acc.times.sort_unstable();
-            let t_s = acc
-                .times
+        .map(|((case, trial), acc)| {
+            // Messages come in time order; sorted anyway, so that the columns are too.
+            let mut order: Vec<usize> = (0..acc.times.len()).collect();
+            order.sort_by_key(|&i| acc.times[i]);
+            let t_s = order
                 .iter()
-                .map(|&t| SimTime::from_nanos(t).as_secs_f64())
+                .map(|&i| SimTime::from_nanos(acc.times[i]).as_secs_f64())
                 .collect();
             let columns = acc
                 .columns
                 .into_iter()
-                .map(|(name, by_t)| {
-                    let v = acc
-                        .times
+                .map(|(name, v)| {
+                    let v = order
                         .iter()
-                        .map(|t| by_t.get(t).copied().unwrap_or(f64::NAN))
+                        .map(|&i| v.get(i).copied().unwrap_or(f64::NAN))
                         .collect();
                     (name, v)
                 })
