@@ -299,11 +299,17 @@ fn rig_plot(
     if lines.is_empty() {
         return None;
     }
+    // Every whole-trial plot spans the whole trace, even a line that starts late (a reference
+    // the controller reports only once it moves), so the time axes line up.
+    let whole = match (p.t_s.first(), p.t_s.last()) {
+        (Some(&a), Some(&b)) if a.is_finite() && b > a => Some((a, b)),
+        _ => None,
+    };
     let mut decor = Decor {
         id: Some(spec.id.to_string()),
         levels: window.levels,
         marks: window.marks,
-        x_range: window.range,
+        x_range: window.range.or(whole),
         y_range: window.y_range,
         note: window.note,
     };

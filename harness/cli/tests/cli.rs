@@ -383,8 +383,8 @@ fn recordings_agree_with_cantools_and_the_mcap_reader() {
         assert!(report.contains("INTERRUPTED false"), "{report}");
     }
     if let Some(report) = check_recording(&[&dbc, &mcap]) {
-        // 3 trials × (can, 5 messages, truth, reference, result) + /run/result.
-        assert!(report.contains("TOPICS 28"), "{report}");
+        // 3 trials × (can, 5 messages, truth, reference, bus, result) + /run/result.
+        assert!(report.contains("TOPICS 31"), "{report}");
     }
 }
 

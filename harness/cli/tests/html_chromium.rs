@@ -60,11 +60,13 @@ fn the_html_report_renders_in_headless_chromium() {
     assert!(page.trim_end().ends_with("</html>"));
     assert!(page.contains("servo-triangle"));
     assert!(page.contains("003 Table 10"));
-    // Three cases, each with angles, errors, command and drive.
-    assert_eq!(page.matches("<svg").count(), 3 * 4);
-    assert_eq!(page.matches("</svg>").count(), 3 * 4);
+    // The three cases overlaid, then each case's whole trial, command, drive and bus load (no
+    // step plots: a triangle is not a step).
+    assert_eq!(page.matches("<svg").count(), 1 + 3 * 4);
+    assert_eq!(page.matches("</svg>").count(), 1 + 3 * 4);
+    assert!(!page.contains("data-plot=\"step\""));
     assert!(page.contains("Command sent by the controller (servo_write"));
-    assert!(page.contains("Motor drive applied by the amplifier (drive"));
+    assert!(page.contains("Motor drive applied by the amplifier (duty"));
 
     if !Path::new(CHROMIUM).exists() {
         if std::env::var("HILBENCH_SKIP_BROWSER").as_deref() == Ok("1") {
