@@ -647,3 +647,78 @@ fn an_spi_byte_takes_eight_sck_periods() {
     }
     assert_eq!(cycles.len(), 3, "{line}");
 }
+
+#[test]
+fn the_firmwares_uart_lines_reach_the_result_the_recording_and_the_log() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("uart");
+    let fw = servo_firmware(&dir, "servo_pi", &[]);
+    let (out, rec) = (dir.join("uart.json"), dir.join("uart.mcap"));
+    let o = hilbench(&[
+        "run",
+        "scenarios/servo/step_avr.toml",
+        "--dut",
+        &format!("avr:{}", fw.display()),
+        "--trials",
+        "1",
+        "--json",
+        s(&out),
+        "--record",
+        s(&rec),
+        "-v",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    let v = json(&out);
+    let events: Vec<(f64, String)> = v["cases"][0]["trials"][0]["events"]
+        .as_array()
+        .expect("events")
+        .iter()
+        .filter(|e| e["kind"] == "uart")
+        .map(|e| {
+            (
+                e["t_s"].as_f64().expect("t_s"),
+                e["detail"].as_str().expect("detail").to_string(),
+            )
+        })
+        .collect();
+    // servo_pi.c prints "servo_pi ready" once set up, then "t=<k> …" each second of its own
+    // tick count: the k-th line leaves the UART just after k s (25 characters at 115200 baud
+    // take 2.2 ms), and is stamped by the next poll of the MCU.
+    let (t0, first) = &events[0];
+    assert_eq!(first, "UART0: servo_pi ready");
+    assert!(*t0 > 0.0 && *t0 < 0.01, "{t0}");
+    for (k, (t, line)) in events.iter().enumerate().skip(1) {
+        assert!(line.starts_with(&format!("UART0: t={k} D=")), "{line}");
+        let lag = t - k as f64;
+        assert!((0.0..0.01).contains(&lag), "line {k} at {t} s");
+    }
+    // One line a second of the 15 s trial (the last may be cut by the trial's end).
+    assert!((14..=16).contains(&events.len()), "{events:?}");
+    assert!(
+        stdout(&o).contains(&format!("events: uart ×{}", events.len())),
+        "{}",
+        stdout(&o)
+    );
+    // The recording has the same lines on the trial's events channel, at the same times.
+    let bytes = std::fs::read(&rec).expect("recording");
+    let mut recorded = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).expect("mcap opens") {
+        let m = m.expect("message reads");
+        if !m.channel.topic.ends_with("/events") {
+            continue;
+        }
+        let e: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON");
+        if e["kind"] == "uart" {
+            let t_ns = e["t_ns"].as_u64().expect("t_ns");
+            assert_eq!(m.log_time, t_ns);
+            recorded.push((t_ns, e["detail"].as_str().expect("detail").to_string()));
+        }
+    }
+    assert_eq!(recorded.len(), events.len());
+    for ((t_ns, a), (t_s, b)) in recorded.iter().zip(&events) {
+        assert_eq!(a, b);
+        assert!((*t_ns as f64 / 1e9 - t_s).abs() < 1e-9, "{t_ns} vs {t_s}");
+    }
+}

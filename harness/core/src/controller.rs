@@ -12,6 +12,7 @@
 //! error; the engine ends the run with that reason instead of panicking.
 
 use crate::can::{CanFrame, TimedFrame};
+use crate::plant::PlantEvent;
 use crate::time::SimTime;
 use serde::{Deserialize, Serialize};
 
@@ -114,4 +115,9 @@ pub trait Controller {
     fn error_frames(&self) -> u64 {
         0
     }
+    /// What the controller reported since the last call, oldest first, each stamped with its
+    /// virtual time: an emulated MCU's UART lines (kind `uart`). The engine calls it after
+    /// every [`Controller::step`], failed ones included, and puts them among the trial's events
+    /// (its result and recording). A controller bounds how many it reports. Default none.
+    fn drain_events(&mut self, _out: &mut Vec<PlantEvent>) {}
 }

@@ -500,6 +500,7 @@ where
                 outbox.clear();
                 let result = dut.step(now, &inbox, &mut outbox);
                 inbox.clear();
+                dut.drain_events(&mut events);
                 if let Err(e) = result {
                     let t_s = now.as_secs_f64();
                     end = match e {

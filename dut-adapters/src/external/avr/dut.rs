@@ -5,10 +5,11 @@ use super::elf::{self, ElfError};
 use super::mcp2515::{eflg, reg, Mcp2515, Mode, Sent};
 use super::pulse::{PulseDecoder, PulseFault};
 use super::sim::{Edge, Sim, Stop};
-use super::{cycles_at, millivolts, time_of_cycle, UartLog, AVR_POLL};
+use super::{cycles_at, millivolts, time_of_cycle, UartLog, AVR_POLL, UART_EVENT_LINES};
 use hilbench_core::dbc::{Dbc, MessageDef};
 use hilbench_core::{
-    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, SimTime, TimedFrame,
+    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, PlantEvent, SimTime,
+    TimedFrame,
 };
 use std::path::{Path, PathBuf};
 
@@ -77,6 +78,11 @@ pub struct AvrDut {
     frames_sent: u64,
     last_sent: SimTime,
     uart: UartLog,
+    /// UART lines and other reports not yet drained by the engine.
+    events: Vec<PlantEvent>,
+    uart_new: Vec<String>,
+    /// The event saying later UART lines are not reported has been emitted.
+    uart_capped: bool,
     edges: Vec<Edge>,
     uart_bytes: Vec<u8>,
     scratch: Vec<f64>,
@@ -177,6 +183,9 @@ impl AvrDut {
             inputs,
             command,
             uart: UartLog::default(),
+            events: Vec::new(),
+            uart_new: Vec::new(),
+            uart_capped: false,
             edges: Vec::new(),
             uart_bytes: Vec::new(),
             scratch: vec![0.0; width],
@@ -284,6 +293,7 @@ impl AvrDut {
         let lost = self.sim.take_uart(&mut self.uart_bytes);
         self.uart.push(&self.uart_bytes);
         self.uart.lost(lost);
+        self.report_uart();
         self.edges.clear();
         let lost = self.sim.take_edges(&mut self.edges);
         if let (Some(pwm), true) = (&self.cfg.pwm, lost > 0) {
@@ -355,6 +365,35 @@ impl AvrDut {
                  dead loop) {}",
                 self.state()
             ))),
+        }
+    }
+
+    /// Turns the UART lines completed so far into `uart` events at the MCU's current time.
+    fn report_uart(&mut self) {
+        self.uart.take_new(&mut self.uart_new);
+        if self.uart_new.is_empty() && (self.uart_capped || self.uart.unreported() == 0) {
+            return;
+        }
+        let t = time_of_cycle(self.sim.cycle(), self.cfg.f_cpu_hz);
+        let uart = self.cfg.uart;
+        for line in self.uart_new.drain(..) {
+            self.events.push(PlantEvent {
+                t,
+                kind: "uart",
+                detail: format!("UART{uart}: {line}"),
+            });
+        }
+        if !self.uart_capped && self.uart.unreported() > 0 {
+            self.uart_capped = true;
+            self.events.push(PlantEvent {
+                t,
+                kind: "uart",
+                detail: format!(
+                    "UART{uart}: {UART_EVENT_LINES} lines reported; later lines are not \
+                     (the last {} are quoted if the trial fails)",
+                    super::UART_LINES
+                ),
+            });
         }
     }
 
@@ -557,5 +596,11 @@ impl Controller for AvrDut {
 
     fn tx_age(&self, k: usize) -> SimTime {
         self.tx_ages.get(k).copied().unwrap_or(SimTime::ZERO)
+    }
+
+    /// The UART's lines, as events of kind `uart` (the first [`UART_EVENT_LINES`] of the
+    /// trial, then one saying the rest are not reported).
+    fn drain_events(&mut self, out: &mut Vec<PlantEvent>) {
+        out.append(&mut self.events);
     }
 }

@@ -18,8 +18,11 @@
 //!   frame from the bus reaches it at the cycle it came off the wire. A controller that sends
 //!   nothing for `max_gap_s`, or goes error-passive (a bit rate other than the bus's), ends the
 //!   trial with its state.
-//! - **the UART**'s output is kept as lines (the last [`UART_LINES`], each cut at
-//!   [`UART_LINE_BYTES`]) and quoted in every failure reason.
+//! - **the UART**'s output is kept as lines, each cut at [`UART_LINE_BYTES`]: the trial's
+//!   first [`UART_EVENT_LINES`] become events of kind `uart` (in the trial's result and on the
+//!   recording's `/<case>/trial<k>/events` channel), stamped with the time the harness took
+//!   them from the MCU, at most one [`AVR_POLL`] after the newline left the UART; the last
+//!   [`UART_LINES`] are quoted in every failure reason.
 //!
 //! Lockstep: each [`Controller::step`] at `now` runs the MCU until its cycle count reaches
 //! `now × f_cpu`, so a run is as deterministic as an in-process one. The engine polls the
@@ -51,13 +54,24 @@ pub const UART_LINES: usize = 8;
 /// Longest UART line kept, bytes (the rest of a longer line is dropped).
 pub const UART_LINE_BYTES: usize = 160;
 
-/// The last lines a firmware wrote to its UART, bounded in count and length.
+/// UART lines a trial reports as events (its result and recording); later ones are counted.
+pub const UART_EVENT_LINES: usize = 256;
+
+/// The lines a firmware wrote to its UART: the last [`UART_LINES`] for a failure reason, and
+/// the first [`UART_EVENT_LINES`] of the trial, as they complete, for its events. Each line is
+/// cut at [`UART_LINE_BYTES`].
 #[derive(Clone, Debug, Default)]
 pub struct UartLog {
     lines: std::collections::VecDeque<String>,
     partial: Vec<u8>,
     bytes: u64,
     lost: u64,
+    /// Lines completed since the last [`UartLog::take_new`], within the trial's budget.
+    fresh: Vec<String>,
+    /// Lines handed out (or waiting in `fresh`) so far.
+    reported: usize,
+    /// Lines completed past the budget.
+    unreported: u64,
 }
 
 impl UartLog {
@@ -82,6 +96,12 @@ impl UartLog {
     fn finish_line(&mut self) {
         let line = String::from_utf8_lossy(&self.partial).into_owned();
         self.partial.clear();
+        if self.reported < UART_EVENT_LINES {
+            self.reported += 1;
+            self.fresh.push(line.clone());
+        } else {
+            self.unreported += 1;
+        }
         if self.lines.len() == UART_LINES {
             self.lines.pop_front();
         }
@@ -95,6 +115,17 @@ impl UartLog {
             v.push(String::from_utf8_lossy(&self.partial).into_owned());
         }
         v
+    }
+
+    /// Moves the lines completed since the last call (within the trial's budget of
+    /// [`UART_EVENT_LINES`]) to `out`, oldest first.
+    pub fn take_new(&mut self, out: &mut Vec<String>) {
+        out.append(&mut self.fresh);
+    }
+
+    /// Lines completed past the budget of [`UART_EVENT_LINES`].
+    pub fn unreported(&self) -> u64 {
+        self.unreported
     }
 
     /// Bytes sent in all.
@@ -170,6 +201,27 @@ mod tests {
         assert_eq!(lines[UART_LINES].len(), UART_LINE_BYTES);
         assert!(u.summary(0).contains("line 19"));
         assert_eq!(UartLog::default().summary(0), "; UART0 silent");
+    }
+
+    #[test]
+    fn uart_events_stop_at_their_budget() {
+        let mut u = UartLog::default();
+        let mut out = Vec::new();
+        u.push(b"ready\npart");
+        u.take_new(&mut out);
+        assert_eq!(out, ["ready"], "an unfinished line waits for its newline");
+        u.push(b"ial\n");
+        u.take_new(&mut out);
+        assert_eq!(out, ["ready", "partial"]);
+        for i in 0..UART_EVENT_LINES + 5 {
+            u.push(format!("{i}\n").as_bytes());
+        }
+        out.clear();
+        u.take_new(&mut out);
+        assert_eq!(out.len(), UART_EVENT_LINES - 2);
+        assert_eq!(u.unreported(), 7);
+        // The failure reason still quotes the last lines.
+        assert!(u.summary(0).contains(&format!("{}", UART_EVENT_LINES + 4)));
     }
 
     #[test]
