@@ -167,6 +167,14 @@ pub struct RunArgs {
     /// (Default `reference`; `serve` refuses it: its controller is the client on --listen.)
     #[arg(long, value_name = "SPEC", value_parser = |s: &str| crate::dut_spec(s))]
     pub dut: Option<hilbench_cli::dut::DutSpec>,
+    /// With --dut avr: the MCU to emulate (atmega2560 | atmega328p), instead of the scenario's
+    /// `[dut.avr] mcu`. The firmware must be built for it, and the pin map must fit it.
+    #[arg(long, value_name = "MCU")]
+    pub mcu: Option<String>,
+    /// With --dut avr: the MCU's clock, Hz, instead of the scenario's `[dut.avr] f_cpu_hz`
+    /// (the firmware's F_CPU must agree, or its timers run fast or slow).
+    #[arg(long, value_name = "HZ")]
+    pub mcu_hz: Option<u32>,
     /// Run only one case: N (0-based, in the scenario's order) or its label ("Kp=2 Ki=0.5").
     /// Needed for a controller that cannot be handed a case's gains when the scenario has
     /// several.

@@ -119,6 +119,10 @@ pub struct DutOptions {
     pub connect_timeout: Duration,
     /// The socketcand channel name clients must open.
     pub channel: String,
+    /// `--mcu`: the MCU for `avr:`, over the scenario's `[dut.avr] mcu`.
+    pub mcu: Option<String>,
+    /// `--mcu-hz`: its clock, over the scenario's `[dut.avr] f_cpu_hz`.
+    pub mcu_hz: Option<u32>,
 }
 
 /// Puts the controller `spec` names into `composed`. Checks the mode and the cases first, and
@@ -138,6 +142,12 @@ pub fn install(
     if !opts.realtime && !lockstep {
         anyhow::bail!(
             "--dut {spec} cannot be stepped in virtual time (it runs on its own clock): add --realtime"
+        );
+    }
+    if !matches!(spec, DutSpec::Avr(_)) && (opts.mcu.is_some() || opts.mcu_hz.is_some()) {
+        anyhow::bail!(
+            "--mcu and --mcu-hz choose the MCU that --dut avr:FIRMWARE.elf emulates; --dut \
+             {spec} has none"
         );
     }
     if matches!(spec, DutSpec::SocketCan(_)) && !composed.scenario.faults.is_empty() {
@@ -265,16 +275,35 @@ pub fn install(
         DutSpec::Avr(path) => {
             use hilbench_dut::external::avr::{AvrConfig, AvrDut};
             let file = &composed.scenario.file;
-            let cfg = AvrConfig::from_table(composed.scenario.dut_avr.as_ref())
-                .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+            // --mcu and --mcu-hz stand in for the table's fields, so every check of the pin
+            // map (and the ELF's) applies to the MCU they name.
+            let mut table = composed.scenario.dut_avr.clone();
+            let mut given = Vec::new();
+            if let Some(t) = table.as_mut() {
+                if let Some(m) = &opts.mcu {
+                    t.insert("mcu".into(), toml::Value::String(m.clone()));
+                    given.push(format!("--mcu {m}"));
+                }
+                if let Some(hz) = opts.mcu_hz {
+                    t.insert("f_cpu_hz".into(), toml::Value::Integer(i64::from(hz)));
+                    given.push(format!("--mcu-hz {hz}"));
+                }
+            }
+            let with = if given.is_empty() {
+                String::new()
+            } else {
+                format!(" (with {})", given.join(" "))
+            };
+            let cfg = AvrConfig::from_table(table.as_ref())
+                .map_err(|e| anyhow::anyhow!("{file}{with}: {e}"))?;
             // Fail now, naming the file, rather than in the first trial.
             let dbc = composed.dbc.clone();
             let bitrate = composed.scenario.bitrate;
             AvrDut::load(path, &cfg, &dbc, bitrate).map_err(|e| match e {
                 hilbench_dut::external::avr::AvrError::Wiring { .. } => {
-                    anyhow::anyhow!("{file}: {e}")
+                    anyhow::anyhow!("{file}{with}: {e}")
                 }
-                e => anyhow::anyhow!("--dut avr:{e}"),
+                e => anyhow::anyhow!("--dut avr:{e}{with}"),
             })?;
             let path = path.clone();
             DutChoice::External(Box::new(move |_case, _seed| {

@@ -105,6 +105,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
             lockstep_timeout: std::time::Duration::from_millis(args.lockstep_timeout_ms),
             connect_timeout: std::time::Duration::from_secs(args.connect_timeout_s),
             channel: args.channel.clone(),
+            mcu: args.mcu.clone(),
+            mcu_hz: args.mcu_hz,
         },
         args.case.as_ref(),
     )?;
