@@ -6,6 +6,7 @@
 #   make DEFECT=no_anti_windup   the planted defect: the integrator runs on while the output is
 #                                clamped (scenarios/servo/windup_avr.toml catches it)
 #   make OUT=/tmp/x.elf          where the ELF goes
+#   make MCU=atmega328p          for an Uno (OC1A on PB1, Timer2 for the tick; see servo_pi.c)
 MCU ?= atmega2560
 F_CPU ?= 16000000UL
 KP ?= 2.0

@@ -16,6 +16,11 @@
  *   ADC0 (Mega A0)   potentiometer, 0..5 V = 0..280 deg
  *   ADC1 (Mega A1)   setpoint on the same scale (the rig's reference as an analog voltage)
  *   OC1A = PB5 (Mega pin 11)   servo pulse, 1500 us + 10 us per servo-write unit, 20 ms frame
+ *
+ * Built with `make MCU=atmega328p` (an Uno), the same law with two differences: OC1A is PB1
+ * (the Uno's pin 9; ADC0/ADC1 are its A0/A1, PC0/PC1), and both the pulse and the Ts tick come
+ * from Timer1's compare interrupts (the 328P has no Timer3; see TIMER1_COMPA_vect below for
+ * why the pulse is not the timer's hardware one). scenarios/servo/step_avr_328p.toml wires it.
  *   UART0 TX         one line per second: "t=<s> D=<counts> r=<counts> w=<write*100>"
  *
  * Arithmetic is `float` (IEEE single; avr-gcc's `double` is the same 32-bit type), where the
@@ -52,9 +57,49 @@
 #define CENTER_US 1500.0f           /* servo-write 0 */
 #define US_PER_UNIT 10.0f           /* the plant's us_per_unit (003 Table 3: 600-2400 us) */
 
-static volatile uint8_t tick;       /* set every Ts by Timer3 */
+static volatile uint8_t tick;       /* set every Ts by Timer3 (Timer1's COMPB on the 328P) */
 
+#if defined(__AVR_ATmega328P__)
+/* The 328P has no Timer3, and simavr 1.6's 328P model does not take a new OCR1A in fast PWM
+   mode 14 once Timer1 runs (checked with a probe), so the Mega's hardware pulse cannot be used
+   on it. Timer1 counts freely (normal mode, 0.5 us a count) and does both jobs in its two
+   compare interrupts:
+   - COMPA makes the pulse as the Arduino Servo library does: it sets or clears the pin and moves
+     OCR1A to the next edge, latching the width at each rising edge, so every frame is 20 ms;
+     each edge comes one interrupt latency (a few cycles, the same for both edges) after its
+     match;
+   - COMPB is the Ts clock, matching at each frame's start as Timer3 does on the Mega (the
+     PI's sample then lands just after a pulse began, so the pulse it sets goes out in the
+     next frame, on both MCUs; the ADC reads fall at the same phase of the plant's 5 ms
+     feedback frames, which a shift of 20 us already changes). COMPA has the higher priority,
+     so the pulse's edge goes first and the tick waits for it; no tick falls at a falling
+     edge (0.5..2.5 ms into the frame; ticks at 0, 5, 10, 15 ms).
+   16-bit compare values wrap with the counter, so the sums below need no care. */
+#define PULSE_BIT PB1               /* OC1A: the Uno's pin 9 */
+#define TS_TICKS ((uint16_t)(TS_S * (F_CPU / 8) + 0.5f))
+#define TICK_PHASE 0u
+static volatile uint16_t pulse_ticks;
+static uint16_t high_ticks;
+ISR(TIMER1_COMPA_vect) {
+    /* The pin first, on both paths, so both edges come the same few cycles after their
+       match and the width is the one asked for. */
+    if (PORTB & (1 << PULSE_BIT)) {
+        PORTB &= ~(1 << PULSE_BIT);
+        OCR1A += FRAME_TICKS - high_ticks;
+    } else {
+        PORTB |= (1 << PULSE_BIT);
+        high_ticks = pulse_ticks;
+        OCR1A += high_ticks;
+    }
+}
+ISR(TIMER1_COMPB_vect) {
+    OCR1B += TS_TICKS;
+    tick = 1;
+}
+#else
+#define PULSE_BIT PB5               /* OC1A: the Mega's pin 11 */
 ISR(TIMER3_COMPA_vect) { tick = 1; }
+#endif
 
 static uint16_t adc_read(uint8_t channel) {
     ADMUX = (1 << REFS0) | (channel & 7);   /* AVcc reference */
@@ -95,8 +140,15 @@ static void uart_putl(int32_t v) {
 
 static void set_pulse(float write) {
     float us = CENTER_US + US_PER_UNIT * write;
+#if defined(__AVR_ATmega328P__)
+    uint16_t ticks = (uint16_t)(us * TICKS_PER_US + 0.5f);
+    cli();
+    pulse_ticks = ticks;
+    sei();
+#else
     /* Round to the nearest 0.5 us tick; in fast PWM the pin is high for OCR1A + 1 ticks. */
     OCR1A = (uint16_t)(us * TICKS_PER_US + 0.5f) - 1;
+#endif
 }
 
 int main(void) {
@@ -109,17 +161,29 @@ int main(void) {
     ADCSRA = (1 << ADEN) | 7;              /* ADC on, prescaler 128: 125 kHz, 104 us a sample */
     uart_init();
 
+    DDRB |= (1 << PULSE_BIT);
+#if defined(__AVR_ATmega328P__)
+    /* Timer1: normal mode at 0.5 us a count, the first pulse from count 1, the first tick
+       one Ts after the first frame began. */
+    set_pulse(NULL_OFFSET);                /* hold the null until the first sample */
+    OCR1A = 1;
+    OCR1B = 1 + TICK_PHASE + TS_TICKS;
+    TIMSK1 = (1 << OCIE1A) | (1 << OCIE1B);
+    TCCR1B = (1 << CS11);
+#else
     /* Timer1: fast PWM, TOP = ICR1, non-inverting OC1A: the pulse starts each 20 ms frame. */
-    DDRB |= (1 << PB5);
     TCCR1A = (1 << COM1A1) | (1 << WGM11);
     ICR1 = FRAME_TICKS - 1;
     set_pulse(NULL_OFFSET);                /* hold the null until the first sample */
     TCCR1B = (1 << WGM13) | (1 << WGM12) | (1 << CS11);
+#endif
 
+#if !defined(__AVR_ATmega328P__)
     /* Timer3: CTC at Ts (prescaler 8), the sampling clock of the PI. */
     OCR3A = (uint16_t)(TS_S * (F_CPU / 8) + 0.5f) - 1;
     TCCR3B = (1 << WGM32) | (1 << CS31);
     TIMSK3 = (1 << OCIE3A);
+#endif
     sei();
 
     uart_puts("servo_pi ready\n");

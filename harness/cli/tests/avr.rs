@@ -722,3 +722,168 @@ fn the_firmwares_uart_lines_reach_the_result_the_recording_and_the_log() {
         assert!((*t_ns as f64 / 1e9 - t_s).abs() < 1e-9, "{t_ns} vs {t_s}");
     }
 }
+
+/// `hilbench run SCENARIO --dut avr:FW ARGS… --trials 1 --json OUT -q`.
+fn run_avr_with(scenario: &str, fw: &Path, args: &[&str], out: &Path) -> std::process::Output {
+    let dut = format!("avr:{}", fw.display());
+    let mut all = vec!["run", scenario, "--dut", &dut, "--trials", "1"];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--json", s(out), "-q"]);
+    hilbench(&all)
+}
+
+#[test]
+fn mcu_flags_override_the_pin_map_and_its_checks_still_apply() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("mcu-flags");
+    let out = dir.join("x.json");
+    let mega = servo_firmware(&dir, "servo_pi", &[]);
+    let uno = servo_firmware(&dir, "servo_pi_328p", &["MCU=atmega328p"]);
+    let refused = |o: std::process::Output, want: &[&str]| {
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        for w in want {
+            assert!(err.contains(w), "want {w:?} in {err}");
+        }
+        assert!(!err.contains("panicked"), "{err}");
+    };
+    // The Mega's firmware on the MCU --mcu names: the ELF check applies to it.
+    refused(
+        run_avr_with(
+            "scenarios/servo/step_avr.toml",
+            &mega,
+            &["--mcu", "atmega328p"],
+            &out,
+        ),
+        &[
+            "built for avr6",
+            "the atmega328p is avr5",
+            "(with --mcu atmega328p)",
+        ],
+    );
+    // And the other way round, over the 328P scenario.
+    refused(
+        run_avr_with(
+            "scenarios/servo/step_avr_328p.toml",
+            &uno,
+            &["--mcu", "atmega2560"],
+            &out,
+        ),
+        &["built for avr5", "the atmega2560 is avr6"],
+    );
+    // The pin map is checked against it: the CAN scenario's INT pin is on port E.
+    let can = can_firmware(&dir, "servo_pi_can", &[]);
+    refused(
+        run_avr_with(CAN_SCENARIO, &can, &["--mcu", "atmega328p"], &out),
+        &[
+            "step_avr_can.toml (with --mcu atmega328p)",
+            "dut.avr.mcp2515.int",
+            "no port E",
+        ],
+    );
+    refused(
+        run_avr_with(
+            "scenarios/servo/step_avr.toml",
+            &mega,
+            &["--mcu", "attiny85"],
+            &out,
+        ),
+        &[
+            "dut.avr.mcu",
+            "\"attiny85\": allowed atmega2560, atmega328p",
+        ],
+    );
+    refused(
+        run_avr_with(
+            "scenarios/servo/step_avr.toml",
+            &mega,
+            &["--mcu-hz", "40000000"],
+            &out,
+        ),
+        &["(with --mcu-hz 40000000)", "dut.avr.f_cpu_hz"],
+    );
+    // Without --dut avr: there is no MCU to choose.
+    refused(
+        hilbench(&[
+            "run",
+            "scenarios/servo/step.toml",
+            "--mcu",
+            "atmega328p",
+            "--json",
+            s(&out),
+            "-q",
+        ]),
+        &["--mcu and --mcu-hz choose the MCU that --dut avr:"],
+    );
+    // The Uno's firmware over the Mega's scenario, with --mcu: it runs on the 328P (its pulse
+    // is on PB1, not the scenario's PB5, so the trial ends without a pulse, with a reason);
+    // --mcu-hz reaches the run's DUT description.
+    let o = run_avr_with(
+        "scenarios/servo/step_avr.toml",
+        &uno,
+        &["--mcu", "atmega328p", "--mcu-hz", "8000000"],
+        &out,
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = json(&out);
+    let transport = v["dut"]["transport"]
+        .as_str()
+        .unwrap_or_default()
+        .to_string();
+    assert!(transport.contains("atmega328p @ 8 MHz"), "{v}");
+    let end = &v["cases"][0]["trials"][0]["end"];
+    assert_eq!(end["kind"], "dut_timed_out", "{end}");
+    assert!(
+        end["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("no servo pulse on PB5")),
+        "{end}"
+    );
+}
+
+#[test]
+fn the_pi_built_for_the_328p_grades_like_the_mega_build() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("328p");
+    let mega = servo_firmware(&dir, "servo_pi", &[]);
+    let uno = servo_firmware(&dir, "servo_pi_328p", &["MCU=atmega328p"]);
+    let (m, u) = (dir.join("mega.json"), dir.join("uno.json"));
+    let o = run_avr("scenarios/servo/step_avr.toml", &mega, "3", &m);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    // The 328P build overshoots past the scenario's 5 % (see the README's comparison): a
+    // graded failure, not an error.
+    let o = run_avr("scenarios/servo/step_avr_328p.toml", &uno, "3", &u);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stdout(&o));
+    let (m, u) = (json(&m), json(&u));
+    assert!(
+        u["dut"]["transport"]
+            .as_str()
+            .is_some_and(|t| t.contains("atmega328p")),
+        "{u}"
+    );
+    for t in u["cases"][0]["trials"].as_array().expect("trials") {
+        assert_eq!(t["end"]["kind"], "finished", "{t}");
+        assert_eq!(
+            t["events"][0]["detail"], "UART0: servo_pi ready",
+            "the 328P build runs the same program: {t}"
+        );
+    }
+    // The same law on the same plant: the rise (one 20 ms frame behind the step on both) and
+    // the steady state agree; the overshoot differs (the README says by how much and why).
+    let rise = (mean(&u, "rise_time_s"), mean(&m, "rise_time_s"));
+    assert!((rise.0 - rise.1).abs() < 0.002, "{rise:?}");
+    for v in [&m, &u] {
+        assert!(mean(v, "steady_state_error_deg") < 1.0);
+        assert!(mean(v, "settling_time_s") < 0.5);
+        assert!(mean(v, "overshoot_pct") < 10.0);
+    }
+}
