@@ -32,8 +32,18 @@ typedef struct hb_edge {
     uint32_t level;
 } hb_edge;
 
+#define WATCH_MAX 16
+
+/* A watched output pin: its edges go to `edges` with `id` (0 is the pulse pin). */
+typedef struct hb_watch {
+    struct hb_avr *h;
+    uint32_t id;
+} hb_watch;
+
 typedef struct hb_avr {
     avr_t *avr;
+    hb_watch watch[WATCH_MAX];
+    uint32_t n_watch;
     uint32_t code_end; /* the end of the ELF's flash image, bytes */
     void (*core_reset)(struct avr_t *);
     uint32_t resets;
@@ -114,6 +124,20 @@ static void hb_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     if (h->n_edges < EDGES_MAX) {
         h->edges[h->n_edges].cycle = h->avr->cycle;
         h->edges[h->n_edges].level = value ? 1 : 0;
+        h->n_edges++;
+    } else {
+        h->edges_lost++;
+    }
+}
+
+/* An edge of watched pin `id`: level bit 0, id in the bits above. */
+static void hb_watched_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq;
+    hb_watch *w = (hb_watch *)param;
+    hb_avr *h = w->h;
+    if (h->n_edges < EDGES_MAX) {
+        h->edges[h->n_edges].cycle = h->avr->cycle;
+        h->edges[h->n_edges].level = (w->id << 1) | (value ? 1u : 0u);
         h->n_edges++;
     } else {
         h->edges_lost++;
@@ -386,6 +410,33 @@ int hb_avr_interrupts_on(const hb_avr *h) { return h->avr->sreg[S_I] ? 1 : 0; }
 
 /* Moves up to `max` recorded edges to `out`; returns how many. `lost` gets the edges dropped
    since the last call because the buffer was full. */
+/* Records the edges of pin `pin` of port `port` as pin `id` (1..): 0, or -1 and `err` set. */
+int hb_avr_watch_pin(hb_avr *h, char port, int pin, uint32_t id, char *err, size_t err_len) {
+    if (h->n_watch >= WATCH_MAX || id == 0 || id > 0x7fffffffu) {
+        hb_err(err, err_len, "too many watched pins");
+        return -1;
+    }
+    avr_irq_t *p = avr_io_getirq(h->avr, AVR_IOCTL_IOPORT_GETIRQ(port), pin);
+    if (!p) {
+        snprintf(err, err_len, "simavr's model of this MCU has no port %c", port);
+        return -1;
+    }
+    hb_watch *w = &h->watch[h->n_watch++];
+    w->h = h;
+    w->id = id;
+    avr_irq_register_notify(p, hb_watched_pin, w);
+    return 0;
+}
+
+/* Drives input pin `pin` of port `port` to `level` from outside (a switch, a sensor): 0, or -1
+   when simavr's model lacks the port. */
+int hb_avr_set_pin(hb_avr *h, char port, int pin, int level) {
+    avr_irq_t *p = avr_io_getirq(h->avr, AVR_IOCTL_IOPORT_GETIRQ(port), pin);
+    if (!p) return -1;
+    avr_raise_irq(p, level ? 1 : 0);
+    return 0;
+}
+
 uint32_t hb_avr_take_edges(hb_avr *h, hb_edge *out, uint32_t max, uint32_t *lost) {
     uint32_t n = h->n_edges < max ? h->n_edges : max;
     memcpy(out, h->edges, n * sizeof *out);

@@ -26,9 +26,22 @@
 //! int = "PE4"               # its INT output (active low), an input of the MCU
 //! osc_hz = 16000000         # the shield's crystal (16 MHz: Seeed, SparkFun; 8 MHz: many modules)
 //! max_gap_s = 0.040         # no frame from it on the bus for longer than this ends the trial
+//!
+//! [[dut.avr.digital_in]]    # a digital input, set from a DBC signal as it arrives
+//! pin = "PD2"
+//! signal = "CpmFeedback.limit_fwd"
+//! threshold = 0.5           # the pin is high while the signal is >= threshold
+//! active_low = false        # true: low while >= threshold (a switch to ground)
+//!
+//! [[dut.avr.digital_out]]   # a digital output, read from the pin's edges
+//! pin = "PD3"
+//! signal = "CpmCommand.drive_enable"
+//! high = 1.0                # the signal's value while the pin is high
+//! low = 0.0                 # and while it is low
 //! ```
 //!
-//! At least one of `pwm` and `mcp2515` is needed: it is how commands leave the firmware. The
+//! At least one of `pwm`, `mcp2515` and `digital_out` is needed: it is how commands leave the
+//! firmware. The
 //! SPI bus itself (SCK, MOSI, MISO) is the MCU's own and not named.
 //!
 //! Parsed into [`AvrConfig`], whose existence proves every pin exists on the MCU and every
@@ -109,6 +122,36 @@ pub struct PwmOutput {
     pub max_gap_s: f64,
 }
 
+/// A `[[dut.avr.digital_in]]` input.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DigitalInput {
+    /// (port, bit).
+    pub pin: (char, u8),
+    /// DBC message name.
+    pub message: String,
+    /// DBC signal name.
+    pub signal: String,
+    /// The pin is high while the signal is at least this (low, if `active_low`).
+    pub threshold: f64,
+    /// Low while at or above the threshold.
+    pub active_low: bool,
+}
+
+/// A `[[dut.avr.digital_out]]` output.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DigitalOutput {
+    /// (port, bit).
+    pub pin: (char, u8),
+    /// DBC message name.
+    pub message: String,
+    /// DBC signal name.
+    pub signal: String,
+    /// The signal's value while the pin is high.
+    pub high: f64,
+    /// The signal's value while the pin is low.
+    pub low: f64,
+}
+
 /// A checked `[dut.avr]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AvrConfig {
@@ -126,6 +169,10 @@ pub struct AvrConfig {
     pub pwm: Option<PwmOutput>,
     /// The CAN controller.
     pub mcp2515: Option<Mcp2515Wiring>,
+    /// Digital inputs.
+    pub digital_in: Vec<DigitalInput>,
+    /// Digital outputs.
+    pub digital_out: Vec<DigitalOutput>,
 }
 
 /// `[dut.avr.mcp2515]`: an MCP2515 on the SPI bus, bridged to the simulated CAN bus.
@@ -156,6 +203,39 @@ struct RawAvr {
     adc: Vec<RawAdc>,
     pwm: Option<RawPwm>,
     mcp2515: Option<RawMcp2515>,
+    #[serde(default)]
+    digital_in: Vec<RawDigitalIn>,
+    #[serde(default)]
+    digital_out: Vec<RawDigitalOut>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDigitalIn {
+    pin: String,
+    signal: String,
+    #[serde(default = "default_threshold")]
+    threshold: f64,
+    #[serde(default)]
+    active_low: bool,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDigitalOut {
+    pin: String,
+    signal: String,
+    #[serde(default = "default_high")]
+    high: f64,
+    #[serde(default)]
+    low: f64,
+}
+
+fn default_threshold() -> f64 {
+    0.5
+}
+fn default_high() -> f64 {
+    1.0
 }
 
 #[derive(Debug, Deserialize)]
@@ -334,11 +414,76 @@ impl AvrConfig {
             Some(m) => Some(mcp2515_wiring(m, &mcu, pwm.as_ref())?),
             None => None,
         };
-        if pwm.is_none() && mcp2515.is_none() {
+        // Every pin the map names so far, with its field, so no pin is wired twice.
+        let mut used: Vec<((char, u8), String)> = Vec::new();
+        if let Some(p) = &pwm {
+            used.push(((p.port, p.bit), ".pwm.pin".into()));
+        }
+        if let Some(m) = &mcp2515 {
+            used.push((m.cs, ".mcp2515.cs".into()));
+            used.push((m.int, ".mcp2515.int".into()));
+        }
+        let mut claim = |pin: (char, u8), field: String| -> Result<(), ConfigError> {
+            if let Some((_, other)) = used.iter().find(|(p, _)| *p == pin) {
+                return Err(err(
+                    field,
+                    format!("P{}{} is wired as dut.avr{other} already", pin.0, pin.1),
+                ));
+            }
+            used.push((pin, field));
+            Ok(())
+        };
+        let mut digital_in = Vec::with_capacity(raw.digital_in.len());
+        for (i, d) in raw.digital_in.iter().enumerate() {
+            let f = |name: &str| format!(".digital_in[{i}].{name}");
+            let pin = parse_pin(&f("pin"), &d.pin, &mcu)?;
+            claim(pin, f("pin"))?;
+            let (message, signal) = split_signal(&f("signal"), &d.signal)?;
+            if !d.threshold.is_finite() {
+                return Err(err(
+                    f("threshold"),
+                    format!("{}: not a number", d.threshold),
+                ));
+            }
+            digital_in.push(DigitalInput {
+                pin,
+                message,
+                signal,
+                threshold: d.threshold,
+                active_low: d.active_low,
+            });
+        }
+        let mut digital_out = Vec::with_capacity(raw.digital_out.len());
+        for (i, d) in raw.digital_out.iter().enumerate() {
+            let f = |name: &str| format!(".digital_out[{i}].{name}");
+            let pin = parse_pin(&f("pin"), &d.pin, &mcu)?;
+            claim(pin, f("pin"))?;
+            let (message, signal) = split_signal(&f("signal"), &d.signal)?;
+            for (name, v) in [("high", d.high), ("low", d.low)] {
+                if !v.is_finite() {
+                    return Err(err(f(name), format!("{v}: not a number")));
+                }
+            }
+            digital_out.push(DigitalOutput {
+                pin,
+                message,
+                signal,
+                high: d.high,
+                low: d.low,
+            });
+        }
+        if digital_out.len() > MAX_DIGITAL_OUT {
+            return Err(err(
+                ".digital_out",
+                format!("{} outputs: at most {MAX_DIGITAL_OUT}", digital_out.len()),
+            ));
+        }
+        if pwm.is_none() && mcp2515.is_none() && digital_out.is_empty() {
             return Err(err(
                 "",
-                "needs [dut.avr.pwm] (a servo pulse pin) or [dut.avr.mcp2515] (a CAN \
-                 controller): how the firmware's commands leave it",
+                "needs [dut.avr.pwm] (a servo pulse pin), [dut.avr.mcp2515] (a CAN \
+                 controller) or [[dut.avr.digital_out]] (output pins): how the firmware's \
+                 commands leave it",
             ));
         }
         Ok(AvrConfig {
@@ -349,9 +494,14 @@ impl AvrConfig {
             adc,
             pwm,
             mcp2515,
+            digital_in,
+            digital_out,
         })
     }
 }
+
+/// Most `[[dut.avr.digital_out]]` pins (the shim watches at most 16 pins, the pulse's one).
+pub const MAX_DIGITAL_OUT: usize = 15;
 
 fn pwm_output(p: &RawPwm, mcu: &Mcu) -> Result<PwmOutput, ConfigError> {
     let (port, bit) = parse_pin(".pwm.pin", &p.pin, mcu)?;
@@ -535,6 +685,60 @@ mod tests {
         assert_eq!(e.field, ".mcp2515.osc_hz");
         let e = AvrConfig::from_table(Some(&table("uart = 0"))).expect_err("no output");
         assert!(e.to_string().contains("[dut.avr.mcp2515]"), "{e}");
+    }
+
+    const DIGITAL: &str = r#"
+        [[digital_in]]
+        pin = "PD2"
+        signal = "CpmFeedback.limit_fwd"
+        [[digital_out]]
+        pin = "PD3"
+        signal = "CpmCommand.drive_enable"
+        low = 0.0
+    "#;
+
+    #[test]
+    fn digital_pins_are_checked_against_the_mcu_and_each_other() {
+        let c = AvrConfig::from_table(Some(&table(DIGITAL))).expect("config");
+        assert_eq!(c.digital_in[0].pin, ('D', 2));
+        assert_eq!(
+            (c.digital_in[0].threshold, c.digital_in[0].active_low),
+            (0.5, false)
+        );
+        assert_eq!(c.digital_out[0].pin, ('D', 3));
+        assert_eq!(c.digital_out[0].signal, "drive_enable");
+        assert_eq!((c.digital_out[0].high, c.digital_out[0].low), (1.0, 0.0));
+        // Digital outputs alone are a way out of the firmware.
+        assert_eq!(c.pwm, None);
+        let on_l = DIGITAL.replace("PD3", "PL3");
+        assert!(
+            AvrConfig::from_table(Some(&table(&on_l))).is_ok(),
+            "the 2560 has PL3"
+        );
+        let e = AvrConfig::from_table(Some(&table(&format!("mcu = \"atmega328p\"\n{on_l}"))))
+            .expect_err("no port L on the 328P");
+        assert_eq!(e.field, ".digital_out[0].pin");
+        assert!(e.message.contains("no port L"), "{e}");
+        let e =
+            AvrConfig::from_table(Some(&table(&DIGITAL.replace("PD2", "PD9")))).expect_err("bit");
+        assert_eq!(e.field, ".digital_in[0].pin");
+        let e =
+            AvrConfig::from_table(Some(&table(&DIGITAL.replace("PD3", "PD2")))).expect_err("twice");
+        assert_eq!(e.field, ".digital_out[0].pin");
+        assert!(
+            e.message.contains("dut.avr.digital_in[0].pin already"),
+            "{e}"
+        );
+        let e = AvrConfig::from_table(Some(&table(&format!(
+            "{OK}\n{}",
+            DIGITAL.replace("PD2", "PB5")
+        ))))
+        .expect_err("the pulse pin");
+        assert_eq!(e.field, ".digital_in[0].pin");
+        assert!(e.message.contains(".pwm.pin"), "{e}");
+        let e = AvrConfig::from_table(Some(&table(&DIGITAL.replace("low = 0.0", "low = nan"))))
+            .expect_err("nan");
+        assert_eq!(e.field, ".digital_out[0].low");
     }
 
     #[test]

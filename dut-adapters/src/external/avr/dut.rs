@@ -61,6 +61,29 @@ struct Input {
     mv_per_unit: f64,
 }
 
+/// A `[[dut.avr.digital_in]]`, resolved against the DBC.
+#[derive(Clone, Debug)]
+struct DigitalIn {
+    message: MessageDef,
+    signal: usize,
+    pin: (char, u8),
+    threshold: f64,
+    active_low: bool,
+    /// The level last driven (low before the first frame of its signal).
+    level: Option<bool>,
+}
+
+/// A `[[dut.avr.digital_out]]`, resolved against the DBC: `message` indexes `out_messages`.
+#[derive(Clone, Debug)]
+struct DigitalOut {
+    message: usize,
+    signal: usize,
+    high: f64,
+    low: f64,
+    /// The level last seen (pins start low, as inputs, at reset).
+    level: bool,
+}
+
 /// Firmware on a simulated AVR, wired to the DBC by `[dut.avr]`. One per trial: the MCU starts
 /// from reset at the trial's t = 0.
 #[derive(Debug)]
@@ -72,6 +95,10 @@ pub struct AvrDut {
     inputs: Vec<Input>,
     /// The pulse's DBC message and signal, and its decoder (with `[dut.avr.pwm]`).
     command: Option<(MessageDef, usize)>,
+    digital_in: Vec<DigitalIn>,
+    digital_out: Vec<DigitalOut>,
+    /// The messages the digital outputs are sent in, each with its signals' current values.
+    out_messages: Vec<(MessageDef, Vec<f64>)>,
     decoder: Option<PulseDecoder>,
     /// Frames the MCP2515 put on the bus (with `[dut.avr.mcp2515]`).
     sent: Vec<Sent>,
@@ -141,6 +168,52 @@ impl AvrDut {
             Some(p) => Some(find(".pwm.signal".into(), &p.message, &p.signal)?),
             None => None,
         };
+        let mut digital_in = Vec::with_capacity(cfg.digital_in.len());
+        for (k, d) in cfg.digital_in.iter().enumerate() {
+            let (message, signal) =
+                find(format!(".digital_in[{k}].signal"), &d.message, &d.signal)?;
+            digital_in.push(DigitalIn {
+                message,
+                signal,
+                pin: d.pin,
+                threshold: d.threshold,
+                active_low: d.active_low,
+                level: Some(false),
+            });
+        }
+        let mut digital_out = Vec::with_capacity(cfg.digital_out.len());
+        let mut out_messages: Vec<(MessageDef, Vec<f64>)> = Vec::new();
+        for (k, d) in cfg.digital_out.iter().enumerate() {
+            let field = format!(".digital_out[{k}].signal");
+            let (message, signal) = find(field.clone(), &d.message, &d.signal)?;
+            if command.as_ref().is_some_and(|(m, _)| m.id == message.id) {
+                return Err(wiring(
+                    field,
+                    format!(
+                        "message {} carries the servo pulse's signal: give the digital \
+                         outputs a message of their own",
+                        message.name
+                    ),
+                ));
+            }
+            let i = match out_messages.iter().position(|(m, _)| m.id == message.id) {
+                Some(i) => i,
+                None => {
+                    // Every signal of the message starts at its value for a low pin, or 0.
+                    let n = message.signals.len();
+                    out_messages.push((message, vec![0.0; n]));
+                    out_messages.len() - 1
+                }
+            };
+            out_messages[i].1[signal] = d.low;
+            digital_out.push(DigitalOut {
+                message: i,
+                signal,
+                high: d.high,
+                low: d.low,
+                level: false,
+            });
+        }
         let simavr = |message: String| AvrError::Simavr {
             path: firmware.into(),
             message,
@@ -158,6 +231,19 @@ impl AvrDut {
             let chip = Mcp2515::new(m.osc_hz, bitrate_bps);
             sim.attach_mcp2515(chip, cfg.f_cpu_hz, m.cs, m.int)
                 .map_err(|message| wiring(".mcp2515".into(), message))?;
+        }
+        for (k, d) in cfg.digital_in.iter().enumerate() {
+            // Low until the first frame of its signal arrives, as a pulled-down input.
+            if !sim.set_pin(d.pin, false) {
+                return Err(wiring(
+                    format!(".digital_in[{k}].pin"),
+                    format!("simavr's {} has no port {}", cfg.mcu.name, d.pin.0),
+                ));
+            }
+        }
+        for (k, d) in cfg.digital_out.iter().enumerate() {
+            sim.watch_pin(d.pin, k as u32 + 1)
+                .map_err(|message| wiring(format!(".digital_out[{k}].pin"), message))?;
         }
         for (k, a) in cfg.adc.iter().enumerate() {
             if !sim.has_adc(a.channel) {
@@ -182,6 +268,9 @@ impl AvrDut {
             version: format!("fnv1a:{:016x}", fnv1a(&bytes)),
             inputs,
             command,
+            digital_in,
+            digital_out,
+            out_messages,
             uart: UartLog::default(),
             events: Vec::new(),
             uart_new: Vec::new(),
@@ -308,6 +397,10 @@ impl AvrDut {
         while k < self.edges.len() {
             let e = self.edges[k];
             k += 1;
+            if e.pin != 0 {
+                self.digital_edge(e, now, tx)?;
+                continue;
+            }
             let (Some(decoder), Some(pwm), Some((command, signal))) =
                 (&mut self.decoder, &self.cfg.pwm, &self.command)
             else {
@@ -365,6 +458,53 @@ impl AvrDut {
                  dead loop) {}",
                 self.state()
             ))),
+        }
+    }
+
+    /// An edge of digital output `e.pin`: a change of level sends its message, stamped with
+    /// the edge's time.
+    fn digital_edge(
+        &mut self,
+        e: Edge,
+        now: SimTime,
+        tx: &mut Vec<CanFrame>,
+    ) -> Result<(), ControllerError> {
+        let Some(d) = self.digital_out.get_mut(e.pin as usize - 1) else {
+            return Ok(());
+        };
+        if d.level == e.high {
+            return Ok(());
+        }
+        d.level = e.high;
+        let (message, values) = &mut self.out_messages[d.message];
+        values[d.signal] = if e.high { d.high } else { d.low };
+        let frame = message.encode(values).map_err(|err| {
+            ControllerError::Protocol(format!(
+                "digital output {} = {}: {err}",
+                message.signals[d.signal].name, values[d.signal]
+            ))
+        })?;
+        tx.push(frame);
+        let at = time_of_cycle(e.cycle, self.cfg.f_cpu_hz);
+        self.tx_ages.push(now.saturating_sub(at));
+        Ok(())
+    }
+
+    /// Drives the digital inputs wired to the signals of `frame`.
+    fn drive_inputs(&mut self, frame: &CanFrame) {
+        let id = frame.id();
+        for d in &mut self.digital_in {
+            let n = d.message.signals.len();
+            // A frame that fails to decode leaves the pin as it was.
+            if d.message.id != id || d.message.decode(frame, &mut self.scratch[..n]).is_err() {
+                continue;
+            }
+            let level = (self.scratch[d.signal] >= d.threshold) != d.active_low;
+            if d.level != Some(level) {
+                d.level = Some(level);
+                // The pin exists: load drove it once already.
+                self.sim.set_pin(d.pin, level);
+            }
         }
     }
 
@@ -551,6 +691,7 @@ impl Controller for AvrDut {
                     let channel = input.channel;
                     self.sim.set_adc_mv(channel, mv);
                 }
+                self.drive_inputs(&f.frame);
                 if let Some(m) = self.sim.mcp2515() {
                     // A frame the MCP2515's filters reject, or that overflows its buffers, is
                     // its business: the firmware sees EFLG.
@@ -602,5 +743,145 @@ impl Controller for AvrDut {
     /// trial, then one saying the rest are not reported).
     fn drain_events(&mut self, out: &mut Vec<PlantEvent>) {
         out.append(&mut self.events);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::process::Command;
+
+    const CPM_DBC: &str = include_str!("../../../../scenarios/cpm/cpm.dbc");
+
+    /// `firmware/probes/digital_mirror.c` for the ATmega2560, or `None` without avr-gcc.
+    fn mirror_firmware() -> Option<PathBuf> {
+        let dir = std::env::temp_dir().join(format!("hilbench-avr-digital-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).ok()?;
+        let out = dir.join("digital_mirror.elf");
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("firmware/probes/digital_mirror.c");
+        let ok = Command::new("avr-gcc")
+            .args([
+                "-mmcu=atmega2560",
+                "-DF_CPU=16000000UL",
+                "-Os",
+                "-Wall",
+                "-Werror",
+                "-o",
+            ])
+            .arg(&out)
+            .arg(&src)
+            .status()
+            .is_ok_and(|s| s.success());
+        if !ok {
+            eprintln!("skipped: avr-gcc is missing (apt-get install gcc-avr avr-libc)");
+            return None;
+        }
+        Some(out)
+    }
+
+    fn config(extra: &str) -> AvrConfig {
+        let text = format!(
+            "[[digital_in]]\npin = \"PD2\"\nsignal = \"CpmFeedback.limit_fwd\"\n\
+             [[digital_out]]\npin = \"PD3\"\nsignal = \"CpmCommand.drive_enable\"\n{extra}"
+        );
+        let table: toml::Table = toml::from_str(&text).expect("toml");
+        AvrConfig::from_table(Some(&table)).expect("config")
+    }
+
+    /// A CpmFeedback frame with the limit switch `limit`, off the wire at `t`.
+    fn feedback(dbc: &Dbc, limit: f64, t: SimTime) -> TimedFrame {
+        let m = dbc.message("CpmFeedback").expect("CpmFeedback");
+        let mut v = vec![0.0; m.signals.len()];
+        v[m.signal_index("limit_fwd").expect("limit_fwd")] = limit;
+        TimedFrame {
+            t,
+            frame: m.encode(&v).expect("encode"),
+        }
+    }
+
+    /// The drive_enable of each frame sent, with the time of the edge it came from.
+    fn enables(dut: &AvrDut, dbc: &Dbc, now: SimTime, tx: &[CanFrame]) -> Vec<(f64, SimTime)> {
+        let m = dbc.message("CpmCommand").expect("CpmCommand");
+        let i = m.signal_index("drive_enable").expect("drive_enable");
+        tx.iter()
+            .enumerate()
+            .map(|(k, f)| {
+                assert_eq!(f.id(), m.id);
+                let mut v = vec![0.0; m.signals.len()];
+                m.decode(f, &mut v).expect("decode");
+                (v[i], now.saturating_sub(dut.tx_age(k)))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_limit_input_from_the_dbc_reaches_the_firmware_and_its_output_pin_the_bus() {
+        let Some(fw) = mirror_firmware() else {
+            return;
+        };
+        let dbc = Dbc::parse(CPM_DBC).expect("dbc");
+        let mut dut = AvrDut::load(&fw, &config(""), &dbc, 500_000).expect("load");
+        let mut tx = Vec::new();
+        let us = SimTime::from_micros;
+        // At reset the switch input is low: the firmware enables the drive within microseconds.
+        dut.step(us(1000), &[], &mut tx).expect("step");
+        let got = enables(&dut, &dbc, us(1000), &tx);
+        assert_eq!(got.len(), 1, "{got:?}");
+        assert_eq!(got[0].0, 1.0);
+        assert!(got[0].1 < us(20), "enabled at {:?}", got[0].1);
+        // The switch closes (limit_fwd = 1 off the wire at 1.5 ms): the drive is disabled a few
+        // loop iterations later, stamped with the pin's edge.
+        for (t, limit, want) in [(1500, 1.0, 0.0), (2500, 0.0, 1.0), (3500, 1.0, 0.0)] {
+            tx.clear();
+            let now = us(t + 500);
+            dut.step(now, &[feedback(&dbc, limit, us(t))], &mut tx)
+                .expect("step");
+            let got = enables(&dut, &dbc, now, &tx);
+            assert_eq!(got.len(), 1, "at {t} µs: {got:?}");
+            assert_eq!(got[0].0, want, "at {t} µs");
+            let lag = got[0].1.saturating_sub(us(t));
+            assert!(
+                got[0].1 >= us(t) && lag < us(5),
+                "at {t} µs: edge at {:?}",
+                got[0].1
+            );
+        }
+        // The same level again changes nothing: no frame.
+        tx.clear();
+        dut.step(us(5000), &[feedback(&dbc, 1.0, us(4500))], &mut tx)
+            .expect("step");
+        assert!(tx.is_empty(), "{tx:?}");
+        assert_eq!(dut.pulses(), 0);
+    }
+
+    #[test]
+    fn an_active_low_input_inverts_and_an_output_shares_no_message_with_the_pulse() {
+        let Some(fw) = mirror_firmware() else {
+            return;
+        };
+        let dbc = Dbc::parse(CPM_DBC).expect("dbc");
+        // Active low: limit_fwd = 0 drives the pin high, so the firmware disables the drive.
+        let mut cfg = config("");
+        cfg.digital_in[0].active_low = true;
+        let mut dut = AvrDut::load(&fw, &cfg, &dbc, 500_000).expect("load");
+        let mut tx = Vec::new();
+        let us = SimTime::from_micros;
+        dut.step(us(1000), &[feedback(&dbc, 0.0, us(500))], &mut tx)
+            .expect("step");
+        let got = enables(&dut, &dbc, us(1000), &tx);
+        // Enabled at reset (the pin starts low), then disabled when the frame drives it high.
+        assert_eq!(
+            got.iter().map(|g| g.0).collect::<Vec<_>>(),
+            [1.0, 0.0],
+            "{got:?}"
+        );
+        // A digital output in the pulse's message is refused, naming the field.
+        let pulse = "[pwm]\npin = \"PB5\"\nsignal = \"CpmCommand.drive_command_v\"\n";
+        let e = AvrDut::load(&fw, &config(pulse), &dbc, 500_000).expect_err("shared");
+        assert!(
+            e.to_string().contains("dut.avr.digital_out[0].signal")
+                && e.to_string().contains("message of their own"),
+            "{e}"
+        );
     }
 }

@@ -18,6 +18,14 @@
 //!   frame from the bus reaches it at the cycle it came off the wire. A controller that sends
 //!   nothing for `max_gap_s`, or goes error-passive (a bit rate other than the bus's), ends the
 //!   trial with its state.
+//! - **digital inputs** (`[[dut.avr.digital_in]]`): each named DBC signal, as it arrives,
+//!   drives an input pin high while it is at least `threshold` (low, with `active_low`), at
+//!   the cycle its frame came off the wire (a limit switch or a Hall sensor the plant reports);
+//!   low until the first frame.
+//! - **digital outputs** (`[[dut.avr.digital_out]]`): each change of an output pin's level
+//!   sends its DBC message with the signal at `high` or `low`, stamped (through
+//!   [`Controller::tx_age`]) with the time of the edge, as the pulse's command is (a direction
+//!   bit or an enable). The message must not be the pulse's.
 //! - **the UART**'s output is kept as lines, each cut at [`UART_LINE_BYTES`]: the trial's
 //!   first [`UART_EVENT_LINES`] become events of kind `uart` (in the trial's result and on the
 //!   recording's `/<case>/trial<k>/events` channel), stamped with the time the harness took

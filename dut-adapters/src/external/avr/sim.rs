@@ -74,6 +74,15 @@ extern "C" {
         err_len: usize,
     ) -> c_int;
     fn hb_avr_spi_update(h: *mut HbAvr, int_low: c_int, wake_cycle: u64);
+    fn hb_avr_watch_pin(
+        h: *mut HbAvr,
+        port: c_char,
+        pin: c_int,
+        id: u32,
+        err: *mut c_char,
+        err_len: usize,
+    ) -> c_int;
+    fn hb_avr_set_pin(h: *mut HbAvr, port: c_char, pin: c_int, level: c_int) -> c_int;
 }
 
 /// The MCP2515 on the MCU's SPI bus, as the shim's callback reaches it.
@@ -166,6 +175,8 @@ pub struct Edge {
     pub cycle: u64,
     /// Its new level.
     pub high: bool,
+    /// Which pin: 0 the pulse pin, else the id [`Sim::watch_pin`] gave it.
+    pub pin: u32,
 }
 
 /// One simulated MCU with firmware loaded.
@@ -297,6 +308,40 @@ impl Sim {
         unsafe { hb_avr_spi_update(self.raw, r.int_low as c_int, r.wake_cycle) }
     }
 
+    /// Records the edges of `pin` (port, bit) among [`Sim::take_edges`]'s, as pin `id` (1..).
+    pub fn watch_pin(&mut self, pin: (char, u8), id: u32) -> Result<(), String> {
+        let mut err = vec![0u8; 256];
+        // SAFETY: `raw` is live; `err` is writable for its length, which is passed.
+        let rc = unsafe {
+            hb_avr_watch_pin(
+                self.raw,
+                pin.0 as u8 as c_char,
+                c_int::from(pin.1),
+                id,
+                err.as_mut_ptr().cast(),
+                err.len(),
+            )
+        };
+        if rc != 0 {
+            let end = err.iter().position(|b| *b == 0).unwrap_or(err.len());
+            return Err(String::from_utf8_lossy(&err[..end]).into_owned());
+        }
+        Ok(())
+    }
+
+    /// Drives input `pin` (port, bit) to `high` from outside; false when simavr lacks the port.
+    pub fn set_pin(&mut self, pin: (char, u8), high: bool) -> bool {
+        // SAFETY: `raw` is live.
+        unsafe {
+            hb_avr_set_pin(
+                self.raw,
+                pin.0 as u8 as c_char,
+                c_int::from(pin.1),
+                c_int::from(high),
+            ) == 0
+        }
+    }
+
     /// Whether the MCU has ADC input `channel`.
     pub fn has_adc(&self, channel: u8) -> bool {
         // SAFETY: `raw` is a live instance (freed only in Drop).
@@ -360,7 +405,8 @@ impl Sim {
             lost_total += u64::from(lost);
             out.extend(self.raw_edges[..n as usize].iter().map(|e| Edge {
                 cycle: e.cycle,
-                high: e.level != 0,
+                high: e.level & 1 != 0,
+                pin: e.level >> 1,
             }));
             if n < EDGES_PER_TAKE {
                 return lost_total;
