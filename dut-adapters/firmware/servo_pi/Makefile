@@ -6,7 +6,8 @@
 #   make DEFECT=no_anti_windup   the planted defect: the integrator runs on while the output is
 #                                clamped (scenarios/servo/windup_avr.toml catches it)
 #   make OUT=/tmp/x.elf          where the ELF goes
-#   make MCU=atmega328p          for an Uno (OC1A on PB1, Timer2 for the tick; see servo_pi.c)
+#   make MCU=atmega328p          for an Uno (OC1A on PB1; pulse and tick from Timer1's interrupts)
+#   make PULSE=isr               the Mega with the Uno's interrupt-made pulse (see servo_pi.c)
 MCU ?= atmega2560
 F_CPU ?= 16000000UL
 KP ?= 2.0
@@ -14,9 +15,13 @@ KI ?= 0.5
 OUTPUT_LIMIT ?= 90.0
 OUT ?= servo_pi.elf
 DEFECT ?=
+PULSE ?=
 CC = avr-gcc
 CFLAGS = -mmcu=$(MCU) -DF_CPU=$(F_CPU) -Os -std=gnu11 -Wall -Wextra -Werror \
 	-DKP=$(KP) -DKI=$(KI) -DOUTPUT_LIMIT=$(OUTPUT_LIMIT)
+ifeq ($(PULSE),isr)
+CFLAGS += -DISR_PULSE
+endif
 ifeq ($(DEFECT),no_anti_windup)
 CFLAGS += -DNO_ANTI_WINDUP
 endif

@@ -59,7 +59,18 @@
 
 static volatile uint8_t tick;       /* set every Ts by Timer3 (Timer1's COMPB on the 328P) */
 
+/* The pulse and the tick from Timer1's interrupts: always on the 328P, on the Mega with
+   `make PULSE=isr` (to compare the two output stages on one MCU). */
+#if defined(__AVR_ATmega328P__) && !defined(ISR_PULSE)
+#define ISR_PULSE 1
+#endif
 #if defined(__AVR_ATmega328P__)
+#define PULSE_BIT PB1               /* OC1A: the Uno's pin 9 */
+#else
+#define PULSE_BIT PB5               /* OC1A: the Mega's pin 11 */
+#endif
+
+#if defined(ISR_PULSE)
 /* The 328P has no Timer3, and simavr 1.6's 328P model does not take a new OCR1A in fast PWM
    mode 14 once Timer1 runs (checked with a probe), so the Mega's hardware pulse cannot be used
    on it. Timer1 counts freely (normal mode, 0.5 us a count) and does both jobs in its two
@@ -75,7 +86,6 @@ static volatile uint8_t tick;       /* set every Ts by Timer3 (Timer1's COMPB on
      so the pulse's edge goes first and the tick waits for it; no tick falls at a falling
      edge (0.5..2.5 ms into the frame; ticks at 0, 5, 10, 15 ms).
    16-bit compare values wrap with the counter, so the sums below need no care. */
-#define PULSE_BIT PB1               /* OC1A: the Uno's pin 9 */
 #define TS_TICKS ((uint16_t)(TS_S * (F_CPU / 8) + 0.5f))
 #define TICK_PHASE 0u
 static volatile uint16_t pulse_ticks;
@@ -97,7 +107,6 @@ ISR(TIMER1_COMPB_vect) {
     tick = 1;
 }
 #else
-#define PULSE_BIT PB5               /* OC1A: the Mega's pin 11 */
 ISR(TIMER3_COMPA_vect) { tick = 1; }
 #endif
 
@@ -140,7 +149,7 @@ static void uart_putl(int32_t v) {
 
 static void set_pulse(float write) {
     float us = CENTER_US + US_PER_UNIT * write;
-#if defined(__AVR_ATmega328P__)
+#if defined(ISR_PULSE)
     uint16_t ticks = (uint16_t)(us * TICKS_PER_US + 0.5f);
     cli();
     pulse_ticks = ticks;
@@ -162,7 +171,7 @@ int main(void) {
     uart_init();
 
     DDRB |= (1 << PULSE_BIT);
-#if defined(__AVR_ATmega328P__)
+#if defined(ISR_PULSE)
     /* Timer1: normal mode at 0.5 us a count, the first pulse from count 1, the first tick
        one Ts after the first frame began. */
     set_pulse(NULL_OFFSET);                /* hold the null until the first sample */
@@ -178,7 +187,7 @@ int main(void) {
     TCCR1B = (1 << WGM13) | (1 << WGM12) | (1 << CS11);
 #endif
 
-#if !defined(__AVR_ATmega328P__)
+#if !defined(ISR_PULSE)
     /* Timer3: CTC at Ts (prescaler 8), the sampling clock of the PI. */
     OCR3A = (uint16_t)(TS_S * (F_CPU / 8) + 0.5f) - 1;
     TCCR3B = (1 << WGM32) | (1 << CS31);

@@ -886,4 +886,21 @@ fn the_pi_built_for_the_328p_grades_like_the_mega_build() {
         assert!(mean(v, "settling_time_s") < 0.5);
         assert!(mean(v, "overshoot_pct") < 10.0);
     }
+    // The difference is the output stage, not the MCU: the Mega with the 328P's
+    // interrupt-made pulse (latched at the rising edge) overshoots as the 328P does, and both
+    // by more than the Mega's hardware pulse (whose new width simavr applies to the pulse
+    // already running).
+    let isr = servo_firmware(&dir, "servo_pi_isr", &["PULSE=isr"]);
+    let i = dir.join("isr.json");
+    let o = run_avr("scenarios/servo/step_avr.toml", &isr, "3", &i);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stdout(&o));
+    let i = json(&i);
+    let over = |v: &serde_json::Value| mean(v, "overshoot_deg");
+    assert!(
+        (over(&i) - over(&u)).abs() < 0.05,
+        "{} vs {}",
+        over(&i),
+        over(&u)
+    );
+    assert!(over(&u) - over(&m) > 2.0, "{} vs {}", over(&u), over(&m));
 }
