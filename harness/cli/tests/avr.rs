@@ -904,3 +904,79 @@ fn the_pi_built_for_the_328p_grades_like_the_mega_build() {
     );
     assert!(over(&u) - over(&m) > 2.0, "{} vs {}", over(&u), over(&m));
 }
+
+/// The wire time of the first ServoCommand (0x020) of a candump log whose servo_write is
+/// `value`.
+fn first_command(log: &str, value: f64) -> Option<f64> {
+    log.lines().filter(|l| l.contains(" 020#")).find_map(|l| {
+        let t: f64 = l.trim_start_matches('(').split(')').next()?.parse().ok()?;
+        let hex = l.split('#').nth(1)?.trim();
+        let raw = i16::from_le_bytes([
+            u8::from_str_radix(hex.get(0..2)?, 16).ok()?,
+            u8::from_str_radix(hex.get(2..4)?, 16).ok()?,
+        ]);
+        ((f64::from(raw) * 0.01 - value).abs() < 0.05).then_some(t)
+    })
+}
+
+#[test]
+fn simavr_applies_a_new_ocr1a_as_the_readme_says() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("ocr1a");
+    let src = repo().join("dut-adapters/firmware/probes/ocr1a_update.c");
+    for (mcu, scenario) in [
+        ("atmega2560", "scenarios/servo/step_avr.toml"),
+        ("atmega328p", "scenarios/servo/step_avr_328p.toml"),
+    ] {
+        let fw = dir.join(format!("ocr1a_{mcu}.elf"));
+        let o = Command::new("avr-gcc")
+            .arg(format!("-mmcu={mcu}"))
+            .args(["-DF_CPU=16000000UL", "-Os", "-Wall", "-Werror", "-o"])
+            .arg(&fw)
+            .arg(&src)
+            .output()
+            .expect("avr-gcc runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let (out, log) = (
+            dir.join(format!("{mcu}.json")),
+            dir.join(format!("{mcu}.log")),
+        );
+        let o = hilbench(&[
+            "run",
+            scenario,
+            "--dut",
+            &format!("avr:{}", fw.display()),
+            "--trials",
+            "1",
+            "--json",
+            s(&out),
+            "--candump",
+            s(&log),
+            "-q",
+        ]);
+        assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stdout(&o));
+        let log = std::fs::read_to_string(&log).expect("candump");
+        // 1500 µs is servo-write 0, 2000 µs is 50.
+        assert!(
+            first_command(&log, 0.0).is_some(),
+            "{mcu}: no 1500 µs pulse"
+        );
+        let wide = first_command(&log, 50.0);
+        if mcu == "atmega2560" {
+            // The pulse already running when OCR1A was written (it began at 1.000 s and would
+            // have ended at 1.0015 s) ends at 1.002 s, not double-buffered: its command is on
+            // the wire within one 0.5 ms poll and a frame's time after (double-buffered, the
+            // first wide pulse would be the next frame's, at 1.022 s).
+            let t = wide.expect("the Mega takes the new width");
+            assert!(
+                (1.002..1.0035).contains(&t),
+                "first 2000 µs pulse's command at {t} s"
+            );
+        } else {
+            // The 328P model never takes it.
+            assert_eq!(wide, None, "the 328P took the new width at {wide:?}");
+        }
+    }
+}
