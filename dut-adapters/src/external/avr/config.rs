@@ -41,8 +41,8 @@
 //! ```
 //!
 //! At least one of `pwm`, `mcp2515` and `digital_out` is needed: it is how commands leave the
-//! firmware. The
-//! SPI bus itself (SCK, MOSI, MISO) is the MCU's own and not named.
+//! firmware. The SPI bus itself (SCK, MOSI, MISO) is the MCU's own and not named. (The signals
+//! above mix the servo's and the CPM's DBCs, to show each kind of pin.)
 //!
 //! Parsed into [`AvrConfig`], whose existence proves every pin exists on the MCU and every
 //! range holds.
