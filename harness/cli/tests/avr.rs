@@ -647,3 +647,336 @@ fn an_spi_byte_takes_eight_sck_periods() {
     }
     assert_eq!(cycles.len(), 3, "{line}");
 }
+
+#[test]
+fn the_firmwares_uart_lines_reach_the_result_the_recording_and_the_log() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("uart");
+    let fw = servo_firmware(&dir, "servo_pi", &[]);
+    let (out, rec) = (dir.join("uart.json"), dir.join("uart.mcap"));
+    let o = hilbench(&[
+        "run",
+        "scenarios/servo/step_avr.toml",
+        "--dut",
+        &format!("avr:{}", fw.display()),
+        "--trials",
+        "1",
+        "--json",
+        s(&out),
+        "--record",
+        s(&rec),
+        "-v",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    let v = json(&out);
+    let events: Vec<(f64, String)> = v["cases"][0]["trials"][0]["events"]
+        .as_array()
+        .expect("events")
+        .iter()
+        .filter(|e| e["kind"] == "uart")
+        .map(|e| {
+            (
+                e["t_s"].as_f64().expect("t_s"),
+                e["detail"].as_str().expect("detail").to_string(),
+            )
+        })
+        .collect();
+    // servo_pi.c prints "servo_pi ready" once set up, then "t=<k> …" each second of its own
+    // tick count: the k-th line leaves the UART just after k s (25 characters at 115200 baud
+    // take 2.2 ms), and is stamped by the next poll of the MCU.
+    let (t0, first) = &events[0];
+    assert_eq!(first, "UART0: servo_pi ready");
+    assert!(*t0 > 0.0 && *t0 < 0.01, "{t0}");
+    for (k, (t, line)) in events.iter().enumerate().skip(1) {
+        assert!(line.starts_with(&format!("UART0: t={k} D=")), "{line}");
+        let lag = t - k as f64;
+        assert!((0.0..0.01).contains(&lag), "line {k} at {t} s");
+    }
+    // One line a second of the 15 s trial (the last may be cut by the trial's end).
+    assert!((14..=16).contains(&events.len()), "{events:?}");
+    assert!(
+        stdout(&o).contains(&format!("events: uart ×{}", events.len())),
+        "{}",
+        stdout(&o)
+    );
+    // The recording has the same lines on the trial's events channel, at the same times.
+    let bytes = std::fs::read(&rec).expect("recording");
+    let mut recorded = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).expect("mcap opens") {
+        let m = m.expect("message reads");
+        if !m.channel.topic.ends_with("/events") {
+            continue;
+        }
+        let e: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON");
+        if e["kind"] == "uart" {
+            let t_ns = e["t_ns"].as_u64().expect("t_ns");
+            assert_eq!(m.log_time, t_ns);
+            recorded.push((t_ns, e["detail"].as_str().expect("detail").to_string()));
+        }
+    }
+    assert_eq!(recorded.len(), events.len());
+    for ((t_ns, a), (t_s, b)) in recorded.iter().zip(&events) {
+        assert_eq!(a, b);
+        assert!((*t_ns as f64 / 1e9 - t_s).abs() < 1e-9, "{t_ns} vs {t_s}");
+    }
+}
+
+/// `hilbench run SCENARIO --dut avr:FW ARGS… --trials 1 --json OUT -q`.
+fn run_avr_with(scenario: &str, fw: &Path, args: &[&str], out: &Path) -> std::process::Output {
+    let dut = format!("avr:{}", fw.display());
+    let mut all = vec!["run", scenario, "--dut", &dut, "--trials", "1"];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--json", s(out), "-q"]);
+    hilbench(&all)
+}
+
+#[test]
+fn mcu_flags_override_the_pin_map_and_its_checks_still_apply() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("mcu-flags");
+    let out = dir.join("x.json");
+    let mega = servo_firmware(&dir, "servo_pi", &[]);
+    let uno = servo_firmware(&dir, "servo_pi_328p", &["MCU=atmega328p"]);
+    let refused = |o: std::process::Output, want: &[&str]| {
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        for w in want {
+            assert!(err.contains(w), "want {w:?} in {err}");
+        }
+        assert!(!err.contains("panicked"), "{err}");
+    };
+    // The Mega's firmware on the MCU --mcu names: the ELF check applies to it.
+    refused(
+        run_avr_with(
+            "scenarios/servo/step_avr.toml",
+            &mega,
+            &["--mcu", "atmega328p"],
+            &out,
+        ),
+        &[
+            "built for avr6",
+            "the atmega328p is avr5",
+            "(with --mcu atmega328p)",
+        ],
+    );
+    // And the other way round, over the 328P scenario.
+    refused(
+        run_avr_with(
+            "scenarios/servo/step_avr_328p.toml",
+            &uno,
+            &["--mcu", "atmega2560"],
+            &out,
+        ),
+        &["built for avr5", "the atmega2560 is avr6"],
+    );
+    // The pin map is checked against it: the CAN scenario's INT pin is on port E.
+    let can = can_firmware(&dir, "servo_pi_can", &[]);
+    refused(
+        run_avr_with(CAN_SCENARIO, &can, &["--mcu", "atmega328p"], &out),
+        &[
+            "step_avr_can.toml (with --mcu atmega328p)",
+            "dut.avr.mcp2515.int",
+            "no port E",
+        ],
+    );
+    refused(
+        run_avr_with(
+            "scenarios/servo/step_avr.toml",
+            &mega,
+            &["--mcu", "attiny85"],
+            &out,
+        ),
+        &[
+            "dut.avr.mcu",
+            "\"attiny85\": allowed atmega2560, atmega328p",
+        ],
+    );
+    refused(
+        run_avr_with(
+            "scenarios/servo/step_avr.toml",
+            &mega,
+            &["--mcu-hz", "40000000"],
+            &out,
+        ),
+        &["(with --mcu-hz 40000000)", "dut.avr.f_cpu_hz"],
+    );
+    // Without --dut avr: there is no MCU to choose.
+    refused(
+        hilbench(&[
+            "run",
+            "scenarios/servo/step.toml",
+            "--mcu",
+            "atmega328p",
+            "--json",
+            s(&out),
+            "-q",
+        ]),
+        &["--mcu and --mcu-hz choose the MCU that --dut avr:"],
+    );
+    // The Uno's firmware over the Mega's scenario, with --mcu: it runs on the 328P (its pulse
+    // is on PB1, not the scenario's PB5, so the trial ends without a pulse, with a reason);
+    // --mcu-hz reaches the run's DUT description.
+    let o = run_avr_with(
+        "scenarios/servo/step_avr.toml",
+        &uno,
+        &["--mcu", "atmega328p", "--mcu-hz", "8000000"],
+        &out,
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = json(&out);
+    let transport = v["dut"]["transport"]
+        .as_str()
+        .unwrap_or_default()
+        .to_string();
+    assert!(transport.contains("atmega328p @ 8 MHz"), "{v}");
+    let end = &v["cases"][0]["trials"][0]["end"];
+    assert_eq!(end["kind"], "dut_timed_out", "{end}");
+    assert!(
+        end["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("no servo pulse on PB5")),
+        "{end}"
+    );
+}
+
+#[test]
+fn the_pi_built_for_the_328p_grades_like_the_mega_build() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("328p");
+    let mega = servo_firmware(&dir, "servo_pi", &[]);
+    let uno = servo_firmware(&dir, "servo_pi_328p", &["MCU=atmega328p"]);
+    let (m, u) = (dir.join("mega.json"), dir.join("uno.json"));
+    let o = run_avr("scenarios/servo/step_avr.toml", &mega, "3", &m);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    // The 328P build overshoots past the scenario's 5 % (see the README's comparison): a
+    // graded failure, not an error.
+    let o = run_avr("scenarios/servo/step_avr_328p.toml", &uno, "3", &u);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stdout(&o));
+    let (m, u) = (json(&m), json(&u));
+    assert!(
+        u["dut"]["transport"]
+            .as_str()
+            .is_some_and(|t| t.contains("atmega328p")),
+        "{u}"
+    );
+    for t in u["cases"][0]["trials"].as_array().expect("trials") {
+        assert_eq!(t["end"]["kind"], "finished", "{t}");
+        assert_eq!(
+            t["events"][0]["detail"], "UART0: servo_pi ready",
+            "the 328P build runs the same program: {t}"
+        );
+    }
+    // The same law on the same plant: the rise (one 20 ms frame behind the step on both) and
+    // the steady state agree; the overshoot differs (the README says by how much and why).
+    let rise = (mean(&u, "rise_time_s"), mean(&m, "rise_time_s"));
+    assert!((rise.0 - rise.1).abs() < 0.002, "{rise:?}");
+    for v in [&m, &u] {
+        assert!(mean(v, "steady_state_error_deg") < 1.0);
+        assert!(mean(v, "settling_time_s") < 0.5);
+        assert!(mean(v, "overshoot_pct") < 10.0);
+    }
+    // The difference is the output stage, not the MCU: the Mega with the 328P's
+    // interrupt-made pulse (latched at the rising edge) overshoots as the 328P does, and both
+    // by more than the Mega's hardware pulse (whose new width simavr applies to the pulse
+    // already running).
+    let isr = servo_firmware(&dir, "servo_pi_isr", &["PULSE=isr"]);
+    let i = dir.join("isr.json");
+    let o = run_avr("scenarios/servo/step_avr.toml", &isr, "3", &i);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stdout(&o));
+    let i = json(&i);
+    let over = |v: &serde_json::Value| mean(v, "overshoot_deg");
+    assert!(
+        (over(&i) - over(&u)).abs() < 0.05,
+        "{} vs {}",
+        over(&i),
+        over(&u)
+    );
+    assert!(over(&u) - over(&m) > 2.0, "{} vs {}", over(&u), over(&m));
+}
+
+/// The wire time of the first ServoCommand (0x020) of a candump log whose servo_write is
+/// `value`.
+fn first_command(log: &str, value: f64) -> Option<f64> {
+    log.lines().filter(|l| l.contains(" 020#")).find_map(|l| {
+        let t: f64 = l.trim_start_matches('(').split(')').next()?.parse().ok()?;
+        let hex = l.split('#').nth(1)?.trim();
+        let raw = i16::from_le_bytes([
+            u8::from_str_radix(hex.get(0..2)?, 16).ok()?,
+            u8::from_str_radix(hex.get(2..4)?, 16).ok()?,
+        ]);
+        ((f64::from(raw) * 0.01 - value).abs() < 0.05).then_some(t)
+    })
+}
+
+#[test]
+fn simavr_applies_a_new_ocr1a_as_the_readme_says() {
+    if !have_avr_gcc() {
+        return;
+    }
+    let dir = scratch("ocr1a");
+    let src = repo().join("dut-adapters/firmware/probes/ocr1a_update.c");
+    for (mcu, scenario) in [
+        ("atmega2560", "scenarios/servo/step_avr.toml"),
+        ("atmega328p", "scenarios/servo/step_avr_328p.toml"),
+    ] {
+        let fw = dir.join(format!("ocr1a_{mcu}.elf"));
+        let o = Command::new("avr-gcc")
+            .arg(format!("-mmcu={mcu}"))
+            .args(["-DF_CPU=16000000UL", "-Os", "-Wall", "-Werror", "-o"])
+            .arg(&fw)
+            .arg(&src)
+            .output()
+            .expect("avr-gcc runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let (out, log) = (
+            dir.join(format!("{mcu}.json")),
+            dir.join(format!("{mcu}.log")),
+        );
+        let o = hilbench(&[
+            "run",
+            scenario,
+            "--dut",
+            &format!("avr:{}", fw.display()),
+            "--trials",
+            "1",
+            "--json",
+            s(&out),
+            "--candump",
+            s(&log),
+            "-q",
+        ]);
+        assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stdout(&o));
+        let log = std::fs::read_to_string(&log).expect("candump");
+        // 1500 µs is servo-write 0, 2000 µs is 50.
+        assert!(
+            first_command(&log, 0.0).is_some(),
+            "{mcu}: no 1500 µs pulse"
+        );
+        let wide = first_command(&log, 50.0);
+        if mcu == "atmega2560" {
+            // The pulse already running when OCR1A was written (it began at 1.000 s and would
+            // have ended at 1.0015 s) ends at 1.002 s, not double-buffered: its command is on
+            // the wire within one 0.5 ms poll and a frame's time after (double-buffered, the
+            // first wide pulse would be the next frame's, at 1.022 s).
+            let t = wide.expect("the Mega takes the new width");
+            assert!(
+                (1.002..1.0035).contains(&t),
+                "first 2000 µs pulse's command at {t} s"
+            );
+        } else {
+            // The 328P model never takes it.
+            assert_eq!(wide, None, "the 328P took the new width at {wide:?}");
+        }
+    }
+}

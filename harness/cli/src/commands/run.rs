@@ -111,6 +111,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
             connect_timeout: std::time::Duration::from_secs(args.connect_timeout_s),
             channel: args.channel.clone(),
             stop: stop.shared(),
+            mcu: args.mcu.clone(),
+            mcu_hz: args.mcu_hz,
         },
         args.case.as_ref(),
     );
