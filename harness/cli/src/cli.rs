@@ -184,17 +184,19 @@ pub struct RunArgs {
     /// several.
     #[arg(long, value_name = "N|LABEL", value_parser = hilbench_cli::case::CaseSel::parse)]
     pub case: Option<hilbench_cli::case::CaseSel>,
-    /// How long the harness waits for an external controller's answer to a lockstep tick, ms.
-    #[arg(long, value_name = "MS", default_value_t = 2000,
+    /// How long the harness waits for an external controller's answer to a lockstep tick, ms
+    /// (default 2000; for exec:, cabi:, socketcand and socketcan: in lockstep only).
+    #[arg(long, value_name = "MS",
           value_parser = clap::value_parser!(u64).range(1..=3_600_000))]
-    pub lockstep_timeout_ms: u64,
-    /// How long a socketcand server waits for its controller to connect, s.
-    #[arg(long, value_name = "S", default_value_t = 120,
+    pub lockstep_timeout_ms: Option<u64>,
+    /// How long a socketcand server waits for its controller to connect, s (default 120; for
+    /// socketcand only).
+    #[arg(long, value_name = "S",
           value_parser = clap::value_parser!(u64).range(1..=86_400))]
-    pub connect_timeout_s: u64,
-    /// The socketcand channel name the controller opens.
-    #[arg(long, value_name = "NAME", default_value = "vcan0")]
-    pub channel: String,
+    pub connect_timeout_s: Option<u64>,
+    /// The socketcand channel name the controller opens (default vcan0; for socketcand only).
+    #[arg(long, value_name = "NAME")]
+    pub channel: Option<String>,
     /// Pace the run by the wall clock (for firmware that cannot be stepped) instead of virtual
     /// time; the result reports how late the controller's wake-ups came and the overruns.
     #[arg(long)]

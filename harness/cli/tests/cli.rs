@@ -126,6 +126,26 @@ fn usage_errors_exit_2() {
     // --spin-us is for --realtime.
     let out = hilbench(&["run", "--spin-us", "10"]);
     assert_eq!(out.status.code(), Some(2));
+    // Flags of another controller than the one chosen would be ignored: refused instead.
+    for (args, says) in [
+        (
+            &["run", "--lockstep-timeout-ms", "10"][..],
+            "--lockstep-timeout-ms bounds",
+        ),
+        (
+            &["run", "--channel", "can1"],
+            "--channel is for the socketcand server",
+        ),
+        (
+            &["run", "--connect-timeout-s", "5", "--dut", "exec:true"],
+            "--connect-timeout-s is for",
+        ),
+    ] {
+        let out = hilbench(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
 }
 
 #[test]

@@ -67,6 +67,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
         }
         scenario.trials = trials;
     }
+    refuse_flags_the_controller_ignores(&args)?;
     let mut composed = compose(scenario)?;
     {
         let sc = &composed.scenario;
@@ -107,9 +108,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
             .unwrap_or(&hilbench_cli::dut::DutSpec::Reference),
         &hilbench_cli::dut::DutOptions {
             realtime: args.realtime,
-            lockstep_timeout: std::time::Duration::from_millis(args.lockstep_timeout_ms),
-            connect_timeout: std::time::Duration::from_secs(args.connect_timeout_s),
-            channel: args.channel.clone(),
+            lockstep_timeout: std::time::Duration::from_millis(
+                args.lockstep_timeout_ms.unwrap_or(2000),
+            ),
+            connect_timeout: std::time::Duration::from_secs(args.connect_timeout_s.unwrap_or(120)),
+            channel: args.channel.clone().unwrap_or_else(|| "vcan0".into()),
             stop: stop.shared(),
             mcu: args.mcu.clone(),
             mcu_hz: args.mcu_hz,
@@ -289,4 +292,44 @@ pub(super) fn html_plots<'a>(
 ) -> Vec<hilbench_reports::html::TrialPlot<'a>> {
     let labels: Vec<&str> = composed.cases.iter().map(|c| c.label.as_str()).collect();
     hilbench_cli::plot::trial_plots(&labels, &out.traces, &out.columns)
+}
+
+/// A flag that would do nothing with the chosen controller is refused (exit 2), not ignored:
+/// the lockstep timeout bounds only an external controller's answer in lockstep, and the
+/// connect timeout and channel are the socketcand server's.
+fn refuse_flags_the_controller_ignores(args: &RunArgs) -> anyhow::Result<()> {
+    use hilbench_cli::dut::DutSpec;
+    let spec = args.dut.as_ref().unwrap_or(&DutSpec::Reference);
+    let waits_in_lockstep = !args.realtime
+        && matches!(
+            spec,
+            DutSpec::Exec(_) | DutSpec::Cabi(_) | DutSpec::Socketcand(_) | DutSpec::SocketCan(_)
+        );
+    let socketcand = matches!(spec, DutSpec::Socketcand(_));
+    let mut refused = Vec::new();
+    if args.lockstep_timeout_ms.is_some() && !waits_in_lockstep {
+        refused.push(format!(
+            "--lockstep-timeout-ms bounds the wait for an external controller's answer in \
+             lockstep; --dut {spec}{} has no such wait",
+            if args.realtime { " --realtime" } else { "" }
+        ));
+    }
+    for (flag, given) in [
+        ("--connect-timeout-s", args.connect_timeout_s.is_some()),
+        ("--channel", args.channel.is_some()),
+    ] {
+        if given && !socketcand {
+            refused.push(format!(
+                "{flag} is for the socketcand server (--dut socketcand or serve); --dut {spec} \
+                 has none"
+            ));
+        }
+    }
+    if refused.is_empty() {
+        return Ok(());
+    }
+    use clap::CommandFactory;
+    crate::cli::Cli::command()
+        .error(clap::error::ErrorKind::ArgumentConflict, refused.join("\n"))
+        .exit()
 }
