@@ -3,7 +3,7 @@
 use hilbench_core::result::{CaseResult, RunResult, Stability};
 
 /// A metric's row label and unit.
-pub fn display_name(metric: &str) -> (&str, &str) {
+pub fn display_name(metric: &str) -> (&str, &'static str) {
     match metric {
         "rise_time_s" => ("Rise time", "s"),
         "overshoot_deg" => ("Overshoot", "°"),
@@ -29,15 +29,7 @@ pub fn display_name(metric: &str) -> (&str, &str) {
 pub fn unit_of(metric: &str) -> &'static str {
     let (_, unit) = display_name(metric);
     if !unit.is_empty() {
-        // display_name's units are literals.
-        return match unit {
-            "s" => "s",
-            "°" => "°",
-            "%" => "%",
-            "dB" => "dB",
-            "Hz" => "Hz",
-            _ => "",
-        };
+        return unit;
     }
     let Some((channel, what)) = metric.split_once('.') else {
         return "";
