@@ -17,6 +17,16 @@ pub struct Cli {
     pub color: ColorWhen,
 }
 
+/// Ends the process with a usage error (exit 2), as clap reports a flag that does not belong:
+/// for the combinations clap's attributes cannot state (a flag that the chosen controller
+/// would ignore).
+pub fn usage_error(message: impl std::fmt::Display) -> ! {
+    use clap::CommandFactory;
+    Cli::command()
+        .error(clap::error::ErrorKind::ArgumentConflict, message)
+        .exit()
+}
+
 /// `--color WHEN`.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum ColorWhen {

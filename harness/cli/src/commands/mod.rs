@@ -63,18 +63,10 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Serve(args) => {
             let mut run = args.run;
             if let Some(dut) = &run.dut {
-                // A usage error (exit 2), as clap gives for any flag that does not belong.
-                use clap::CommandFactory;
-                crate::cli::Cli::command()
-                    .error(
-                        clap::error::ErrorKind::ArgumentConflict,
-                        format!(
-                            "serve: --dut {dut} does not apply: serve's controller is the \
-                             socketcand client on --listen; for another controller use \
-                             `hilbench run --dut {dut}`"
-                        ),
-                    )
-                    .exit();
+                crate::cli::usage_error(format!(
+                    "serve: --dut {dut} does not apply: serve's controller is the socketcand \
+                     client on --listen; for another controller use `hilbench run --dut {dut}`"
+                ));
             }
             run.dut = Some(hilbench_cli::dut::DutSpec::Socketcand(args.listen));
             run::run(run)

@@ -328,8 +328,5 @@ fn refuse_flags_the_controller_ignores(args: &RunArgs) -> anyhow::Result<()> {
     if refused.is_empty() {
         return Ok(());
     }
-    use clap::CommandFactory;
-    crate::cli::Cli::command()
-        .error(clap::error::ErrorKind::ArgumentConflict, refused.join("\n"))
-        .exit()
+    crate::cli::usage_error(refused.join("\n"))
 }
