@@ -10,12 +10,12 @@
 //! the extension into the forward limit switch, and the controller stops there.
 
 use crate::util::repo;
-use hilbench_core::dbc::{Dbc, MessageDef};
-use hilbench_core::{CanFrame, Controller, Frame, Plant, SimTime, TimedFrame};
-use hilbench_dut::reference::cpm_motion::{
+use hilbench_controllers::cpm_motion::{
     fault, state, CpmMotion, KneeTable, MotionMode, MotionParams, NiGains, UserInputs,
 };
-use hilbench_dut::DutError;
+use hilbench_controllers::DutError;
+use hilbench_core::dbc::{Dbc, MessageDef};
+use hilbench_core::{CanFrame, Controller, Frame, Plant, SimTime, TimedFrame};
 use hilbench_plants::cpm::{
     probe, Cpm, CpmParams, IN_DRIVE_COMMAND_V, IN_DRIVE_ENABLE, OUT_ENCODER, OUT_LIMIT_FWD,
     OUT_LIMIT_REV, OUT_POT_ADC,

@@ -4,10 +4,10 @@
 //! out of the thesis's order (Table 5 at −90°: F/E error SD 1.06° after lag removal, P/S held
 //! with SD 0.09°).
 
+use hilbench_controllers::elbow_fe::{ElbowFe, FeParams};
+use hilbench_controllers::elbow_hybrid::{ElbowHybrid, HybridParams};
 use hilbench_core::dbc::Dbc;
 use hilbench_core::{CanFrame, Controller, Frame, Plant, PlantEvent, SimTime, TimedFrame};
-use hilbench_dut::reference::elbow_fe::{ElbowFe, FeParams};
-use hilbench_dut::reference::elbow_hybrid::{ElbowHybrid, HybridParams};
 use hilbench_plants::elbow::{Elbow, ElbowParams};
 
 fn dbc() -> Dbc {

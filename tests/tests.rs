@@ -1,5 +1,7 @@
 //! End-to-end tests: whole scenarios through the engine, as `hilbench run` runs them.
 
+#![forbid(unsafe_code)]
+
 mod util;
 
 mod bus_and_frames;

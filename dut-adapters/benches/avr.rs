@@ -8,11 +8,11 @@
 //! firmware: apt-get install gcc-avr avr-libc make).
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use hilbench_controllers::servo_pi::{Gains, Params, ServoPi};
 use hilbench_core::dbc::Dbc;
 use hilbench_core::scenario::{DbcSource, Scenario};
 use hilbench_core::Controller;
 use hilbench_dut::external::avr::{AvrConfig, AvrDut};
-use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use hilbench_engine::run::{run_scenario, CaseSpec, Rig};
 use hilbench_engine::trial::Pacing;
 use hilbench_plants::servo::{Servo, ServoParams};

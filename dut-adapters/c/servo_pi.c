@@ -2,7 +2,7 @@
  * servo_pi.c - the servo controller of Accarino 2014 (003 sections 3.2, 4.2) as firmware would
  * write it, behind the hilbench C ABI (hilbench_dut.h).
  *
- * The same law as the in-process reference controller, dut-adapters/src/reference/servo_pi.rs,
+ * The same law as the in-process reference controller, controllers/src/servo_pi.rs,
  * with the same arithmetic in the same order, so the two give bit-identical commands:
  *
  *   delta = a * d * D                measured angle, deg    (a = 280/5 deg/V, d = 5/1023 V)

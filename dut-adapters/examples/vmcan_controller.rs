@@ -12,12 +12,12 @@
 //!
 //! Exits 0 when it stepped, received frames and sent frames; 1 otherwise.
 
+use hilbench_controllers::servo_pi::{Gains, Params, ServoPi};
 use hilbench_core::dbc::Dbc;
 use hilbench_dut::external::socketcan::{
     run_controller_on_socketcan, run_controller_on_socketcan_lockstep,
 };
 use hilbench_dut::external::SyncIds;
-use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use std::process::ExitCode;
 use std::time::Duration;
 

@@ -15,11 +15,11 @@
 //! time and prints both step responses. Exits 0 when the trial finished (no watchdog), commands
 //! came back over the interface and the servo settled near the target (within 5°); 1 otherwise.
 
+use hilbench_controllers::servo_pi::{Gains, Params, ServoPi};
 use hilbench_core::dbc::Dbc;
 use hilbench_core::reference::Reference;
 use hilbench_core::{Controller, Plant, SimTime};
 use hilbench_dut::external::socketcan::{Mode, SocketCanDut};
-use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use hilbench_engine::binding::bind;
 use hilbench_engine::metrics::step::{step_metrics, StepSpec};
 use hilbench_engine::trial::{run_trial, Pacing, TrialConfig, TrialOutput};

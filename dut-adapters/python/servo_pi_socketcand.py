@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The 003 servo PI as an external controller over socketcand, in lockstep or in real time.
 
-The same law and defaults as dut-adapters/src/reference/servo_pi.rs (Accarino 2014, sections
+The same law and defaults as controllers/src/servo_pi.rs (Accarino 2014, sections
 3.2 and 4.2), computed in the same order of floating-point operations, so a lockstep run gives
 the same commands as the in-process controller. It speaks python-can's `socketcand` interface
 to the harness (`hilbench serve`), which sends each tick's frames and then HarnessSync; the

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The 003 servo PI as a child process over hilbench's stdio line protocol (no dependencies).
 
-The same law, defaults and operation order as dut-adapters/src/reference/servo_pi.rs; one
+The same law, defaults and operation order as controllers/src/servo_pi.rs; one
 process per trial, so it starts fresh each time. Protocol: docs/dut-protocols.md.
 
     hilbench run --dut exec:'python3 dut-adapters/python/servo_pi_stdio.py KP KI' ...

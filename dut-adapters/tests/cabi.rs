@@ -6,12 +6,12 @@
 //! cargo's per-test scratch directory (`CARGO_TARGET_TMPDIR`), so the test needs only gcc or
 //! clang, as any Debian machine with `build-essential` (or just `gcc`) has.
 
+use hilbench_controllers::servo_pi::{Gains, Params, ServoPi};
 use hilbench_core::dbc::Dbc;
 use hilbench_core::scenario::{DbcSource, Scenario};
 use hilbench_core::{CanFrame, Controller, ControllerError, SimTime, TimedFrame};
 use hilbench_dut::external::cabi::{params_string, CabiDut, CabiError};
 use hilbench_dut::external::cabi_host::{CabiChild, CabiChildError};
-use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use hilbench_engine::run::{run_scenario, CaseSpec, Rig, RunOutput};
 use hilbench_engine::trial::Pacing;
 use hilbench_plants::servo::{Servo, ServoParams};

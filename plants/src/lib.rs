@@ -18,6 +18,8 @@
 //! assert!(servo.probe(0) > 10.0); // the shaft turned
 //! ```
 
+#![forbid(unsafe_code)]
+
 pub mod cpm;
 pub mod elbow;
 pub mod params;

@@ -20,6 +20,8 @@
 //! assert_eq!(display_name("overshoot_pct"), ("Overshoot", "%"));
 //! ```
 
+#![forbid(unsafe_code)]
+
 pub mod baseline;
 pub mod csv;
 pub mod fit_page;

@@ -2,7 +2,7 @@
  * The servo PI of Accarino 2014 (003, sections 3.2.2, 4.2 and 6.2) as plain avr-libc firmware
  * for the Arduino Mega 2560 (ATmega2560, 16 MHz), for `hilbench run --dut avr:servo_pi.elf`.
  *
- * The same law as the harness's in-process reference (dut-adapters/src/reference/servo_pi.rs,
+ * The same law as the harness's in-process reference (controllers/src/servo_pi.rs,
  * `Pi::update`), per 5 ms tick:
  *
  *   delta = a*d*D                     measured angle, deg (a = 280/5 deg/V, d = 5/1023 V)

@@ -2,7 +2,7 @@
  * The servo PI of Accarino 2014 (003) as firmware for the Arduino Mega 2560 with an MCP2515
  * CAN shield, for `hilbench run scenarios/servo/step_avr_can.toml --dut avr:servo_pi_can.elf`.
  * The law, gains, clamping and -7.2 null offset are those of ../servo_pi/servo_pi.c (and of the
- * harness's reference, dut-adapters/src/reference/servo_pi.rs); only the I/O differs:
+ * harness's reference, controllers/src/servo_pi.rs); only the I/O differs:
  *
  *   in:  ServoFeedback (0x100: pot_adc_counts, u16 LE) and ServoSetpoint (0x110: setpoint_deg,
  *        i16 LE x 0.01 deg), from the scenario's servo.dbc, through the MCP2515's filters;

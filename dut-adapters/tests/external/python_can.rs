@@ -2,10 +2,10 @@
 //! and the Python servo PI in lockstep against the in-process one.
 
 use crate::util::{python, repo, server, servo_dbc, servo_step};
+use hilbench_controllers::servo_pi::{Gains, Params, ServoPi};
 use hilbench_core::result::EndReason;
 use hilbench_core::{CanFrame, Controller, ExtendedId, SimTime, TimedFrame};
 use hilbench_dut::external::{Mode, SyncIds};
-use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use hilbench_engine::metrics::step::{step_metrics, StepSpec};
 use hilbench_plants::servo::probe;
 use std::process::{Command, Stdio};

@@ -2,10 +2,10 @@
 //! in-process one, and children that crash, print garbage or fall silent.
 
 use crate::util::{python, repo, servo_dbc, servo_step};
+use hilbench_controllers::servo_pi::{Gains, Params, ServoPi};
 use hilbench_core::result::EndReason;
 use hilbench_core::{CanFrame, Controller, ControllerError, ExtendedId, SimTime, TimedFrame};
 use hilbench_dut::external::StdioDut;
-use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use hilbench_plants::servo::probe;
 use std::time::Duration;
 

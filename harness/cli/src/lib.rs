@@ -9,6 +9,8 @@
 //! assert_eq!(composed.cases.len(), 12); // the twelve gain pairs of 003 Table 8
 //! ```
 
+#![forbid(unsafe_code)]
+
 pub mod campaign;
 pub mod case;
 pub mod compose;

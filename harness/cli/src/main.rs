@@ -4,6 +4,8 @@
 //! 128 + the signal when stopped by one: 130 SIGINT (Ctrl-C), 143 SIGTERM, 129 SIGHUP (results
 //! and recordings of what ran are still written; a second signal exits at once).
 
+#![forbid(unsafe_code)]
+
 #[macro_use]
 mod stdout;
 mod cli;

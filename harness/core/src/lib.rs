@@ -14,6 +14,8 @@
 //! assert_eq!(f.raw_id(), 0x100);
 //! ```
 
+#![forbid(unsafe_code)]
+
 pub mod blocks;
 pub mod can;
 pub mod controller;

@@ -4,12 +4,12 @@
 //! trial recorded to MCAP and candump, for the cost of recording as a ratio.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use hilbench_controllers::servo_pi::{Gains, Params, ServoPi};
 use hilbench_core::dbc::Dbc;
 use hilbench_core::record::RecordSink;
 use hilbench_core::reference::Reference;
 use hilbench_core::Plant;
 use hilbench_core::SimTime;
-use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use hilbench_engine::binding::bind;
 use hilbench_engine::record::{CandumpSink, McapSink};
 use hilbench_engine::trial::{run_trial, TrialConfig};

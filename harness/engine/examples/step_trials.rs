@@ -2,10 +2,10 @@
 //! under `valgrind --tool=callgrind` are repeatable where wall-clock times on a shared machine
 //! are not. `cargo run --release -p hilbench-engine --example step_trials -- 20`
 
+use hilbench_controllers::servo_pi::{Gains, Params, ServoPi};
 use hilbench_core::dbc::Dbc;
 use hilbench_core::reference::Reference;
 use hilbench_core::{Plant, SimTime};
-use hilbench_dut::reference::servo_pi::{Gains, Params, ServoPi};
 use hilbench_engine::binding::bind;
 use hilbench_engine::trial::{run_trial, TrialConfig};
 use hilbench_plants::servo::{Servo, ServoParams};

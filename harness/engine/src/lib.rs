@@ -21,6 +21,8 @@
 //! assert_eq!(cal.peek(), Some((1, SimTime::from_millis(1))));
 //! ```
 
+#![forbid(unsafe_code)]
+
 pub mod binding;
 pub mod budget;
 pub mod bus;

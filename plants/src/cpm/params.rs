@@ -172,7 +172,7 @@ pub struct CpmParams {
     /// would be 8 times lighter), and with the ⅝ in screw the rotor alone (condition 1) sits
     /// inside Table 5's rigid-body stability limit while the rotor with the screw (conditions
     /// 2-5) sits outside it, the pattern of section 4.1.2 (see the controller's docs,
-    /// `hilbench_dut::reference::cpm_motion`).
+    /// `hilbench_controllers::cpm_motion`).
     pub screw_inertia_kgm2: f64,
     /// Slider carriage mass, kg. Default 1.5: design value (an aluminium carriage).
     pub slider_mass_kg: f64,

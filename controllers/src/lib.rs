@@ -1,9 +1,21 @@
-//! Reference controllers: faithful translations of the source theses' controllers.
+//! # hilbench-controllers
+//!
+//! The reference controllers: faithful translations of the source theses' controllers. Every
+//! one implements [`hilbench_core::Controller`] and talks to the rig only through CAN frames,
+//! encoded and decoded with the scenario's DBC. They are pure computation: no sockets, threads,
+//! processes or libraries (those are the I/O adapters of `hilbench-dut`), and no `unsafe`.
+//!
+//! - [`servo_pi`]: the discrete PI with output clamping of Accarino 2014 (003).
+//! - [`cpm_motion`]: the NI PCI-7340 PID, reference move and PVT contours of the knee CPM of
+//!   Parsons 2010 (002), with the potentiometer filters of [`cpm_filters`].
+//! - [`elbow_hybrid`], [`elbow_fe`]: the elbow joint motion simulator's controllers of Schimoler
+//!   2008 (000): Appendix A's hybrid and section 3.3.2's F/E-only.
 //!
 //! What every one of them needs from the scenario's DBC is here: looking up its messages and
 //! signals (naming the controller when one is missing) and its heartbeat.
 
-use crate::DutError;
+#![forbid(unsafe_code)]
+
 use hilbench_core::dbc::{Dbc, MessageDef};
 use hilbench_core::{CanFrame, ControllerError, SimTime};
 
@@ -12,6 +24,41 @@ pub mod cpm_motion;
 pub mod elbow_fe;
 pub mod elbow_hybrid;
 pub mod servo_pi;
+
+/// Why a controller could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum DutError {
+    /// The DBC lacks a message or signal the controller needs.
+    #[error("the DBC has no {what} `{name}` (the {controller} controller needs it)")]
+    MissingInDbc {
+        /// `message` or `signal`.
+        what: &'static str,
+        /// Its name.
+        name: String,
+        /// The controller.
+        controller: &'static str,
+    },
+    /// A parameter table does not match the controller's schema.
+    #[error("{table}: {message}")]
+    Schema {
+        /// `dut.gains[0]`, `dut.params`.
+        table: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A parameter is out of range.
+    #[error("{table}.{field} = {value}: allowed {allowed}")]
+    OutOfRange {
+        /// The table.
+        table: String,
+        /// The field.
+        field: &'static str,
+        /// The value.
+        value: f64,
+        /// The range.
+        allowed: &'static str,
+    },
+}
 
 /// The DBC's message `name`, or the error naming the `controller` that needs it.
 pub(crate) fn message<'a>(

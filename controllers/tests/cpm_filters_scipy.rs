@@ -12,7 +12,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use hilbench_dut::reference::cpm_filters::{PotFilter, PotFilterKind};
+use hilbench_controllers::cpm_filters::{PotFilter, PotFilterKind};
 
 const FS_HZ: f64 = 1000.0;
 /// The default cutoff and one near the top of the band the CPM uses.
