@@ -23,9 +23,9 @@
 // The foreign calls need unsafe; this module is the only place in the crate that has it.
 #![allow(unsafe_code)]
 
+use hilbench_core::can::id_from_raw;
 use hilbench_core::{
-    CanFrame, Capabilities, Controller, ControllerError, DutInfo, ExtendedId, Frame, Id, SimTime,
-    StandardId, TimedFrame,
+    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, SimTime, TimedFrame,
 };
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::path::{Path, PathBuf};
@@ -103,17 +103,8 @@ impl HbFrame {
         if self.dlc > 8 {
             return Err(format!("dlc {} is not in 0..=8", self.dlc));
         }
-        let id: Id = if self.flags & FLAG_EXTENDED != 0 {
-            ExtendedId::new(self.id)
-                .ok_or_else(|| format!("extended id {:#x} exceeds 29 bits", self.id))?
-                .into()
-        } else {
-            u16::try_from(self.id)
-                .ok()
-                .and_then(StandardId::new)
-                .ok_or_else(|| format!("standard id {:#x} exceeds 11 bits", self.id))?
-                .into()
-        };
+        let id =
+            id_from_raw(self.id, self.flags & FLAG_EXTENDED != 0).map_err(|e| e.to_string())?;
         let n = usize::from(self.dlc);
         let frame = if self.flags & FLAG_REMOTE != 0 {
             CanFrame::new_remote(id, n)
@@ -488,6 +479,7 @@ pub fn params_string(tables: &[(&str, &toml::Table)]) -> Result<String, CabiErro
 #[cfg(test)]
 mod tests {
     use super::*;
+    use hilbench_core::ExtendedId;
 
     fn timed(frame: CanFrame, t_ns: u64) -> TimedFrame {
         TimedFrame {

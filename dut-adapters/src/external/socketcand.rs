@@ -26,6 +26,7 @@
 //! assert_eq!(line, "< frame 123 1.005000 DEAD >");
 //! ```
 
+use hilbench_core::can::id_from_raw;
 use hilbench_core::{CanFrame, ExtendedId, Frame, Id, SimTime, StandardId};
 use std::fmt::Write as _;
 use std::time::{SystemTime, UNIX_EPOCH};
@@ -164,25 +165,22 @@ pub fn parse_id(token: &str) -> Result<Id, ParseError> {
         return Err(ParseError::BadId(truncate(token, 16)));
     }
     let raw = u32::from_str_radix(token, 16).map_err(|_| ParseError::BadId(token.into()))?;
-    if token.len() == 8 {
-        ExtendedId::new(raw)
-            .map(Id::Extended)
-            .ok_or(ParseError::IdOutOfRange {
+    let extended = token.len() == 8;
+    id_from_raw(raw, extended).map_err(|_| {
+        if extended {
+            ParseError::IdOutOfRange {
                 id: raw,
                 kind: "extended",
                 max: ExtendedId::MAX.as_raw(),
-            })
-    } else {
-        u16::try_from(raw)
-            .ok()
-            .and_then(StandardId::new)
-            .map(Id::Standard)
-            .ok_or(ParseError::IdOutOfRange {
+            }
+        } else {
+            ParseError::IdOutOfRange {
                 id: raw,
                 kind: "standard",
                 max: u32::from(StandardId::MAX.as_raw()),
-            })
-    }
+            }
+        }
+    })
 }
 
 /// Parses one element a client sent.
@@ -293,15 +291,7 @@ pub fn parse_frame(element: &str) -> Result<(CanFrame, Stamp), ParseError> {
         return Err(ParseError::BadId(truncate(id, 16)));
     }
     let raw = u32::from_str_radix(id, 16).map_err(|_| ParseError::BadId(id.into()))?;
-    let id = if id.len() == 3 {
-        u16::try_from(raw)
-            .ok()
-            .and_then(StandardId::new)
-            .map(Id::Standard)
-    } else {
-        ExtendedId::new(raw).map(Id::Extended)
-    }
-    .ok_or(ParseError::BadId(id.into()))?;
+    let id = id_from_raw(raw, id.len() != 3).map_err(|_| ParseError::BadId(id.into()))?;
     let stamp = ts
         .split_once('.')
         .filter(|(s, u)| {

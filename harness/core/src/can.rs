@@ -117,6 +117,31 @@ pub struct TimedFrame {
     pub frame: CanFrame,
 }
 
+/// The identifier numbered `raw`: an 11-bit standard id, or a 29-bit extended one when
+/// `extended`. The one place a raw number and an extended flag become an [`Id`]; the error says
+/// which limit `raw` exceeds.
+pub fn id_from_raw(raw: u32, extended: bool) -> Result<Id, IdOutOfRange> {
+    let id = if extended {
+        ExtendedId::new(raw).map(Id::Extended)
+    } else {
+        u16::try_from(raw)
+            .ok()
+            .and_then(StandardId::new)
+            .map(Id::Standard)
+    };
+    id.ok_or(IdOutOfRange { raw, extended })
+}
+
+/// A raw identifier beyond 11 bits (standard) or 29 bits (extended).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{} id {raw:#x} exceeds {} bits", if *.extended { "extended" } else { "standard" }, if *.extended { 29 } else { 11 })]
+pub struct IdOutOfRange {
+    /// The number given.
+    pub raw: u32,
+    /// Whether it was to be an extended id.
+    pub extended: bool,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -150,5 +175,22 @@ mod tests {
         let e: Id = ExtendedId::new(0x100 << 18).expect("id").into();
         assert!(a < b);
         assert!(a < e);
+    }
+    #[test]
+    fn raw_ids_become_ids_up_to_their_limits_and_no_further() {
+        assert_eq!(id_from_raw(0x7FF, false), Ok(Id::Standard(StandardId::MAX)));
+        assert_eq!(
+            id_from_raw(0x1FFF_FFFF, true),
+            Ok(Id::Extended(ExtendedId::MAX))
+        );
+        assert_eq!(
+            id_from_raw(0x123, true),
+            Ok(Id::Extended(ExtendedId::new(0x123).expect("id")))
+        );
+        let e = id_from_raw(0x800, false).expect_err("12 bits");
+        assert_eq!(e.to_string(), "standard id 0x800 exceeds 11 bits");
+        let e = id_from_raw(0x2000_0000, true).expect_err("30 bits");
+        assert_eq!(e.to_string(), "extended id 0x20000000 exceeds 29 bits");
+        assert!(id_from_raw(0x1_0000, false).is_err(), "beyond u16 too");
     }
 }

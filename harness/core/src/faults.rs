@@ -36,7 +36,7 @@
 //! Every struct refuses unknown fields (so `delay_s` on a `drop` is an error). [`FaultSpec::validate`]
 //! checks the ranges and names the offending field and what it allows.
 
-use crate::can::{ExtendedId, Id, StandardId};
+use crate::can::Id;
 use crate::time::SimTime;
 use serde::{Deserialize, Serialize};
 
@@ -296,15 +296,7 @@ pub fn resolve(
 ) -> Result<ResolvedFault, String> {
     let bad = |(field, allowed): (String, String)| format!("{field}: allowed {allowed}");
     let id = |raw: u32, extended: bool| -> Result<Id, String> {
-        let id = if extended {
-            ExtendedId::new(raw).map(Id::from)
-        } else {
-            u16::try_from(raw)
-                .ok()
-                .and_then(StandardId::new)
-                .map(Id::from)
-        };
-        id.ok_or_else(|| format!("id: {raw:#x} does not fit"))
+        crate::can::id_from_raw(raw, extended).map_err(|_| format!("id: {raw:#x} does not fit"))
     };
     Ok(match spec {
         FaultSpec::Drop(f) | FaultSpec::Corrupt(f) | FaultSpec::Duplicate(f) => {
@@ -332,6 +324,7 @@ pub fn resolve(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::can::{ExtendedId, StandardId};
 
     #[derive(Debug, Deserialize)]
     #[serde(deny_unknown_fields)]

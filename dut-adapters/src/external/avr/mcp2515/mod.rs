@@ -57,7 +57,8 @@ use regs::{bit_modifiable, config_only, id_regs, sid_eid, writable_bits};
 pub use regs::{eflg, int, op, reg, txctrl, Mode};
 pub use timing::{BitTiming, FAILED_ATTEMPT_BITS, MAX_BITRATE_MISMATCH};
 
-use hilbench_core::{CanFrame, ExtendedId, Frame, Id, SimTime, StandardId};
+use hilbench_core::can::id_from_raw;
+use hilbench_core::{CanFrame, Frame, SimTime};
 
 /// A frame the controller put on the bus.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -497,10 +498,10 @@ impl Mcp2515 {
         let b = usize::from(0x31 + 0x10 * n);
         let r = &self.regs[b..b + 13];
         let (sid, eid) = sid_eid(&r[0..4]);
-        let id: Id = if r[1] & 0x08 != 0 {
-            Id::Extended(ExtendedId::new((sid << 18) | eid)?)
+        let id = if r[1] & 0x08 != 0 {
+            id_from_raw((sid << 18) | eid, true).ok()?
         } else {
-            Id::Standard(StandardId::new(u16::try_from(sid).ok()?)?)
+            id_from_raw(sid, false).ok()?
         };
         let len = usize::from(r[4] & 0x0F).min(8);
         if r[4] & 0x40 != 0 {

@@ -2,6 +2,7 @@
 //! figure whose documented behaviour it checks.
 
 use super::*;
+use hilbench_core::{ExtendedId, StandardId};
 
 const T0: SimTime = SimTime::ZERO;
 
