@@ -23,7 +23,8 @@ fn num(v: Option<f64>) -> String {
     v.map_or(String::new(), |x| x.to_string())
 }
 
-fn quote(s: &str) -> String {
+/// `s` as one CSV field: quoted (RFC 4180) when it holds a comma, a quote or a newline.
+pub(crate) fn quote(s: &str) -> String {
     if s.contains([',', '"', '\n']) {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {

@@ -89,10 +89,10 @@ pub fn csv(rows: &[Row]) -> String {
         let _ = writeln!(
             s,
             "{},{},{},{},{},{},{},{},{}",
-            r.table,
-            r.variable,
-            r.condition,
-            r.value,
+            crate::csv::quote(&r.table),
+            crate::csv::quote(&r.variable),
+            crate::csv::quote(&r.condition),
+            crate::csv::quote(&r.value),
             cell(r.avg_error),
             cell(r.error_sd),
             cell(r.avg_precision),
@@ -105,45 +105,48 @@ pub fn csv(rows: &[Row]) -> String {
 
 /// Parses a CSV in [`HEADER`]'s format (the published figures).
 pub fn parse_csv(text: &str) -> Result<Vec<Row>, String> {
-    let mut lines = text.lines();
-    match lines.next() {
-        Some(h) if h.trim() == HEADER => {}
+    let mut records = hilbench_core::files::csv_reader(text).into_records();
+    match records.next() {
+        Some(Ok(h)) if h.iter().collect::<Vec<_>>().join(",") == HEADER => {}
+        Some(Err(e)) => return Err(hilbench_core::files::csv_error(&e)),
         other => {
             return Err(format!(
                 "expected the header `{HEADER}`, found `{}`",
-                other.unwrap_or("")
+                other
+                    .and_then(Result::ok)
+                    .map(|h| h.iter().collect::<Vec<_>>().join(","))
+                    .unwrap_or_default()
             ))
         }
     }
-    let num = |s: &str, line: usize, col: &str| -> Result<Option<f64>, String> {
-        if s.trim().is_empty() {
+    let num = |s: &str, line: u64, col: &str| -> Result<Option<f64>, String> {
+        if s.is_empty() {
             return Ok(None);
         }
-        s.trim()
-            .parse::<f64>()
+        s.parse::<f64>()
             .map(Some)
             .map_err(|_| format!("line {line}: column {col}: `{s}` is not a number"))
     };
     let mut rows = Vec::new();
-    for (i, l) in lines.enumerate() {
-        let line = i + 2;
-        if l.trim().is_empty() {
-            continue;
+    for record in records {
+        let f = record.map_err(|e| hilbench_core::files::csv_error(&e))?;
+        let line = f.position().map_or(0, |p| p.line());
+        if f.iter().all(str::is_empty) {
+            continue; // a line of blanks
         }
-        let f: Vec<&str> = l.split(',').collect();
         if f.len() != 9 {
             return Err(format!("line {line}: {} columns, expected 9", f.len()));
         }
         rows.push(Row {
-            table: f[0].trim().into(),
-            variable: f[1].trim().into(),
-            condition: f[2].trim().into(),
-            value: f[3].trim().into(),
-            avg_error: num(f[4], line, "avg_error")?,
-            error_sd: num(f[5], line, "error_sd")?,
-            avg_precision: num(f[6], line, "avg_precision")?,
-            max_error: num(f[7], line, "max_error")?,
-            avg_lag_s: num(f[8], line, "avg_lag_s")?,
+            table: f[0].into(),
+            variable: f[1].into(),
+            condition: f[2].into(),
+            value: f[3].into(),
+            avg_error: num(&f[4], line, "avg_error")?,
+            error_sd: num(&f[5], line, "error_sd")?,
+            avg_precision: num(&f[6], line, "avg_precision")?,
+            max_error: num(&f[7], line, "max_error")?,
+            avg_lag_s: num(&f[8], line, "avg_lag_s")?,
         });
     }
     Ok(rows)
@@ -294,6 +297,27 @@ pub fn words(name: &str) -> String {
 mod tests {
     use super::*;
     use hilbench_core::result::{Metric, Stability, TrialResult};
+
+    #[test]
+    fn a_condition_with_a_comma_survives_the_csv_round_trip() {
+        let r = Row {
+            table: "Table 5".into(),
+            variable: "ps_deg".into(),
+            condition: "held angle, pronated".into(),
+            value: "-90".into(),
+            avg_error: Some(0.25),
+            error_sd: None,
+            avg_precision: Some(1.5),
+            max_error: Some(2.0),
+            avg_lag_s: None,
+        };
+        let text = csv(std::slice::from_ref(&r));
+        assert!(text.contains("\"held angle, pronated\""), "{text}");
+        assert_eq!(parse_csv(&text).expect("parses back"), vec![r]);
+        assert!(parse_csv(&format!("{HEADER}\n   \n"))
+            .expect("blank line")
+            .is_empty());
+    }
 
     fn trial(mean: f64, sd: f64, max: f64, lag: f64) -> TrialResult {
         TrialResult {

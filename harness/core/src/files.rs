@@ -109,6 +109,28 @@ fn kind(meta: &std::fs::Metadata) -> &'static str {
     "neither a file nor a directory"
 }
 
+/// The one way hilbench reads a CSV input (traces, comparison tables, thesis tables): the `csv`
+/// crate, so quoted fields (`"a, b"`) are one field; lines starting with `#` are comments; cells
+/// are trimmed; rows may differ in length (each reader checks what it needs); no header is
+/// assumed (each reader decides what its first row is).
+pub fn csv_reader(text: &str) -> csv::Reader<&[u8]> {
+    csv::ReaderBuilder::new()
+        .has_headers(false)
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(text.as_bytes())
+}
+
+/// A CSV reader's error, naming the line where it has one. (With text already UTF-8 and rows
+/// of any length allowed, the reader has hardly anything left to refuse.)
+pub fn csv_error(e: &csv::Error) -> String {
+    match e.position() {
+        Some(p) => format!("line {}: {e}", p.line()),
+        None => e.to_string(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -257,27 +257,28 @@ fn interpolate(ts: &[f64], vs: &[f64], t: f64) -> f64 {
     }
 }
 
-/// Parses a two-column CSV (`t_s,value`, an optional header line, `#` comments) into a trace.
-/// Errors name the line.
+/// Parses a two-column CSV (`t_s,value`, an optional header line, `#` comments, quoting as
+/// RFC 4180) into a trace. Errors name the line.
 pub fn parse_trace_csv(text: &str) -> Result<Reference, String> {
     let (mut t_s, mut value) = (Vec::new(), Vec::new());
-    for (n, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
+    let mut rd = crate::files::csv_reader(text);
+    for record in rd.records() {
+        let record = record.map_err(|e| crate::files::csv_error(&e))?;
+        let n = record.position().map_or(0, |p| p.line());
+        if record.iter().all(str::is_empty) {
+            continue; // a line of blanks
         }
-        let mut cols = line.split(',').map(str::trim);
-        let (a, b) = (cols.next().unwrap_or(""), cols.next().unwrap_or(""));
+        let (a, b) = (record.get(0).unwrap_or(""), record.get(1).unwrap_or(""));
         match (a.parse::<f64>(), b.parse::<f64>()) {
             (Ok(t), Ok(v)) => {
                 t_s.push(t);
                 value.push(v);
             }
-            _ if t_s.is_empty() && n == 0 => continue, // a header line
+            _ if t_s.is_empty() && n == 1 => continue, // a header line
             _ => {
                 return Err(format!(
-                    "line {}: expected two numbers `t_s,value`, got `{line}`",
-                    n + 1
+                    "line {n}: expected two numbers `t_s,value`, got `{}`",
+                    record.iter().collect::<Vec<_>>().join(",")
                 ))
             }
         }
@@ -291,6 +292,20 @@ pub fn parse_trace_csv(text: &str) -> Result<Reference, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_trace_csv_reads_quoted_numbers_comments_and_a_header() {
+        let r = parse_trace_csv("t_s,value\n# a comment\n\"0\",\"1.5\"\n1, 2.5\n").expect("parses");
+        assert_eq!(
+            r,
+            Reference::Trace {
+                t_s: vec![0.0, 1.0],
+                value: vec![1.5, 2.5]
+            }
+        );
+        let e = parse_trace_csv("0,1\n1,x\n").expect_err("not a number");
+        assert!(e.starts_with("line 2: expected two numbers"), "{e}");
+    }
 
     #[test]
     fn step_switches_at_its_instant() {

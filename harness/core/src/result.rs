@@ -479,15 +479,15 @@ pub struct ComparisonRow {
 }
 
 impl Comparison {
-    /// Parses CSV `p1,p2,…,metric,mean,sd` (`#` comments; the columns before `metric` are
-    /// parameters; `sd` may be empty). Errors name the line.
+    /// Parses CSV `p1,p2,…,metric,mean,sd` (`#` comments, quoting as RFC 4180; the columns
+    /// before `metric` are parameters; `sd` may be empty). Errors name the line.
     pub fn parse_csv(label: &str, text: &str) -> Result<Comparison, String> {
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
-        let (_, header) = lines.next().ok_or("no header line")?;
-        let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+        let mut records = crate::files::csv_reader(text).into_records();
+        let header = records
+            .next()
+            .ok_or("no header line")?
+            .map_err(|e| crate::files::csv_error(&e))?;
+        let cols: Vec<&str> = header.iter().collect();
         let m = cols
             .iter()
             .position(|c| *c == "metric")
@@ -496,24 +496,28 @@ impl Comparison {
             return Err("the header must end `metric,mean` or `metric,mean,sd`".into());
         }
         let mut rows = Vec::new();
-        for (n, line) in lines {
-            let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        for record in records {
+            let f = record.map_err(|e| crate::files::csv_error(&e))?;
+            let n = f.position().map_or(0, |p| p.line());
+            if f.iter().all(str::is_empty) {
+                continue; // a line of blanks
+            }
             let num = |i: usize| -> Result<f64, String> {
                 f.get(i)
                     .and_then(|v| v.parse::<f64>().ok())
                     .filter(|v| v.is_finite())
-                    .ok_or_else(|| format!("line {}: column {} is not a number", n + 1, i + 1))
+                    .ok_or_else(|| format!("line {n}: column {} is not a number", i + 1))
             };
             let params = (0..m)
                 .map(|i| num(i).map(|v| Metric::new(cols[i], Some(v))))
                 .collect::<Result<_, _>>()?;
             let sd = match f.get(m + 2) {
-                None | Some(&"") => None,
+                None | Some("") => None,
                 Some(_) => Some(num(m + 2)?),
             };
             rows.push(ComparisonRow {
                 params,
-                metric: f.get(m).copied().unwrap_or_default().to_string(),
+                metric: f.get(m).unwrap_or_default().to_string(),
                 mean: num(m + 1)?,
                 sd,
             });
@@ -615,6 +619,18 @@ mod tests {
         let l = Latency::of(&mut [7_000]).expect("one sample");
         assert_eq!((l.p50_us, l.p99_us), (7.0, 7.0));
         assert!(Latency::of(&mut []).is_none());
+    }
+
+    #[test]
+    fn comparison_csv_reads_a_quoted_field_as_one_field() {
+        // A hand split at every comma would cut `"a, b"` in two and read ` b"` as the mean.
+        let c = Comparison::parse_csv("t", "kp,metric,mean,sd\n\"2\",\"a, b\",\"1.5\",\n")
+            .expect("quoted fields parse");
+        assert_eq!(c.rows.len(), 1);
+        assert_eq!(c.rows[0].metric, "a, b");
+        assert_eq!(c.rows[0].mean, 1.5);
+        assert_eq!(c.rows[0].sd, None);
+        assert_eq!(c.rows[0].params[0].value, Some(2.0));
     }
 
     #[test]

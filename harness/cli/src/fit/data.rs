@@ -1,5 +1,6 @@
 //! The data a fit reads: summary tables and recordings.
 
+use hilbench_core::can::id_from_raw;
 use hilbench_core::result::Comparison;
 use hilbench_core::Frame as _;
 
@@ -15,11 +16,11 @@ pub enum Data {
 impl Data {
     /// A recording when the first column of the header is `t_s`, otherwise a summary table.
     pub fn parse(text: &str) -> Result<Data, String> {
-        let header = text
-            .lines()
-            .find(|l| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
+        let header = hilbench_core::files::csv_reader(text)
+            .into_records()
+            .find_map(|r| r.ok().filter(|r| !r.iter().all(str::is_empty)))
             .ok_or("empty: no header line")?;
-        if header.split(',').next().map(str::trim) == Some("t_s") {
+        if header.get(0) == Some("t_s") {
             Recording::parse(text).map(Data::Recording)
         } else {
             Comparison::parse_csv("", text).map(Data::Summary)
@@ -145,7 +146,6 @@ const EPOCH_FROM_S: f64 = 86_400.0;
 /// a log of hilbench's holds one interface per trial (`c<case>t<trial>`). Remote frames and
 /// CAN FD frames (`##`) are skipped. Errors name the line.
 pub fn parse_candump(text: &str) -> Result<Vec<(f64, hilbench_core::CanFrame)>, String> {
-    use hilbench_core::{ExtendedId, Id, StandardId};
     let mut out = Vec::new();
     let mut first_iface: Option<String> = None;
     for (n, line) in text.lines().enumerate() {
@@ -177,15 +177,14 @@ pub fn parse_candump(text: &str) -> Result<Vec<(f64, hilbench_core::CanFrame)>, 
             continue;
         }
         let raw = u32::from_str_radix(id_text, 16).map_err(|_| bad("the id is not hex"))?;
-        let id: Id = if id_text.len() == 3 {
-            StandardId::new(raw as u16)
-                .map(Id::Standard)
-                .ok_or_else(|| bad("a standard id above 0x7FF"))?
-        } else {
-            ExtendedId::new(raw)
-                .map(Id::Extended)
-                .ok_or_else(|| bad("an extended id above 0x1FFFFFFF"))?
-        };
+        let extended = id_text.len() != 3;
+        let id = id_from_raw(raw, extended).map_err(|_| {
+            bad(if extended {
+                "an extended id above 0x1FFFFFFF"
+            } else {
+                "a standard id above 0x7FF"
+            })
+        })?;
         // Byte slicing below needs ASCII (a multi-byte character would split mid-char).
         if !data.is_ascii() || data.len() % 2 != 0 || data.len() > 16 {
             return Err(bad("the data is not 0-8 bytes of hex"));
