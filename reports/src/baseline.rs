@@ -13,7 +13,8 @@
 //! The figures of a case are the mean of each metric over its trials, its case-level metrics
 //! (a sweep's `bandwidth_3db_hz`) and the mean over its trials of each protocol check that is
 //! not a metric (`unknown_frames_from_dut`, `dut_heartbeat_lapses`, …). A figure moves when it
-//! changes by more than `max(abs, rel·|baseline|)`, in the [`Direction`] its name implies.
+//! changes by more than `max(abs, rel·|baseline|)`, in the [`Direction`] the metric catalogue
+//! gives it.
 //!
 //! ```
 //! use hilbench_reports::baseline::{direction, Direction};
@@ -229,23 +230,15 @@ pub enum Direction {
     Either,
 }
 
-/// The direction of a metric, from its name.
+/// The direction of a metric, as the metric catalogue ([`hilbench_core::metric`]) gives it; a
+/// metric the catalogue does not know moves either way (any change beyond tolerance counts).
 pub fn direction(metric: &str) -> Direction {
-    if metric == "bandwidth_3db_hz" {
-        Direction::SmallerIsWorse
-    } else if metric.starts_with("mean_error_") {
-        Direction::LargerMagnitudeIsWorse
-    } else if metric.ends_with("_error_deg")
-        || metric.ends_with("_error_pct")
-        || metric.ends_with("_time_s")
-        || metric.starts_with("overshoot_")
-        || metric.contains("_frames")
-        || metric.ends_with("_commands")
-        || metric.ends_with("lapses")
-    {
-        Direction::LargerIsWorse
-    } else {
-        Direction::Either
+    use hilbench_core::metric::Better;
+    match hilbench_core::metric::describe(metric).better {
+        Better::Smaller => Direction::LargerIsWorse,
+        Better::Larger => Direction::SmallerIsWorse,
+        Better::SmallerMagnitude => Direction::LargerMagnitudeIsWorse,
+        Better::Neither => Direction::Either,
     }
 }
 

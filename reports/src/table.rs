@@ -2,62 +2,28 @@
 
 use hilbench_core::result::{CaseResult, RunResult, Stability};
 
-/// A metric's row label and unit.
+/// A metric's row label and the unit beside it in a table's row: the metric catalogue's
+/// ([`hilbench_core::metric`]). A channel's figure is labelled by its name, and its unit goes
+/// in the files' unit column ([`unit_of`]) rather than the label.
 pub fn display_name(metric: &str) -> (&str, &'static str) {
-    match metric {
-        "rise_time_s" => ("Rise time", "s"),
-        "overshoot_deg" => ("Overshoot", "°"),
-        "overshoot_pct" => ("Overshoot", "%"),
-        "settling_time_s" => ("Settling time", "s"),
-        "steady_state_error_deg" => ("Steady-state error", "°"),
-        "steady_state_error_pct" => ("Steady-state error", "%"),
-        "mean_abs_error_deg" => ("Mean error value", "°"),
-        "max_abs_error_deg" => ("Maximum error value", "°"),
-        "sd_abs_error_deg" => ("SD of the error values", "°"),
-        "rms_error_deg" => ("RMS error", "°"),
-        "mean_error_deg" => ("Mean signed error", "°"),
-        "gain_db" => ("Gain", "dB"),
-        "phase_deg" => ("Phase", "°"),
-        "bandwidth_3db_hz" => ("-3 dB bandwidth", "Hz"),
-        other => (other, ""),
+    let d = hilbench_core::metric::describe(metric);
+    if metric.contains('.') {
+        (d.label, "")
+    } else {
+        (d.label, d.unit)
     }
 }
 
-/// A metric's unit in words for files (`s`, `°`, `%`, `lbf`), `""` for a count or a code:
-/// the catalogue's, or for a channel's metric (`knee_deg.mean_error`) the unit its name ends
-/// in (`_deg`, `_deg_s`, `_lbf`, `_counts`), seconds for its lag and trip time.
+/// A metric's unit in words for files (`s`, `°`, `%`, `lbf`), `""` for a count or a code: the
+/// metric catalogue's, a channel's figure (`knee_deg.mean_error`) in the unit its channel's
+/// name ends in (`_deg`, `_deg_s`, `_lbf`, `_counts`), seconds for its lag and trip time.
 pub fn unit_of(metric: &str) -> &'static str {
-    let (_, unit) = display_name(metric);
-    if !unit.is_empty() {
-        return unit;
-    }
-    let Some((channel, what)) = metric.split_once('.') else {
-        return "";
-    };
-    if what.ends_with("_s") {
-        return "s";
-    }
-    for (suffix, unit) in [
-        ("_deg_s", "°/s"),
-        ("_deg", "°"),
-        ("_lbf", "lbf"),
-        ("_counts", "counts"),
-        ("_in", "in"),
-        ("_pct", "%"),
-    ] {
-        if channel.ends_with(suffix) {
-            return unit;
-        }
-    }
-    ""
+    hilbench_core::metric::describe(metric).unit
 }
 
-/// Decimal places for a metric's unit (003 prints three).
+/// Decimal places for a metric (003 prints three; gains in dB and phases two).
 fn places(metric: &str) -> usize {
-    match metric {
-        m if m.ends_with("_db") || m.starts_with("phase") => 2,
-        _ => 3,
-    }
+    hilbench_core::metric::describe(metric).places
 }
 
 /// `mean±sd` with the metric's precision (the value alone from one trial: an SD of one is no

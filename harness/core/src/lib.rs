@@ -22,6 +22,7 @@ pub mod controller;
 pub mod dbc;
 pub mod faults;
 pub mod files;
+pub mod metric;
 pub mod pchip;
 pub mod plant;
 pub mod plot;
