@@ -31,6 +31,7 @@ pub mod junit;
 pub mod latex;
 pub mod markdown;
 pub mod score;
+mod svg;
 pub mod table;
 pub mod text;
 pub mod thesis_table;
