@@ -194,6 +194,9 @@ pub(super) fn raw_mode(
         }
         Err(_) => None,
     };
+    if writer.is_none() {
+        queue.mark_written();
+    }
     if writer.is_some() {
         let mut buf = [0u8; 4096];
         'read: loop {
@@ -301,4 +304,5 @@ pub(super) fn write_loop(mut stream: TcpStream, queue: &OutQueue) {
         quickack(&stream);
     }
     let _ = stream.shutdown(Shutdown::Both);
+    queue.mark_written();
 }

@@ -304,6 +304,9 @@ impl SocketcandServer {
     }
 }
 
+/// How long a dropped server waits for its clients' writers to write what is queued.
+const FLUSH_ON_DROP: Duration = Duration::from_millis(500);
+
 impl Drop for SocketcandServer {
     fn drop(&mut self) {
         self.shared.shutdown.store(true, Ordering::Release);
@@ -320,15 +323,25 @@ impl Drop for SocketcandServer {
         if let Some(h) = self.acceptor.take() {
             let _ = h.join();
         }
-        for (_, s) in lock(&self.shared.streams).drain(..) {
-            let _ = s.shutdown(Shutdown::Both);
-        }
+        // What is queued still goes out (the trial-over sync a dropped controller queued last,
+        // an observer's last frames): each writer writes its queue and leaves, within
+        // FLUSH_ON_DROP for all of them, before the connections are shut.
+        let mut queues = Vec::new();
         // Dropping the DUT's receiver unblocks its reader.
         if let Some(link) = lock(&self.shared.dut).take() {
             link.queue.close();
+            queues.push(link.queue);
         }
         for (_, q) in lock(&self.shared.observers).drain(..) {
             q.close();
+            queues.push(q);
+        }
+        let deadline = Instant::now() + FLUSH_ON_DROP;
+        for q in &queues {
+            q.wait_written(deadline);
+        }
+        for (_, s) in lock(&self.shared.streams).drain(..) {
+            let _ = s.shutdown(Shutdown::Both);
         }
     }
 }

@@ -21,6 +21,8 @@ pub(super) struct OutQueue {
 pub(super) struct QueueInner {
     items: VecDeque<Out>,
     closed: bool,
+    /// The writer has written everything it took and left (or never ran).
+    written: bool,
 }
 
 pub(super) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -69,6 +71,29 @@ impl OutQueue {
     pub(super) fn close(&self) {
         lock(&self.inner).closed = true;
         self.ready.notify_all();
+    }
+
+    /// The writer is done: it wrote what it took and will take no more.
+    pub(super) fn mark_written(&self) {
+        lock(&self.inner).written = true;
+        self.ready.notify_all();
+    }
+
+    /// Waits until the writer is done or `deadline` passes; `true` when it is done. With the
+    /// queue closed first, the writer writes what is queued, then leaves.
+    pub(super) fn wait_written(&self, deadline: Instant) -> bool {
+        let mut q = lock(&self.inner);
+        while !q.written {
+            let now = Instant::now();
+            if now >= deadline {
+                return false;
+            }
+            q = self
+                .ready
+                .wait_timeout(q, deadline - now)
+                .map_or_else(|p| p.into_inner().0, |(g, _)| g);
+        }
+        true
     }
 
     /// Waits for items and moves them all into `into`; `false` once closed and empty.
