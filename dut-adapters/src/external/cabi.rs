@@ -412,13 +412,7 @@ impl Controller for CabiDut {
     }
 
     fn capabilities(&self) -> Capabilities {
-        // A library is stepped in-process: it honours lockstep and real time, and sees every
-        // injected bus fault, as an in-process controller does.
-        Capabilities {
-            lockstep: true,
-            realtime: true,
-            bus_faults: true,
-        }
+        super::capabilities::CABI_IN_PROCESS
     }
 }
 

@@ -393,9 +393,7 @@ impl Controller for CabiChild {
     }
 
     fn capabilities(&self) -> Capabilities {
-        // As the in-process library: each step is one round trip to the child, answered at
-        // once, so it honours real time as well as lockstep, and sees every bus fault.
-        Capabilities::ALL
+        super::capabilities::CABI_HOST
     }
 }
 

@@ -50,6 +50,43 @@ pub use stdio::StdioDut;
 use hilbench_core::dbc::Dbc;
 use hilbench_core::{CanFrame, ControllerError, Frame, Id, SimTime, StandardId};
 
+/// What each adapter honours: the one source its [`Controller::capabilities`] returns and the
+/// CLI checks before anything runs (an adapter is built per trial, after the checks; these are
+/// compiled with or without the adapters' features, so the CLI can refuse a mode in any build).
+///
+/// [`Controller::capabilities`]: hilbench_core::Controller::capabilities
+pub mod capabilities {
+    use hilbench_core::Capabilities;
+
+    /// A child process over stdio (`exec:`): each step waits for the child's answer, so it is
+    /// lockstep by construction and cannot be paced by the wall clock.
+    pub const STDIO: Capabilities = Capabilities {
+        lockstep: true,
+        realtime: false,
+        bus_faults: true,
+    };
+    /// A C library loaded in process (`cabi-inproc:`): stepped as an in-process controller.
+    pub const CABI_IN_PROCESS: Capabilities = Capabilities::ALL;
+    /// A C library in its host process (`cabi:`): each step is one round trip answered at once,
+    /// so it honours real time as well as lockstep, and sees every bus fault.
+    pub const CABI_HOST: Capabilities = Capabilities::ALL;
+    /// A socketcand client (python-can): lockstep through its sync frames, or real time.
+    pub const SOCKETCAND: Capabilities = Capabilities::ALL;
+    /// A SocketCAN node: drops and delays act on the simulated leg before the adapter, but
+    /// error frames, retransmissions and bus-off cannot be put on a real wire from here.
+    pub const SOCKETCAN: Capabilities = Capabilities {
+        lockstep: true,
+        realtime: true,
+        bus_faults: false,
+    };
+    /// AVR firmware on simavr: stepped on its own cycle count in virtual time only.
+    pub const AVR: Capabilities = Capabilities {
+        lockstep: true,
+        realtime: false,
+        bus_faults: true,
+    };
+}
+
 /// How often the harness collects what a controller on its own clock (socketcand or SocketCAN,
 /// in real time) has sent: a frame waits at most this long before it goes on the simulated bus.
 /// A quarter of a 1 ms control period, about one frame's wire time at 500 kbit/s; shorter polls

@@ -412,13 +412,7 @@ impl Controller for SocketCanDut {
     }
 
     fn capabilities(&self) -> Capabilities {
-        Capabilities {
-            lockstep: true,
-            realtime: true,
-            // Drops and delays act on the simulated leg before the adapter, but error frames,
-            // retransmissions and bus-off cannot be put on a real wire from here.
-            bus_faults: false,
-        }
+        super::capabilities::SOCKETCAN
     }
 
     fn poll_period(&self) -> Option<SimTime> {

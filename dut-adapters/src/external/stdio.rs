@@ -539,12 +539,7 @@ impl Controller for StdioDut {
     }
 
     fn capabilities(&self) -> Capabilities {
-        // Lockstep by construction: each step waits for the child's answer.
-        Capabilities {
-            lockstep: true,
-            realtime: false,
-            bus_faults: true,
-        }
+        super::capabilities::STDIO
     }
 }
 

@@ -14,7 +14,7 @@
 //! runs one case: the scenario's only one, or the one `--case` picks.
 
 use crate::compose::{Composed, DutChoice};
-use hilbench_core::Controller;
+use hilbench_core::{Capabilities, Controller};
 use hilbench_dut::external::cabi::{params_string, CabiDut};
 use hilbench_dut::external::cabi_host::{CabiChild, HOST_ARG};
 use hilbench_dut::external::{Mode, ServerConfig, SocketcandServer, StdioDut, SyncIds};
@@ -99,15 +99,18 @@ impl DutSpec {
         }
     }
 
-    /// Whether it can run in lockstep with virtual time, and paced by the wall clock.
-    pub fn modes(&self) -> (bool, bool) {
+    /// What the controller it names honours, as its adapter states it
+    /// ([`hilbench_dut::external::capabilities`]; the reference controllers honour everything).
+    pub fn capabilities(&self) -> Capabilities {
+        use hilbench_dut::external::capabilities as caps;
         match self {
-            DutSpec::Reference
-            | DutSpec::Cabi(_)
-            | DutSpec::CabiInProcess(_)
-            | DutSpec::Socketcand(_)
-            | DutSpec::SocketCan(_) => (true, true),
-            DutSpec::Exec(_) | DutSpec::Avr(_) => (true, false),
+            DutSpec::Reference => Capabilities::ALL,
+            DutSpec::Exec(_) => caps::STDIO,
+            DutSpec::Cabi(_) => caps::CABI_HOST,
+            DutSpec::CabiInProcess(_) => caps::CABI_IN_PROCESS,
+            DutSpec::Socketcand(_) => caps::SOCKETCAND,
+            DutSpec::SocketCan(_) => caps::SOCKETCAN,
+            DutSpec::Avr(_) => caps::AVR,
         }
     }
 
@@ -148,13 +151,13 @@ pub fn install(
     opts: &DutOptions,
     case: Option<&crate::case::CaseSel>,
 ) -> anyhow::Result<()> {
-    let (lockstep, realtime) = spec.modes();
-    if opts.realtime && !realtime {
+    let caps = spec.capabilities();
+    if opts.realtime && !caps.realtime {
         anyhow::bail!(
             "--dut {spec} cannot run in real time (it is stepped by the harness): drop --realtime"
         );
     }
-    if !opts.realtime && !lockstep {
+    if !opts.realtime && !caps.lockstep {
         anyhow::bail!(
             "--dut {spec} cannot be stepped in virtual time (it runs on its own clock): add --realtime"
         );
@@ -165,9 +168,9 @@ pub fn install(
              {spec} has none"
         );
     }
-    if matches!(spec, DutSpec::SocketCan(_)) && !composed.scenario.faults.is_empty() {
+    if !caps.bus_faults && !composed.scenario.faults.is_empty() {
         anyhow::bail!(
-            "{}: [[bus.faults]] cannot reach a real CAN interface; remove them for --dut socketcan",
+            "{}: [[bus.faults]] cannot reach --dut {spec} (a real CAN interface); remove them",
             composed.scenario.file
         );
     }
@@ -424,11 +427,21 @@ mod tests {
 
     #[test]
     fn each_kind_states_its_modes() {
-        assert_eq!(DutSpec::Exec(vec!["x".into()]).modes(), (true, false));
-        assert_eq!(DutSpec::SocketCan("can0".into()).modes(), (true, true));
+        let modes = |s: &DutSpec| {
+            let c = s.capabilities();
+            (c.lockstep, c.realtime)
+        };
+        assert_eq!(modes(&DutSpec::Exec(vec!["x".into()])), (true, false));
+        assert_eq!(modes(&DutSpec::SocketCan("can0".into())), (true, true));
+        assert!(!DutSpec::SocketCan("can0".into()).capabilities().bus_faults);
+        assert!(
+            DutSpec::Socketcand(DEFAULT_SOCKETCAND.parse().expect("addr"))
+                .capabilities()
+                .bus_faults
+        );
         assert!(!DutSpec::Exec(vec!["x".into()]).takes_gains());
         assert!(DutSpec::Cabi("x.so".into()).takes_gains());
-        assert_eq!(DutSpec::Avr("fw.elf".into()).modes(), (true, false));
+        assert_eq!(modes(&DutSpec::Avr("fw.elf".into())), (true, false));
         assert!(!DutSpec::Avr("fw.elf".into()).takes_gains());
         assert_eq!(
             DutSpec::parse("avr:fw/servo_pi.elf"),
@@ -443,7 +456,7 @@ mod tests {
         assert_eq!(inproc, DutSpec::CabiInProcess("./lib.so".into()));
         assert_eq!(inproc.to_string(), "cabi-inproc:./lib.so");
         assert!(inproc.takes_gains());
-        assert_eq!(inproc.modes(), (true, true));
+        assert_eq!(modes(&inproc), (true, true));
         assert!(DutSpec::parse("cabi-inproc:").is_err());
     }
 }

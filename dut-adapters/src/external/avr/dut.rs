@@ -718,11 +718,7 @@ impl Controller for AvrDut {
     /// `delay` and `duplicate` reach it as on a wire; a `bus_off` of node DUT drops its frames
     /// on the bus, but the emulated MCP2515's TEC and EFLG do not show it.
     fn capabilities(&self) -> Capabilities {
-        Capabilities {
-            lockstep: true,
-            realtime: false,
-            bus_faults: true,
-        }
+        crate::external::capabilities::AVR
     }
 
     fn poll_period(&self) -> Option<SimTime> {

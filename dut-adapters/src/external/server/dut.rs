@@ -225,11 +225,7 @@ impl Controller for SocketcandDut {
     }
 
     fn capabilities(&self) -> Capabilities {
-        Capabilities {
-            lockstep: true,
-            realtime: true,
-            bus_faults: true,
-        }
+        crate::external::capabilities::SOCKETCAND
     }
 
     fn tx_age(&self, k: usize) -> SimTime {
