@@ -5,9 +5,12 @@
 //!    every line and decode every signal to the value we encoded (unknown ids — an extended and
 //!    a remote frame — must be parsed and reported as unknown).
 //! 2. `mcap_recording_reads_with_python_mcap`: a recording with every kind of record is written by
-//!    `McapSink`, and `tests/data/read_mcap.py` (python `mcap` package) reads every channel,
-//!    decodes and checks every message against its schema, checks the attachment is the scenario
-//!    file and prints counts per topic, which we compare.
+//!    `McapSink`, as protobuf and as JSON, and `tests/data/read_mcap.py` (python `mcap`, and
+//!    `mcap-protobuf-support`'s decoder for the protobuf channels) reads every channel, decodes
+//!    and checks every message against its schema, checks the attachment is the scenario file and
+//!    prints counts per topic, which we compare; it also dumps every decoded message, which must
+//!    be exactly what was recorded (every value to the bit, NaN a NaN in protobuf and `null` in
+//!    JSON).
 //!
 //! Needs `python3` with the packages in `tests/requirements.txt` (`pip install -r
 //! tests/requirements.txt` from the workspace root); each test fails without them unless
@@ -18,8 +21,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use hilbench_core::dbc::Dbc;
+use hilbench_core::record::RecordError;
 use hilbench_core::record::RecordSink;
 use hilbench_core::{CanFrame, ExtendedId, Frame, SimTime, StandardId};
+use hilbench_engine::record::mcap::{sanitize, RecordFormat};
 use hilbench_engine::record::{CandumpSink, McapSink};
 
 fn workspace() -> PathBuf {
@@ -269,7 +274,7 @@ fn record_trial(sink: &mut impl RecordSink, dbc: &Dbc, case: &str, trial: u32) {
             .expect("frame");
         sink.frame(t, "HARNESS", &encode(dbc, "ServoSetpoint", setpoint))
             .expect("frame");
-        // A non-finite value is written as null.
+        // A non-finite value: NaN in protobuf, null in JSON.
         let velocity = if i == 3 { f64::NAN } else { 900.0 };
         sink.values(t, "truth", &TRUTH, &[angle, velocity])
             .expect("truth");
@@ -304,15 +309,165 @@ fn record_trial(sink: &mut impl RecordSink, dbc: &Dbc, case: &str, trial: u32) {
     .expect("trial result");
 }
 
+/// Every call made to a sink, as the lines `read_mcap.py` dumps for the recording: `topic
+/// sequence name=value …` (see the script).
+struct Capture {
+    format: RecordFormat,
+    prefix: String,
+    /// Whether the trial has had its result (a later one is the run's).
+    trial_result: bool,
+    lines: Vec<(String, String)>,
+}
+
+impl Capture {
+    fn new(format: RecordFormat) -> Capture {
+        Capture {
+            format,
+            prefix: String::new(),
+            trial_result: false,
+            lines: Vec::new(),
+        }
+    }
+
+    fn push(&mut self, topic: String, fields: String) {
+        self.lines.push((topic, fields));
+    }
+
+    /// The lines with their per-topic sequence numbers.
+    fn dump(&self) -> Vec<String> {
+        let mut seq = std::collections::HashMap::<&str, u32>::new();
+        self.lines
+            .iter()
+            .map(|(topic, fields)| {
+                let n = seq.entry(topic).or_insert(0);
+                let line = format!("{topic} {n} {fields}");
+                *n += 1;
+                line
+            })
+            .collect()
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// A double as the dump writes it: `d:` and its bits.
+fn double(v: f64) -> String {
+    format!("d:{:016x}", v.to_bits())
+}
+
+/// JSON text with sorted keys and no spaces (Python's `sort_keys=True, separators=(",", ":")`).
+fn canonical(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::Object(m) => {
+            let mut keys: Vec<&String> = m.keys().collect();
+            keys.sort();
+            let body: Vec<String> = keys
+                .iter()
+                .map(|k| {
+                    format!(
+                        "{}:{}",
+                        serde_json::Value::from(k.as_str()),
+                        canonical(&m[*k])
+                    )
+                })
+                .collect();
+            format!("{{{}}}", body.join(","))
+        }
+        serde_json::Value::Array(a) => {
+            let body: Vec<String> = a.iter().map(canonical).collect();
+            format!("[{}]", body.join(","))
+        }
+        other => other.to_string(),
+    }
+}
+
+impl RecordSink for Capture {
+    fn begin_trial(&mut self, case: &str, trial: u32) -> Result<(), RecordError> {
+        self.prefix = format!("/{}/trial{trial}", sanitize(case));
+        self.trial_result = false;
+        Ok(())
+    }
+
+    fn frame(&mut self, t: SimTime, sender: &str, frame: &CanFrame) -> Result<(), RecordError> {
+        let fields = format!(
+            "t_ns={} id={} extended={} remote={} dlc={} data=x:{} sender={}",
+            t.as_nanos(),
+            frame.raw_id(),
+            frame.is_extended(),
+            frame.is_remote_frame(),
+            frame.dlc(),
+            hex(Frame::data(frame)),
+            serde_json::Value::from(sender)
+        );
+        self.push(format!("{}/can", self.prefix), fields);
+        Ok(())
+    }
+
+    fn values(
+        &mut self,
+        t: SimTime,
+        channel: &str,
+        names: &[&str],
+        values: &[f64],
+    ) -> Result<(), RecordError> {
+        let mut fields = format!("t_ns={}", t.as_nanos());
+        for (n, v) in names.iter().zip(values) {
+            let v = match self.format {
+                RecordFormat::Json if !v.is_finite() => "null".to_string(),
+                _ => double(*v),
+            };
+            fields.push_str(&format!(" {n}={v}"));
+        }
+        self.push(format!("{}/{channel}", self.prefix), fields);
+        Ok(())
+    }
+
+    fn event(&mut self, t: SimTime, kind: &str, detail: &str) -> Result<(), RecordError> {
+        let fields = format!(
+            "t_ns={} kind={} detail={}",
+            t.as_nanos(),
+            serde_json::Value::from(kind),
+            serde_json::Value::from(detail)
+        );
+        self.push(format!("{}/events", self.prefix), fields);
+        Ok(())
+    }
+
+    fn result(&mut self, _t: SimTime, json: &str) -> Result<(), RecordError> {
+        let v: serde_json::Value = serde_json::from_str(json).expect("a result is JSON");
+        let topic = if self.trial_result || self.prefix.is_empty() {
+            "/run/result".to_string()
+        } else {
+            format!("{}/result", self.prefix)
+        };
+        self.trial_result = true;
+        self.push(topic, format!("json={}", canonical(&v)));
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<(), RecordError> {
+        Ok(())
+    }
+}
+
 #[test]
 fn mcap_recording_reads_with_python_mcap() {
-    let Some(python) = python_with(
-        "mcap.reader",
-        "mcap",
-        "mcap_recording_reads_with_python_mcap",
-    ) else {
+    let test = "mcap_recording_reads_with_python_mcap";
+    let Some(python) = python_with("mcap.reader", "mcap", test) else {
         return;
     };
+    if python_with("mcap_protobuf.decoder", "mcap-protobuf-support", test).is_none() {
+        return;
+    }
+    for format in [RecordFormat::Protobuf, RecordFormat::Json] {
+        python_reads(&python, format);
+    }
+}
+
+/// Records the interop run in `format` and has `read_mcap.py` read it back.
+fn python_reads(python: &str, format: RecordFormat) {
     let dbc = servo_dbc();
     let scenario_path = workspace()
         .join("scenarios")
@@ -321,11 +476,15 @@ fn mcap_recording_reads_with_python_mcap() {
     let scenario = std::fs::read_to_string(&scenario_path).expect("read step.toml");
 
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
-    let path = dir.join("record_interop.mcap");
+    let name = format.name();
+    let path = dir.join(format!("record_interop_{name}.mcap"));
+    let dump = dir.join(format!("record_interop_{name}.txt"));
     let version = env!("CARGO_PKG_VERSION");
+    let mut capture = Capture::new(format);
     {
-        let mut sink = McapSink::create(
+        let mcap = McapSink::create_with_format(
             &path,
+            format,
             "step.toml",
             &scenario,
             &[
@@ -335,6 +494,7 @@ fn mcap_recording_reads_with_python_mcap() {
             ],
         )
         .expect("create mcap");
+        let mut sink = (mcap, &mut capture);
         let trials = [("Kp=2 Ki=0.5", 0), ("Kp=2 Ki=0.5", 1), ("Kp=1.5 Ki=0.5", 0)];
         for (case, trial) in trials {
             record_trial(&mut sink, &dbc, case, trial);
@@ -347,7 +507,7 @@ fn mcap_recording_reads_with_python_mcap() {
         sink.finish().expect("finish mcap");
     }
 
-    let output = Command::new(&python)
+    let output = Command::new(python)
         .arg(
             Path::new(env!("CARGO_MANIFEST_DIR"))
                 .join("tests")
@@ -356,6 +516,7 @@ fn mcap_recording_reads_with_python_mcap() {
         )
         .arg(&path)
         .arg(&scenario_path)
+        .arg(&dump)
         .output()
         .expect("run read_mcap.py");
     let stdout = String::from_utf8_lossy(&output.stdout);
@@ -363,8 +524,23 @@ fn mcap_recording_reads_with_python_mcap() {
     println!("{stdout}");
     assert!(
         output.status.success(),
-        "python mcap rejects our recording ({}):\n{stdout}\n{stderr}",
+        "python mcap rejects our {name} recording ({}):\n{stdout}\n{stderr}",
         output.status
+    );
+    let dumped = std::fs::read_to_string(&dump).expect("read_mcap.py's dump");
+    let want = capture.dump();
+    assert_eq!(
+        want.len(),
+        3 * (7 * STEPS as usize + 5) + 1,
+        "every call captured"
+    );
+    for (k, (got, want)) in dumped.lines().zip(&want).enumerate() {
+        assert_eq!(got, want, "{name}: message {k} as python decodes it");
+    }
+    assert_eq!(
+        dumped.lines().count(),
+        want.len(),
+        "{name}: messages dumped"
     );
 
     let steps = STEPS as usize;
@@ -395,5 +571,5 @@ fn mcap_recording_reads_with_python_mcap() {
         topics.len()
     ));
     let got: Vec<&str> = stdout.lines().collect();
-    assert_eq!(got, want, "read_mcap.py summary");
+    assert_eq!(got, want, "read_mcap.py summary ({name})");
 }

@@ -7,35 +7,48 @@
 //!
 //! ## Topics
 //!
-//! Every message is JSON (`message_encoding = "json"`) with a `jsonschema` schema, which Foxglove
-//! decodes and plots without plugins. Trials restart virtual time at zero, so they overlap in time
-//! and are separated by topic; `{case}` is the case label with every character outside
-//! `[A-Za-z0-9_.=-]` replaced by `_` (`"Kp=2 Ki=0.5"` → `Kp=2_Ki=0.5`; an empty label is `_`;
-//! when two labels come out the same, the later one gets `_2`, `_3`, … appended), and `{k}` is
-//! the trial index given to [`RecordSink::begin_trial`]. Per-trial channels carry the metadata
-//! `case` (the label as given) and `trial`.
+//! Trials restart virtual time at zero, so they overlap in time and are separated by topic;
+//! `{case}` is the case label with every character outside `[A-Za-z0-9_.=-]` replaced by `_`
+//! (`"Kp=2 Ki=0.5"` → `Kp=2_Ki=0.5`; an empty label is `_`; when two labels come out the same,
+//! the later one gets `_2`, `_3`, … appended), and `{k}` is the trial index given to
+//! [`RecordSink::begin_trial`]. Per-trial channels carry the metadata `case` (the label as
+//! given) and `trial`.
 //!
-//! | topic | schema name | message |
+//! The per-trial `can`, values and `events` messages are protobuf by default
+//! ([`RecordFormat::Protobuf`]: `message_encoding = "protobuf"`, each schema of encoding
+//! `protobuf` holding a serialized `google.protobuf.FileDescriptorSet` of its message, which
+//! Foxglove and the `mcap` protobuf decoders read without the `.proto` files), or JSON
+//! ([`RecordFormat::Json`]: `message_encoding = "json"` with `jsonschema` schemas, the format
+//! before protobuf). The results, a few per run, are JSON with a `jsonschema` schema in both.
+//! Foxglove decodes and plots either without plugins.
+//!
+//! | topic | schema name | message (protobuf: [`proto`](super::proto); JSON) |
 //! |---|---|---|
-//! | `/{case}/trial{k}/can` | `hilbench.CanFrame` | `{"t_ns":5000000,"id":256,"extended":false,"remote":false,"dlc":2,"data":[0,2],"sender":"PLANT"}` |
-//! | `/{case}/trial{k}/{channel}` | `hilbench.values.{channel}` | `{"t_ns":5000000,"angle_deg":12.5,"rate_dps":null}` |
-//! | `/{case}/trial{k}/events` | `hilbench.Event` | `{"t_ns":…,"kind":"end_stop","detail":"…"}` |
+//! | `/{case}/trial{k}/can` | `hilbench.CanFrame` | `t_ns, id, extended, remote, dlc, data, sender`; JSON `{"t_ns":5000000,"id":256,"extended":false,"remote":false,"dlc":2,"data":[0,2],"sender":"PLANT"}` |
+//! | `/{case}/trial{k}/{channel}` | `hilbench.values.{channel}` | `t_ns` then one double per name; JSON `{"t_ns":5000000,"angle_deg":12.5,"rate_dps":null}` |
+//! | `/{case}/trial{k}/events` | `hilbench.Event` | `t_ns, kind, detail`; JSON `{"t_ns":…,"kind":"end_stop","detail":"…"}` |
 //! | `/{case}/trial{k}/result` | `hilbench.Result` | the trial's result JSON, as given |
 //! | `/run/result` | `hilbench.Result` | the run's result JSON, as given |
 //!
 //! - `can`: `id` is the raw 11- or 29-bit identifier; `data` the data bytes (empty for a remote
 //!   frame, whose requested length is `dlc`); `sender` the sending node.
-//! - Values: one number property per name given for that channel, plus `t_ns`. A non-finite value
-//!   is written as `null` (JSON has neither NaN nor infinity) and the schema types every value
-//!   `["number", "null"]`. A channel's schema is built at its first call, from its names; a
-//!   channel name must itself be in `[A-Za-z0-9_.=-]` and not `can`, `events` or `result`.
+//! - Values: one number per name given for that channel, plus `t_ns`. In protobuf the values
+//!   are doubles numbered 2, 3, … in the order of the names, and a non-finite value is written
+//!   as it is (a double carries NaN and ±infinity); the message name is the channel name with
+//!   characters outside `[A-Za-z0-9_]` replaced by `_`, each field's `json_name` the value name
+//!   as given (see [`proto`](super::proto)). In JSON a non-finite value is written as `null`
+//!   (JSON has neither NaN nor infinity) and the schema types every value `["number", "null"]`.
+//!   A channel's schema is built at its first call, from its names; a channel name must itself
+//!   be in `[A-Za-z0-9_.=-]` and not `can`, `events` or `result`.
 //! - Results: the first [`RecordSink::result`] after `begin_trial` is the trial's; any other is
 //!   the run's (`/run/result`). The text must be a JSON object; the schema is
 //!   `{"type":"object"}`.
 //!
 //! Message `log_time` and `publish_time` are the virtual time in nanoseconds; `sequence` counts
 //! from 0 per channel. The exact schemas are [`can_schema`], [`values_schema`],
-//! [`event_schema`] and [`result_schema`].
+//! [`event_schema`] and [`result_schema`] (JSON) and [`proto::can_descriptor`](super::proto::can_descriptor),
+//! [`proto::values_descriptor`](super::proto::values_descriptor) and
+//! [`proto::event_descriptor`](super::proto::event_descriptor) (protobuf).
 //!
 //! ## Always readable
 //!
@@ -54,6 +67,7 @@ use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
+use super::proto;
 use ::mcap::records::{MessageHeader, Metadata};
 use ::mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
 use hilbench_core::record::{RecordError, RecordSink};
@@ -76,10 +90,41 @@ pub const EVENT_SCHEMA_NAME: &str = "hilbench.Event";
 /// Schema name of the result topics.
 pub const RESULT_SCHEMA_NAME: &str = "hilbench.Result";
 
-const MESSAGE_ENCODING: &str = "json";
-const SCHEMA_ENCODING: &str = "jsonschema";
+const JSON: &str = "json";
+const JSON_SCHEMA: &str = "jsonschema";
+const PROTOBUF: &str = "protobuf";
 /// Per-trial topic names that a values channel may not take.
 const RESERVED_CHANNELS: [&str; 3] = ["can", "events", "result"];
+
+/// How the per-trial `can`, values and `events` messages are encoded (results are JSON either
+/// way); see the [module documentation](self).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RecordFormat {
+    /// Protobuf messages, each channel's schema a `FileDescriptorSet` (the default: about a
+    /// third of the size and a fraction of the time to write).
+    #[default]
+    Protobuf,
+    /// JSON messages with `jsonschema` schemas (the format before protobuf; still read).
+    Json,
+}
+
+impl RecordFormat {
+    /// The name `--record-format` takes: `protobuf` or `json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            RecordFormat::Protobuf => "protobuf",
+            RecordFormat::Json => "json",
+        }
+    }
+
+    /// The channels' `message_encoding`.
+    fn message_encoding(self) -> &'static str {
+        match self {
+            RecordFormat::Protobuf => PROTOBUF,
+            RecordFormat::Json => JSON,
+        }
+    }
+}
 
 /// The JSON schema of a `can` message.
 pub fn can_schema() -> Value {
@@ -188,8 +233,16 @@ struct Chan {
 struct ValuesDef {
     schema_id: u16,
     names: Vec<String>,
+    encoder: ValuesEncoder,
+}
+
+/// What a values message is written with.
+#[derive(Debug)]
+enum ValuesEncoder {
     /// `,"name":` for each name, JSON-escaped.
-    keys: Vec<Vec<u8>>,
+    Json(Vec<Vec<u8>>),
+    /// The doubles' field keys.
+    Protobuf(proto::ValuesKeys),
 }
 
 /// The trial being recorded.
@@ -227,6 +280,7 @@ struct EventMessage<'a> {
 pub struct McapSink<W: Write + Seek> {
     /// `None` once finished.
     writer: Option<Writer<W>>,
+    format: RecordFormat,
     /// The underlying writer after `finish`, for [`McapSink::into_inner`].
     inner: Option<W>,
     can_schema: u16,
@@ -247,6 +301,7 @@ impl<W: Write + Seek> fmt::Debug for McapSink<W> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("McapSink")
             .field("finished", &self.writer.is_none())
+            .field("format", &self.format)
             .field("trial", &self.trial)
             .field("values_channels", &self.values.keys().collect::<Vec<_>>())
             .finish_non_exhaustive()
@@ -261,8 +316,31 @@ impl McapSink<BufWriter<File>> {
         scenario_text: &str,
         metadata: &[(&str, &str)],
     ) -> Result<Self, RecordError> {
+        Self::create_with_format(
+            path,
+            RecordFormat::Protobuf,
+            scenario_name,
+            scenario_text,
+            metadata,
+        )
+    }
+
+    /// [`McapSink::create`] with the messages in `format`.
+    pub fn create_with_format(
+        path: impl AsRef<Path>,
+        format: RecordFormat,
+        scenario_name: &str,
+        scenario_text: &str,
+        metadata: &[(&str, &str)],
+    ) -> Result<Self, RecordError> {
         let file = File::create(path)?;
-        Self::new(BufWriter::new(file), scenario_name, scenario_text, metadata)
+        Self::new_with_format(
+            BufWriter::new(file),
+            format,
+            scenario_name,
+            scenario_text,
+            metadata,
+        )
     }
 }
 
@@ -270,8 +348,26 @@ impl<W: Write + Seek> McapSink<W> {
     /// Starts an MCAP file on `writer`: the header, the scenario file as an attachment named
     /// `scenario_name` (its file name, e.g. `step.toml`) holding `scenario_text`, and the
     /// metadata record `"hilbench"` with `metadata` (e.g. `seed`, `version`; keys must differ).
+    /// The messages are protobuf ([`RecordFormat::Protobuf`]).
     pub fn new(
         writer: W,
+        scenario_name: &str,
+        scenario_text: &str,
+        metadata: &[(&str, &str)],
+    ) -> Result<Self, RecordError> {
+        Self::new_with_format(
+            writer,
+            RecordFormat::Protobuf,
+            scenario_name,
+            scenario_text,
+            metadata,
+        )
+    }
+
+    /// [`McapSink::new`] with the messages in `format`.
+    pub fn new_with_format(
+        writer: W,
+        format: RecordFormat,
         scenario_name: &str,
         scenario_text: &str,
         metadata: &[(&str, &str)],
@@ -301,16 +397,31 @@ impl<W: Write + Seek> McapSink<W> {
             metadata: pairs,
         })
         .map_err(mcap_error)?;
-        let mut schema = |name: &str, value: Value| -> Result<u16, RecordError> {
+        let mut json_schema = |name: &str, value: Value| -> Result<u16, RecordError> {
             let bytes = serde_json::to_vec(&value).map_err(|e| format_error(e.to_string()))?;
-            w.add_schema(name, SCHEMA_ENCODING, &bytes)
-                .map_err(mcap_error)
+            w.add_schema(name, JSON_SCHEMA, &bytes).map_err(mcap_error)
         };
-        let can_schema = schema(CAN_SCHEMA_NAME, can_schema())?;
-        let event_schema = schema(EVENT_SCHEMA_NAME, event_schema())?;
-        let result_schema = schema(RESULT_SCHEMA_NAME, result_schema())?;
+        let (can_schema, event_schema) = match format {
+            RecordFormat::Json => (
+                json_schema(CAN_SCHEMA_NAME, can_schema())?,
+                json_schema(EVENT_SCHEMA_NAME, event_schema())?,
+            ),
+            RecordFormat::Protobuf => (
+                w.add_schema(CAN_SCHEMA_NAME, PROTOBUF, &proto::can_descriptor())
+                    .map_err(mcap_error)?,
+                w.add_schema(EVENT_SCHEMA_NAME, PROTOBUF, &proto::event_descriptor())
+                    .map_err(mcap_error)?,
+            ),
+        };
+        let result_schema = {
+            let bytes =
+                serde_json::to_vec(&result_schema()).map_err(|e| format_error(e.to_string()))?;
+            w.add_schema(RESULT_SCHEMA_NAME, JSON_SCHEMA, &bytes)
+                .map_err(mcap_error)?
+        };
         Ok(McapSink {
             writer: Some(w),
+            format,
             inner: None,
             can_schema,
             event_schema,
@@ -346,13 +457,14 @@ fn channel<W: Write + Seek>(
     slot: &mut Option<Chan>,
     schema_id: u16,
     topic: &str,
+    message_encoding: &str,
     metadata: &BTreeMap<String, String>,
 ) -> Result<Chan, RecordError> {
     if let Some(c) = slot {
         return Ok(*c);
     }
     let id = w
-        .add_channel(schema_id, topic, MESSAGE_ENCODING, metadata)
+        .add_channel(schema_id, topic, message_encoding, metadata)
         .map_err(mcap_error)?;
     let c = Chan { id, seq: 0 };
     *slot = Some(c);
@@ -467,23 +579,37 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
             None => {
                 let meta = trial_metadata(trial);
                 let topic = format!("{}/can", trial.prefix);
-                channel(w, &mut trial.can, self.can_schema, &topic, &meta)?
+                let encoding = self.format.message_encoding();
+                channel(w, &mut trial.can, self.can_schema, &topic, encoding, &meta)?
             }
         };
         self.buf.clear();
-        serde_json::to_writer(
-            &mut self.buf,
-            &CanMessage {
-                t_ns: t.as_nanos(),
-                id: frame.raw_id(),
-                extended: frame.is_extended(),
-                remote: frame.is_remote_frame(),
-                dlc: frame.dlc(),
-                data: Frame::data(frame),
+        match self.format {
+            RecordFormat::Protobuf => proto::encode_can(
+                &mut self.buf,
+                t.as_nanos(),
+                frame.raw_id(),
+                frame.is_extended(),
+                frame.is_remote_frame(),
+                // At most 8 (a CanFrame's dlc).
+                frame.dlc() as u32,
+                Frame::data(frame),
                 sender,
-            },
-        )
-        .map_err(|e| format_error(e.to_string()))?;
+            ),
+            RecordFormat::Json => serde_json::to_writer(
+                &mut self.buf,
+                &CanMessage {
+                    t_ns: t.as_nanos(),
+                    id: frame.raw_id(),
+                    extended: frame.is_extended(),
+                    remote: frame.is_remote_frame(),
+                    dlc: frame.dlc(),
+                    data: Frame::data(frame),
+                    sender,
+                },
+            )
+            .map_err(|e| format_error(e.to_string()))?,
+        }
         put(w, &mut chan, t, &self.buf)?;
         trial.can = Some(chan);
         Ok(())
@@ -521,29 +647,45 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
             }
             None => {
                 check_values_channel(channel_name, names)?;
-                let schema = serde_json::to_vec(&values_schema(channel_name, names))
-                    .map_err(|e| format_error(e.to_string()))?;
-                let schema_id = w
-                    .add_schema(
-                        &format!("hilbench.values.{channel_name}"),
-                        SCHEMA_ENCODING,
-                        &schema,
-                    )
-                    .map_err(mcap_error)?;
-                let mut keys = Vec::with_capacity(names.len());
-                for name in names {
-                    let mut key = b",".to_vec();
-                    serde_json::to_writer(&mut key, name)
-                        .map_err(|e| format_error(e.to_string()))?;
-                    key.push(b':');
-                    keys.push(key);
-                }
+                let (schema_id, encoder) = match self.format {
+                    RecordFormat::Json => {
+                        let schema = serde_json::to_vec(&values_schema(channel_name, names))
+                            .map_err(|e| format_error(e.to_string()))?;
+                        let schema_id = w
+                            .add_schema(
+                                &format!("hilbench.values.{channel_name}"),
+                                JSON_SCHEMA,
+                                &schema,
+                            )
+                            .map_err(mcap_error)?;
+                        let mut keys = Vec::with_capacity(names.len());
+                        for name in names {
+                            let mut key = b",".to_vec();
+                            serde_json::to_writer(&mut key, name)
+                                .map_err(|e| format_error(e.to_string()))?;
+                            key.push(b':');
+                            keys.push(key);
+                        }
+                        (schema_id, ValuesEncoder::Json(keys))
+                    }
+                    RecordFormat::Protobuf => {
+                        let schema_id = w
+                            .add_schema(
+                                &proto::values_message_name(channel_name),
+                                PROTOBUF,
+                                &proto::values_descriptor(channel_name, names),
+                            )
+                            .map_err(mcap_error)?;
+                        let keys = proto::ValuesKeys::new(names.len());
+                        (schema_id, ValuesEncoder::Protobuf(keys))
+                    }
+                };
                 self.values.insert(
                     channel_name.to_string(),
                     ValuesDef {
                         schema_id,
                         names: names.iter().map(|n| (*n).to_string()).collect(),
-                        keys,
+                        encoder,
                     },
                 );
                 self.values
@@ -557,24 +699,31 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
                 let meta = trial_metadata(trial);
                 let topic = format!("{}/{channel_name}", trial.prefix);
                 let mut slot = None;
-                let c = channel(w, &mut slot, def.schema_id, &topic, &meta)?;
+                let encoding = self.format.message_encoding();
+                let c = channel(w, &mut slot, def.schema_id, &topic, encoding, &meta)?;
                 trial.values.insert(channel_name.to_string(), c);
                 c
             }
         };
         self.buf.clear();
-        self.buf.extend_from_slice(b"{\"t_ns\":");
-        self.buf
-            .extend_from_slice(t.as_nanos().to_string().as_bytes());
-        for (key, v) in def.keys.iter().zip(values) {
-            self.buf.extend_from_slice(key);
-            if v.is_finite() {
-                serde_json::to_writer(&mut self.buf, v).map_err(|e| format_error(e.to_string()))?;
-            } else {
-                self.buf.extend_from_slice(b"null");
+        match &def.encoder {
+            ValuesEncoder::Protobuf(keys) => keys.encode(&mut self.buf, t.as_nanos(), values),
+            ValuesEncoder::Json(keys) => {
+                self.buf.extend_from_slice(b"{\"t_ns\":");
+                self.buf
+                    .extend_from_slice(t.as_nanos().to_string().as_bytes());
+                for (key, v) in keys.iter().zip(values) {
+                    self.buf.extend_from_slice(key);
+                    if v.is_finite() {
+                        serde_json::to_writer(&mut self.buf, v)
+                            .map_err(|e| format_error(e.to_string()))?;
+                    } else {
+                        self.buf.extend_from_slice(b"null");
+                    }
+                }
+                self.buf.push(b'}');
             }
         }
-        self.buf.push(b'}');
         put(w, &mut chan, t, &self.buf)?;
         trial.values.insert(channel_name.to_string(), chan);
         Ok(())
@@ -588,19 +737,32 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
             None => {
                 let meta = trial_metadata(trial);
                 let topic = format!("{}/events", trial.prefix);
-                channel(w, &mut trial.events, self.event_schema, &topic, &meta)?
+                let encoding = self.format.message_encoding();
+                channel(
+                    w,
+                    &mut trial.events,
+                    self.event_schema,
+                    &topic,
+                    encoding,
+                    &meta,
+                )?
             }
         };
         self.buf.clear();
-        serde_json::to_writer(
-            &mut self.buf,
-            &EventMessage {
-                t_ns: t.as_nanos(),
-                kind,
-                detail,
-            },
-        )
-        .map_err(|e| format_error(e.to_string()))?;
+        match self.format {
+            RecordFormat::Protobuf => {
+                proto::encode_event(&mut self.buf, t.as_nanos(), kind, detail)
+            }
+            RecordFormat::Json => serde_json::to_writer(
+                &mut self.buf,
+                &EventMessage {
+                    t_ns: t.as_nanos(),
+                    kind,
+                    detail,
+                },
+            )
+            .map_err(|e| format_error(e.to_string()))?,
+        }
         put(w, &mut chan, t, &self.buf)?;
         trial.events = Some(chan);
         Ok(())
@@ -617,7 +779,14 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
             Some(trial) if trial.result.is_none() => {
                 let meta = trial_metadata(trial);
                 let topic = format!("{}/result", trial.prefix);
-                let mut chan = channel(w, &mut trial.result, self.result_schema, &topic, &meta)?;
+                let mut chan = channel(
+                    w,
+                    &mut trial.result,
+                    self.result_schema,
+                    &topic,
+                    JSON,
+                    &meta,
+                )?;
                 put(w, &mut chan, t, json.as_bytes())?;
                 trial.result = Some(chan);
             }
@@ -627,6 +796,7 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
                     &mut self.run_result,
                     self.result_schema,
                     RUN_RESULT_TOPIC,
+                    JSON,
                     &BTreeMap::new(),
                 )?;
                 put(w, &mut chan, t, json.as_bytes())?;
@@ -674,8 +844,16 @@ mod tests {
     }
 
     fn new_sink(file: &mut Cursor<Vec<u8>>) -> McapSink<&mut Cursor<Vec<u8>>> {
-        McapSink::new(
+        new_sink_as(file, RecordFormat::Protobuf)
+    }
+
+    fn new_sink_as(
+        file: &mut Cursor<Vec<u8>>,
+        format: RecordFormat,
+    ) -> McapSink<&mut Cursor<Vec<u8>>> {
+        McapSink::new_with_format(
             file,
+            format,
             "step.toml",
             SCENARIO,
             &[("seed", "7"), ("version", "0.1.0")],
@@ -713,10 +891,44 @@ mod tests {
         schema_name: String,
         schema_encoding: String,
         message_encoding: String,
+        /// The JSON schema; `Null` for a protobuf one.
         schema: Value,
+        /// The protobuf schema's bytes.
+        descriptor: Vec<u8>,
         metadata: BTreeMap<String, String>,
-        /// (log_time, publish_time, sequence, message)
+        /// (log_time, publish_time, sequence, message); a protobuf message as the same JSON
+        /// (a non-finite double as `null`).
         messages: Vec<(u64, u64, u32, Value)>,
+        /// A protobuf values message's doubles, exactly.
+        doubles: Vec<Vec<f64>>,
+    }
+
+    /// A protobuf message of `schema_name` (described by `descriptor`) as JSON.
+    fn proto_to_json(schema_name: &str, descriptor: &[u8], data: &[u8]) -> (Value, Vec<f64>) {
+        use prost::Message;
+        match schema_name {
+            CAN_SCHEMA_NAME => {
+                let m = proto::CanFrameMessage::decode(data).expect("a CanFrame");
+                let v = json!({"t_ns": m.t_ns, "id": m.id, "extended": m.extended,
+                    "remote": m.remote, "dlc": m.dlc, "data": m.data, "sender": m.sender});
+                (v, vec![])
+            }
+            EVENT_SCHEMA_NAME => {
+                let m = proto::EventMessage::decode(data).expect("an Event");
+                let v = json!({"t_ns": m.t_ns, "kind": m.kind, "detail": m.detail});
+                (v, vec![])
+            }
+            _ => {
+                let names = proto::values_names(schema_name, descriptor).expect("values schema");
+                let (t_ns, values) = proto::decode_values(data, names.len()).expect("values");
+                let mut obj = serde_json::Map::new();
+                obj.insert("t_ns".into(), json!(t_ns));
+                for (n, v) in names.iter().zip(&values) {
+                    obj.insert(n.clone(), json!(v));
+                }
+                (Value::Object(obj), values)
+            }
+        }
     }
 
     fn read_back(bytes: &[u8]) -> BTreeMap<String, Topic> {
@@ -732,9 +944,16 @@ mod tests {
             topic.schema_name = schema.name.clone();
             topic.schema_encoding = schema.encoding.clone();
             topic.message_encoding = m.channel.message_encoding.clone();
-            topic.schema = serde_json::from_slice(&schema.data).expect("schema is JSON");
             topic.metadata = m.channel.metadata.clone();
-            let msg: Value = serde_json::from_slice(&m.data).expect("message is JSON");
+            let msg: Value = if schema.encoding == "protobuf" {
+                topic.descriptor = schema.data.to_vec();
+                let (msg, doubles) = proto_to_json(&schema.name, &schema.data, &m.data);
+                topic.doubles.push(doubles);
+                msg
+            } else {
+                topic.schema = serde_json::from_slice(&schema.data).expect("schema is JSON");
+                serde_json::from_slice(&m.data).expect("message is JSON")
+            };
             topic
                 .messages
                 .push((m.log_time, m.publish_time, m.sequence, msg));
@@ -779,10 +998,71 @@ mod tests {
     }
 
     #[test]
-    fn a_synthetic_run_reads_back() {
+    fn a_synthetic_run_reads_back_as_protobuf() {
+        let topics = synthetic_run(RecordFormat::Protobuf);
+        for (name, topic) in &topics {
+            let results = name.ends_with("/result");
+            let (enc, schema_enc) = if results {
+                ("json", "jsonschema")
+            } else {
+                ("protobuf", "protobuf")
+            };
+            assert_eq!(topic.message_encoding, enc, "{name}");
+            assert_eq!(topic.schema_encoding, schema_enc, "{name}");
+        }
+        let can = &topics["/Kp=2_Ki=0.5/trial0/can"];
+        assert_eq!(can.descriptor, proto::can_descriptor());
+        let events = &topics["/Kp=4/trial0/events"];
+        assert_eq!(events.descriptor, proto::event_descriptor());
+        // NaN and infinity as they are, not null.
+        let truth = &topics["/Kp=2_Ki=0.5/trial1/truth"];
+        assert_eq!(truth.descriptor, proto::values_descriptor("truth", &TRUTH));
+        let bits: Vec<Vec<u64>> = truth
+            .doubles
+            .iter()
+            .map(|v| v.iter().map(|x| x.to_bits()).collect())
+            .collect();
+        let inf = f64::INFINITY.to_bits();
+        assert_eq!(
+            bits,
+            [
+                vec![0.0f64.to_bits(), inf],
+                vec![f64::NAN.to_bits(), inf],
+                vec![1.0f64.to_bits(), inf],
+            ]
+        );
+    }
+
+    #[test]
+    fn a_synthetic_run_reads_back_as_json() {
+        let topics = synthetic_run(RecordFormat::Json);
+        for (name, topic) in &topics {
+            assert_eq!(topic.message_encoding, "json", "{name}");
+            assert_eq!(topic.schema_encoding, "jsonschema", "{name}");
+            for (_, _, _, msg) in &topic.messages {
+                assert!(
+                    conforms(&topic.schema, msg),
+                    "{name}: {msg} vs {}",
+                    topic.schema
+                );
+            }
+        }
+        assert_eq!(topics["/Kp=2_Ki=0.5/trial0/can"].schema, can_schema());
+        assert_eq!(
+            topics["/Kp=2_Ki=0.5/trial1/truth"].schema,
+            values_schema("truth", &TRUTH)
+        );
+        assert_eq!(
+            topics["/Kp=4/trial0/result"].schema,
+            json!({"type": "object"})
+        );
+    }
+
+    /// The checks both formats pass (messages compared as JSON), and the topics.
+    fn synthetic_run(format: RecordFormat) -> BTreeMap<String, Topic> {
         let mut file = Cursor::new(Vec::new());
         {
-            let mut sink = new_sink(&mut file);
+            let mut sink = new_sink_as(&mut file, format);
             record(&mut sink);
             sink.finish().expect("finish");
         }
@@ -813,16 +1093,9 @@ mod tests {
         );
 
         for (name, topic) in &topics {
-            assert_eq!(topic.message_encoding, "json", "{name}");
-            assert_eq!(topic.schema_encoding, "jsonschema", "{name}");
             for (i, (log, publish, seq, msg)) in topic.messages.iter().enumerate() {
                 assert_eq!(log, publish, "{name}: publish_time is log_time");
                 assert_eq!(*seq as usize, i, "{name}: sequence counts per channel");
-                assert!(
-                    conforms(&topic.schema, msg),
-                    "{name}: {msg} vs {}",
-                    topic.schema
-                );
                 if let Some(t_ns) = msg.get("t_ns") {
                     assert_eq!(t_ns.as_u64(), Some(*log), "{name}: log_time is t_ns");
                 }
@@ -841,7 +1114,6 @@ mod tests {
 
         let can = &topics["/Kp=2_Ki=0.5/trial0/can"];
         assert_eq!(can.schema_name, CAN_SCHEMA_NAME);
-        assert_eq!(can.schema, can_schema());
         let can_msgs: Vec<&Value> = can.messages.iter().map(|m| &m.3).collect();
         assert_eq!(
             can_msgs,
@@ -859,7 +1131,6 @@ mod tests {
 
         let truth = &topics["/Kp=2_Ki=0.5/trial1/truth"];
         assert_eq!(truth.schema_name, "hilbench.values.truth");
-        assert_eq!(truth.schema, values_schema("truth", &TRUTH));
         let truth_msgs: Vec<&Value> = truth.messages.iter().map(|m| &m.3).collect();
         assert_eq!(
             truth_msgs,
@@ -878,6 +1149,7 @@ mod tests {
         );
         let result = &topics["/Kp=4/trial0/result"];
         assert_eq!(result.schema, json!({"type": "object"}));
+        assert_eq!(result.schema_name, RESULT_SCHEMA_NAME);
         assert_eq!(result.messages[0].3, json!({"passed": true}));
         assert_eq!(
             topics[RUN_RESULT_TOPIC].messages[0].3,
@@ -927,19 +1199,23 @@ mod tests {
                 ("version".to_string(), "0.1.0".to_string())
             ])
         );
+        topics
     }
 
     #[test]
     fn the_same_run_gives_the_same_bytes() {
-        let once = || {
+        let once = |format| {
             let mut file = Cursor::new(Vec::new());
-            let mut sink = new_sink(&mut file);
+            let mut sink = new_sink_as(&mut file, format);
             record(&mut sink);
             sink.finish().expect("finish");
             drop(sink);
             file.into_inner()
         };
-        assert_eq!(once(), once());
+        for format in [RecordFormat::Protobuf, RecordFormat::Json] {
+            assert_eq!(once(format), once(format), "{format:?}");
+        }
+        assert_ne!(once(RecordFormat::Protobuf), once(RecordFormat::Json));
     }
 
     #[test]

@@ -1,8 +1,9 @@
 //! Run recordings: the file formats behind [`hilbench_core::record::RecordSink`].
 //!
-//! - [`McapSink`] (`mcap.rs`): everything — bus frames, values, events, results — as JSON messages
-//!   with JSON schemas in a zstd-compressed MCAP file, with the scenario attached, for Foxglove,
-//!   the `mcap` CLI and the `mcap` readers (Rust, Python, …).
+//! - [`McapSink`] (`mcap.rs`): everything — bus frames, values, events, results — in a
+//!   zstd-compressed MCAP file, with the scenario attached, for Foxglove, the `mcap` CLI and the
+//!   `mcap` readers (Rust, Python, …): frames, values and events as protobuf messages with their
+//!   schemas embedded (`proto.rs`; or JSON, [`mcap::RecordFormat::Json`]), results as JSON.
 //! - [`CandumpSink`] (`candump.rs`): the bus only, as a can-utils `candump -L` log, which
 //!   `canplayer`, python-can and `cantools decode` read.
 //!
@@ -35,6 +36,7 @@
 
 pub mod candump;
 pub mod mcap;
+pub mod proto;
 
 pub use self::candump::CandumpSink;
 pub use self::mcap::McapSink;

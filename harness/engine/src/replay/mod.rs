@@ -3,6 +3,8 @@
 //! [`read_recording`] reads an MCAP file written by [`McapSink`](crate::record::McapSink): the
 //! attached scenario, the `hilbench` metadata, and per trial (channel metadata `case` and
 //! `trial`) every CAN frame that completed on the bus, with its sender, plus the trial's end.
+//! Its messages may be protobuf or JSON (each channel says which: recordings made before
+//! protobuf, or with `--record-format json`, are JSON).
 //!
 //! [`replay_trial`] feeds the recorded rig traffic (every frame not sent by `DUT`) to a
 //! controller on the wake-up schedule the run used, exactly as [`run_trial`](crate::trial::run_trial)
@@ -284,6 +286,22 @@ struct TrialResultHead {
 }
 
 impl CanMessage {
+    /// A `hilbench.CanFrame` protobuf message.
+    fn from_protobuf(data: &[u8]) -> Result<CanMessage, String> {
+        use prost::Message;
+        let m = crate::record::proto::CanFrameMessage::decode(data)
+            .map_err(|e| format!("not a protobuf hilbench.CanFrame: {e}"))?;
+        Ok(CanMessage {
+            t_ns: m.t_ns,
+            id: m.id,
+            extended: m.extended,
+            remote: m.remote,
+            dlc: usize::try_from(m.dlc).map_err(|_| format!("dlc {}", m.dlc))?,
+            data: m.data,
+            sender: m.sender,
+        })
+    }
+
     fn frame(&self) -> Result<CanFrame, String> {
         let id: Id = if self.extended {
             ExtendedId::new(self.id)
@@ -323,7 +341,8 @@ struct TrialAcc {
 /// What a channel is, for the reader.
 #[derive(Clone, Copy)]
 enum Kind {
-    Can,
+    /// `true`: protobuf messages (otherwise JSON).
+    Can(bool),
     Result,
     Event,
     Other,
@@ -351,10 +370,7 @@ pub const MAX_DECOMPRESSED_BYTES: u64 = 16 * hilbench_core::files::MAX_INPUT_BYT
 /// may decompress to at most [`MAX_DECOMPRESSED_BYTES`].
 pub(crate) fn check_chunks(bytes: &[u8]) -> Result<(), String> {
     let mut total = 0u64;
-    for (i, record) in ::mcap::read::LinearReader::new(bytes)
-        .map_err(|e| format!("corrupt or truncated MCAP: {e}"))?
-        .enumerate()
-    {
+    for (i, record) in BoundedRecords::chunks(bytes).enumerate() {
         let record = record.map_err(|e| format!("corrupt or truncated MCAP: {e}"))?;
         let ::mcap::records::Record::Chunk { header, data } = record else {
             continue;
@@ -403,16 +419,58 @@ pub(crate) struct BoundedRecords<'a> {
 
 impl<'a> BoundedRecords<'a> {
     pub(crate) fn new(buf: &'a [u8]) -> Self {
+        Self::with_options(
+            buf,
+            ::mcap::sans_io::LinearReaderOptions::default().with_validate_chunk_crcs(true),
+        )
+    }
+
+    /// The records with each chunk as it is, not decompressed.
+    pub(crate) fn chunks(buf: &'a [u8]) -> Self {
+        Self::with_options(
+            buf,
+            ::mcap::sans_io::LinearReaderOptions::default().with_emit_chunks(true),
+        )
+    }
+
+    fn with_options(buf: &'a [u8], options: ::mcap::sans_io::LinearReaderOptions) -> Self {
         BoundedRecords {
             buf,
             reader: ::mcap::sans_io::LinearReader::new_with_options(
-                ::mcap::sans_io::LinearReaderOptions::default()
-                    .with_record_length_limit(MAX_RECORD_BYTES)
-                    .with_validate_chunk_crcs(true),
+                options.with_record_length_limit(MAX_RECORD_BYTES),
             ),
             failed: false,
         }
     }
+}
+
+/// An attachment record's body too short for its own header and CRC, which `mcap::parse_record`
+/// slices without checking (a panic: `body.len() - 4` past the header).
+fn check_attachment(opcode: u8, body: &[u8]) -> Result<(), ::mcap::McapError> {
+    if opcode != ::mcap::records::op::ATTACHMENT {
+        return Ok(());
+    }
+    let short = || ::mcap::McapError::BadAttachmentLength {
+        header: 0,
+        available: body.len() as u64,
+    };
+    let u32_at = |at: usize| -> Option<usize> {
+        let b = body.get(at..at.checked_add(4)?)?;
+        usize::try_from(u32::from_le_bytes(b.try_into().ok()?)).ok()
+    };
+    // log_time, create_time (u64 each), name and media_type (u32 length + bytes), data_len
+    // (u64), the data, the CRC (u32).
+    let name_end = u32_at(16)
+        .and_then(|n| n.checked_add(20))
+        .ok_or_else(short)?;
+    let media_end = u32_at(name_end)
+        .and_then(|n| n.checked_add(name_end + 4))
+        .ok_or_else(short)?;
+    let header_len = media_end.checked_add(8).ok_or_else(short)?;
+    if body.len() < header_len.saturating_add(4) {
+        return Err(short());
+    }
+    Ok(())
 }
 
 impl Iterator for BoundedRecords<'_> {
@@ -432,7 +490,8 @@ impl Iterator for BoundedRecords<'_> {
                     continue;
                 }
                 Ok(::mcap::sans_io::LinearReadEvent::Record { data, opcode }) => {
-                    ::mcap::parse_record(opcode, data).map(Record::into_owned)
+                    check_attachment(opcode, data)
+                        .and_then(|()| ::mcap::parse_record(opcode, data).map(Record::into_owned))
                 }
                 Err(e) => Err(e),
             };
@@ -476,7 +535,17 @@ pub fn parse_recording(bytes: &[u8], path: &Path) -> Result<Recording, ReplayErr
                 }
                 let schema = schemas.get(&c.schema_id).map(String::as_str);
                 let kind = match schema {
-                    Some(CAN_SCHEMA_NAME) => Kind::Can,
+                    Some(CAN_SCHEMA_NAME) => match c.message_encoding.as_str() {
+                        "protobuf" => Kind::Can(true),
+                        "json" => Kind::Can(false),
+                        other => {
+                            return Err(malformed(format!(
+                                "channel `{}`: message encoding `{other}` (this build reads \
+                                 protobuf and json)",
+                                c.topic
+                            )))
+                        }
+                    },
                     Some(RESULT_SCHEMA_NAME) => Kind::Result,
                     Some(EVENT_SCHEMA_NAME) => Kind::Event,
                     _ => Kind::Other,
@@ -499,7 +568,7 @@ pub fn parse_recording(bytes: &[u8], path: &Path) -> Result<Recording, ReplayErr
                     }
                     _ => None,
                 };
-                if let (Kind::Can, Some(i)) = (kind, trial) {
+                if let (Kind::Can(_), Some(i)) = (kind, trial) {
                     accs[i].has_can = true;
                 }
                 channels.insert(c.id, (kind, trial));
@@ -512,9 +581,13 @@ pub fn parse_recording(bytes: &[u8], path: &Path) -> Result<Recording, ReplayErr
                 let (case, trial) = &order[i];
                 let here = || format!("case \"{case}\" trial {trial}, t = {t}");
                 match kind {
-                    Kind::Can => {
-                        let m: CanMessage = serde_json::from_slice(&data)
-                            .map_err(|e| malformed(format!("{}: CAN message: {e}", here())))?;
+                    Kind::Can(protobuf) => {
+                        let m = if protobuf {
+                            CanMessage::from_protobuf(&data)
+                        } else {
+                            serde_json::from_slice(&data).map_err(|e| e.to_string())
+                        }
+                        .map_err(|e| malformed(format!("{}: CAN message: {e}", here())))?;
                         let frame = m
                             .frame()
                             .map_err(|e| malformed(format!("{}: CAN message: {e}", here())))?;

@@ -3,8 +3,9 @@
 //!
 //! Every trace sample of a trial is recorded as one message on each of its values channels
 //! (`truth`: the plant's probes; `reference`; `harness`: the named harness signals; `reports`:
-//! the controller's `report_*` signals; `bus`: the bus load), all at the sample's time; a
-//! `null` (a value that was not finite) reads back as NaN. The other values channels (the
+//! the controller's `report_*` signals; `bus`: the bus load), all at the sample's time. The
+//! messages are protobuf (a non-finite value as it was) or JSON (a `null`, a value that was not
+//! finite, reads back as NaN), as each channel says. The other values channels (the
 //! decoded frames, one per DBC message) are not read. The columns come back named as the
 //! run's [`crate::trace::Trace::columns`] names them, in the order of the channels' schemas.
 
@@ -51,6 +52,8 @@ const TRACE_CHANNELS: &[&str] = &["truth", "reference", "harness", "reports", "b
 struct ValuesChannel {
     trial: usize,
     names: Vec<String>,
+    /// Protobuf messages (otherwise JSON).
+    protobuf: bool,
 }
 
 /// One trial being read: its sample times in the order first seen, each one's index, and per
@@ -74,8 +77,21 @@ pub fn read_traces(path: &Path) -> Result<RecordedRun, ReplayError> {
     parse_traces(&bytes, path)
 }
 
-/// The value names of a `hilbench.values.*` schema: its `required` list without `t_ns`.
-fn schema_names(data: &[u8]) -> Option<Vec<String>> {
+/// The value names of a `hilbench.values.*` schema: a protobuf one's double fields in number
+/// order, a JSON one's `required` list without `t_ns`.
+fn schema_names(name: &str, encoding: &str, data: &[u8]) -> Result<Vec<String>, String> {
+    match encoding {
+        "protobuf" => crate::record::proto::values_names(name, data),
+        "jsonschema" => json_schema_names(data)
+            .ok_or_else(|| format!("schema `{name}` has no list of value names")),
+        other => Err(format!(
+            "schema `{name}` has encoding `{other}` (this build reads protobuf and jsonschema)"
+        )),
+    }
+}
+
+/// The value names of a `hilbench.values.*` JSON schema: its `required` list without `t_ns`.
+fn json_schema_names(data: &[u8]) -> Option<Vec<String>> {
     let v: serde_json::Value = serde_json::from_slice(data).ok()?;
     let names = v.get("required")?.as_array()?;
     names
@@ -114,13 +130,11 @@ pub fn parse_traces(bytes: &[u8], path: &Path) -> Result<RecordedRun, ReplayErro
                     .name
                     .strip_prefix("hilbench.values.")
                     .is_some_and(|c| TRACE_CHANNELS.contains(&c));
-                let names = trace_channel.then(|| schema_names(&data)).flatten();
-                if trace_channel && names.is_none() {
-                    return Err(malformed(format!(
-                        "schema `{}` has no list of value names",
-                        header.name
-                    )));
-                }
+                let names = if trace_channel {
+                    Some(schema_names(&header.name, &header.encoding, &data).map_err(malformed)?)
+                } else {
+                    None
+                };
                 schemas.insert(header.id, names);
             }
             Record::Channel(c) => {
@@ -153,11 +167,23 @@ pub fn parse_traces(bytes: &[u8], path: &Path) -> Result<RecordedRun, ReplayErro
                         accs.len() - 1
                     }
                 };
+                let protobuf = match c.message_encoding.as_str() {
+                    "protobuf" => true,
+                    "json" => false,
+                    other => {
+                        return Err(malformed(format!(
+                            "channel `{}`: message encoding `{other}` (this build reads protobuf \
+                             and json)",
+                            c.topic
+                        )))
+                    }
+                };
                 values.insert(
                     c.id,
                     ValuesChannel {
                         trial: i,
                         names: names.clone(),
+                        protobuf,
                     },
                 );
             }
@@ -171,13 +197,28 @@ pub fn parse_traces(bytes: &[u8], path: &Path) -> Result<RecordedRun, ReplayErro
                 let Some(ch) = values.get(&header.channel_id) else {
                     continue;
                 };
-                let msg: serde_json::Map<String, serde_json::Value> = serde_json::from_slice(&data)
-                    .map_err(|e| {
-                        malformed(format!(
-                            "values message at t = {}: {e}",
-                            SimTime::from_nanos(header.log_time)
-                        ))
-                    })?;
+                let bad = |e: String| {
+                    malformed(format!(
+                        "values message at t = {}: {e}",
+                        SimTime::from_nanos(header.log_time)
+                    ))
+                };
+                let row: Vec<f64> = if ch.protobuf {
+                    crate::record::proto::decode_values(&data, ch.names.len())
+                        .map_err(bad)?
+                        .1
+                } else {
+                    let msg: serde_json::Map<String, serde_json::Value> =
+                        serde_json::from_slice(&data).map_err(|e| bad(e.to_string()))?;
+                    ch.names
+                        .iter()
+                        .map(|name| {
+                            msg.get(name)
+                                .and_then(serde_json::Value::as_f64)
+                                .unwrap_or(f64::NAN)
+                        })
+                        .collect()
+                };
                 let t = header.log_time;
                 let acc = &mut accs[ch.trial];
                 let at = match acc.index.get(&t) {
@@ -188,11 +229,7 @@ pub fn parse_traces(bytes: &[u8], path: &Path) -> Result<RecordedRun, ReplayErro
                         acc.times.len() - 1
                     }
                 };
-                for name in &ch.names {
-                    let v = msg
-                        .get(name)
-                        .and_then(serde_json::Value::as_f64)
-                        .unwrap_or(f64::NAN);
+                for (name, &v) in ch.names.iter().zip(&row) {
                     let col = match acc.columns.iter().position(|(n, _)| n == name) {
                         Some(k) => k,
                         None => {

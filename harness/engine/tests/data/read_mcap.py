@@ -1,17 +1,29 @@
 """Reads a hilbench MCAP recording with the python `mcap` package and checks it.
 
-Usage: read_mcap.py RECORDING.mcap SCENARIO.toml
+Usage: read_mcap.py RECORDING.mcap SCENARIO.toml [DUMP.txt]
 
 Checks, failing with a message and exit status 1 on the first problem:
-- every channel is JSON-encoded with a `jsonschema` schema that is a JSON object schema;
-- every message is JSON without NaN or Infinity tokens, and matches its channel's schema in a
-  simple way: it is an object, the required keys exist, no keys beyond the properties when
+- every channel is protobuf with a `protobuf` schema, or JSON with a `jsonschema` schema that is a
+  JSON object schema;
+- every protobuf message decodes with the published decoder (`mcap-protobuf-support`'s
+  DecoderFactory, from the schema's FileDescriptorSet alone), the schema names the message, and
+  re-encoding the decoded message gives back the recorded bytes (the recording is in protobuf's
+  canonical encoding);
+- every JSON message is JSON without NaN or Infinity tokens, and matches its channel's schema in
+  a simple way: it is an object, the required keys exist, no keys beyond the properties when
   `additionalProperties` is false, each value has one of its property's types (integer, number,
   null, boolean, string, array of integers, object);
 - `t_ns`, when present, equals the message's log time; publish time equals log time; sequence
   numbers count from 0 per channel;
 - there is exactly one attachment, whose bytes are SCENARIO.toml's, with media type
   application/toml and SCENARIO.toml's file name.
+
+With DUMP.txt, writes every message decoded, one line per message in file order, for the Rust
+test to compare with what it recorded: `topic sequence name=value …`, the fields in schema order
+(a protobuf message's by number, named by json_name; a JSON message's as written), each value as
+`true`/`false`, an integer in decimal, a double as `d:` and its IEEE 754 bits in hex, `null`,
+bytes (or a JSON list of bytes) as `x:` and hex, a string as JSON; a result (a JSON schema
+without properties) as `json=` and the object as compact JSON with sorted keys.
 
 Prints, for the Rust test to compare:
     HEADER profile='' library='hilbench X.Y.Z'
@@ -23,9 +35,11 @@ Prints, for the Rust test to compare:
 
 import json
 import os
+import struct
 import sys
 
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
 
 def fail(msg):
@@ -94,10 +108,37 @@ def check_message(topic, schema, msg):
             fail(f"{topic}: {key}={value!r} does not match {props[key]!r}")
 
 
+def show(v):
+    """A decoded value as the dump writes it."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return "d:%016x" % struct.unpack("<Q", struct.pack("<d", v))[0]
+    if v is None:
+        return "null"
+    if isinstance(v, (bytes, bytearray)):
+        return "x:" + bytes(v).hex()
+    if isinstance(v, list) and all(isinstance(x, int) and 0 <= x <= 255 for x in v):
+        return "x:" + bytes(v).hex()
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    return json.dumps(v, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+
+
+def proto_fields(msg):
+    """A decoded protobuf message's fields, (json_name, value), in field-number order; a field
+    left out of the message (its default) has its default value, as proto3 says."""
+    fields = sorted(msg.DESCRIPTOR.fields, key=lambda f: f.number)
+    return [(f.json_name, getattr(msg, f.name)) for f in fields]
+
+
 def main():
-    if len(sys.argv) != 3:
-        fail("usage: read_mcap.py RECORDING.mcap SCENARIO.toml")
+    if len(sys.argv) not in (3, 4):
+        fail("usage: read_mcap.py RECORDING.mcap SCENARIO.toml [DUMP.txt]")
     path, scenario_path = sys.argv[1], sys.argv[2]
+    dump = open(sys.argv[3], "w", encoding="utf-8") if len(sys.argv) == 4 else None
     with open(scenario_path, "rb") as f:
         scenario = f.read()
 
@@ -109,25 +150,53 @@ def main():
         counts = {}
         schemas = {}
         next_seq = {}
+        protobuf = DecoderFactory()
+        decoders = {}
         for schema, channel, message in reader.iter_messages(log_time_order=False):
             topic = channel.topic
-            if channel.message_encoding != "json":
-                fail(f"{topic}: message encoding {channel.message_encoding!r}")
-            if schema is None or schema.encoding != "jsonschema":
-                fail(f"{topic}: no jsonschema schema")
-            if channel.id not in schemas:
+            if channel.message_encoding == "protobuf":
+                if schema is None or schema.encoding != "protobuf":
+                    fail(f"{topic}: protobuf messages without a protobuf schema")
+                if channel.id not in decoders:
+                    try:
+                        decoders[channel.id] = protobuf.decoder_for("protobuf", schema)
+                    except Exception as e:  # the decoder's errors are not one class
+                        fail(f"{topic}: schema {schema.name!r} does not load: {e}")
                 try:
-                    parsed = json.loads(schema.data)
+                    decoded = decoders[channel.id](message.data)
+                except Exception as e:
+                    fail(f"{topic}: message does not decode ({e}): {message.data!r}")
+                if decoded.DESCRIPTOR.full_name != schema.name:
+                    fail(f"{topic}: decoded as {decoded.DESCRIPTOR.full_name}, schema {schema.name}")
+                if decoded.SerializeToString() != message.data:
+                    fail(f"{topic}: re-encoded {decoded.SerializeToString()!r} != {message.data!r}")
+                fields = proto_fields(decoded)
+                msg = dict(fields)
+            elif channel.message_encoding == "json":
+                if schema is None or schema.encoding != "jsonschema":
+                    fail(f"{topic}: no jsonschema schema")
+                if channel.id not in schemas:
+                    try:
+                        parsed = json.loads(schema.data)
+                    except ValueError as e:
+                        fail(f"{topic}: schema is not JSON: {e}")
+                    if parsed.get("type") != "object":
+                        fail(f"{topic}: schema is not an object schema: {parsed!r}")
+                    schemas[channel.id] = parsed
+                try:
+                    msg = json.loads(message.data, parse_constant=reject_constant)
                 except ValueError as e:
-                    fail(f"{topic}: schema is not JSON: {e}")
-                if parsed.get("type") != "object":
-                    fail(f"{topic}: schema is not an object schema: {parsed!r}")
-                schemas[channel.id] = parsed
-            try:
-                msg = json.loads(message.data, parse_constant=reject_constant)
-            except ValueError as e:
-                fail(f"{topic}: message is not JSON ({e}): {message.data!r}")
-            check_message(topic, schemas[channel.id], msg)
+                    fail(f"{topic}: message is not JSON ({e}): {message.data!r}")
+                check_message(topic, schemas[channel.id], msg)
+                if "properties" in schemas[channel.id]:
+                    fields = list(msg.items())
+                else:  # a result: any object, dumped whole
+                    fields = [("json", msg)]
+            else:
+                fail(f"{topic}: message encoding {channel.message_encoding!r}")
+            if dump:
+                line = " ".join(f"{k}={show(v)}" for k, v in fields)
+                dump.write(f"{topic} {message.sequence} {line}\n")
             if "t_ns" in msg and msg["t_ns"] != message.log_time:
                 fail(f"{topic}: t_ns {msg['t_ns']} but log time {message.log_time}")
             if message.publish_time != message.log_time:
@@ -154,6 +223,8 @@ def main():
             pairs = " ".join(f"{k}={v}" for k, v in sorted(meta.metadata.items()))
             print(f"METADATA {meta.name} {pairs}")
 
+    if dump:
+        dump.close()
     for topic in sorted(counts):
         print(f"TOPIC {topic} {counts[topic]}")
     print(f"CHECKED {sum(counts.values())} messages on {len(counts)} topics")
