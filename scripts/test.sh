@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Runs every test of the workspace, on a fresh machine too. Installs first what the interop tests
 # check our formats against: the Python packages of tests/requirements.txt (cantools, mcap,
-# junitparser, python-can, scipy), and Chromium for the HTML report's render test when it can
-# (root with apt-get); without Chromium that one test is skipped, and says so. Never set
-# HILBENCH_SKIP_PYTHON here: without Python the interop tests must fail. Then the AVR adapter's
-# tests, where simavr and avr-gcc are installed.
+# mcap-protobuf-support, junitparser, python-can, scipy), and Chromium for the HTML report's
+# render test when it can (root with apt-get); without Chromium that one test is skipped, and
+# says so. Never set HILBENCH_SKIP_PYTHON here: without Python the interop tests must fail. Then
+# the AVR adapter's tests, where simavr and avr-gcc are installed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PIP_DISABLE_PIP_VERSION_CHECK=1

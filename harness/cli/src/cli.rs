@@ -38,6 +38,24 @@ pub enum ColorWhen {
     Never,
 }
 
+/// `--record-format FORMAT`.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum RecordFormatArg {
+    /// Protobuf messages, their schemas embedded (the default).
+    Protobuf,
+    /// JSON messages with JSON schemas.
+    Json,
+}
+
+impl From<RecordFormatArg> for hilbench_engine::record::mcap::RecordFormat {
+    fn from(f: RecordFormatArg) -> Self {
+        match f {
+            RecordFormatArg::Protobuf => Self::Protobuf,
+            RecordFormatArg::Json => Self::Json,
+        }
+    }
+}
+
 /// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
@@ -166,6 +184,11 @@ pub struct RunArgs {
     /// events, results; the scenario attached), for Foxglove or the mcap tools.
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<PathBuf>,
+    /// How --record encodes its bus frames, values and events: protobuf (default; Foxglove and
+    /// the mcap readers decode it with the schema embedded in the file) or json (JSON messages
+    /// with JSON schemas, as recordings were before; about three times the size).
+    #[arg(long, value_name = "FORMAT", requires = "record")]
+    pub record_format: Option<RecordFormatArg>,
     /// Write the bus traffic to this file in candump -L format (can-utils, python-can, cantools).
     #[arg(long, value_name = "FILE.log")]
     pub candump: Option<PathBuf>,

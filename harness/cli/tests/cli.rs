@@ -340,8 +340,9 @@ fn check_recording(args: &[&Path]) -> Option<String> {
 }
 
 /// cantools decodes the run's candump log with the repo's DBC, and every decoded value equals
-/// the value the run itself recorded in its MCAP for that frame; the python mcap reader reads
-/// every channel.
+/// the value the run itself recorded in its MCAP for that frame, as the published decoders
+/// (mcap-protobuf-support; json for `--record-format json`) decode it; the python mcap reader
+/// reads every channel.
 #[test]
 fn recordings_agree_with_cantools_and_the_mcap_reader() {
     let dir = scratch("record");
@@ -414,16 +415,40 @@ fn recordings_agree_with_cantools_and_the_mcap_reader() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // The same run recorded as JSON.
+    let mcap_json = dut.join("run_json.mcap");
+    let out = hilbench(&[
+        "run",
+        "-q",
+        single.to_str().expect("utf-8"),
+        "--trials",
+        "1",
+        "--record",
+        mcap_json.to_str().expect("utf-8"),
+        "--record-format",
+        "json",
+    ]);
+    assert!(
+        matches!(out.status.code(), Some(0 | 3)),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let dbc = repo().join("scenarios/servo/servo.dbc");
-    if let Some(report) = check_recording(&[&dbc, &mcap1, &log1]) {
-        let matched: usize = report
-            .lines()
-            .find_map(|l| l.strip_prefix("MATCHED "))
-            .and_then(|n| n.trim().parse().ok())
-            .expect("a MATCHED line");
-        // 23 s at 200 Hz × 3 messages plus 10 Hz heartbeats each way.
-        assert!(matched > 13_000, "{report}");
-        assert!(report.contains("INTERRUPTED false"), "{report}");
+    for (recording, encodings) in [
+        (&mcap1, "ENCODINGS json protobuf"),
+        (&mcap_json, "ENCODINGS json\n"),
+    ] {
+        if let Some(report) = check_recording(&[&dbc, recording, &log1]) {
+            let matched: usize = report
+                .lines()
+                .find_map(|l| l.strip_prefix("MATCHED "))
+                .and_then(|n| n.trim().parse().ok())
+                .expect("a MATCHED line");
+            // 23 s at 200 Hz × 3 messages plus 10 Hz heartbeats each way.
+            assert!(matched > 13_000, "{report}");
+            assert!(report.contains("INTERRUPTED false"), "{report}");
+            assert!(report.contains(encodings), "{report}");
+        }
     }
     if let Some(report) = check_recording(&[&dbc, &mcap]) {
         // 3 trials × (can, 5 messages, truth, reference, bus, result) + /run/result.

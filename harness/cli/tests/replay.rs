@@ -255,3 +255,74 @@ fn files_that_are_not_recordings_and_unknown_cases_are_errors() {
         &["--kp 2000", "0..=1000"],
     );
 }
+
+/// A recording made with `--record-format json`, and one made before recordings were protobuf
+/// (the fuzz corpus's JSON seed, `tests/fuzz_corpus/mcap/short_step.mcap`), replay as the
+/// protobuf recording does: every frame read, the same commands compared.
+#[test]
+fn json_recordings_replay_too() {
+    let (scenario, mcap, _) = record("json-proto");
+    let json = mcap.with_file_name("run_json.mcap");
+    let out = hilbench(&[
+        "run",
+        "-q",
+        s(&scenario),
+        "--trials",
+        "1",
+        "--record",
+        s(&json),
+        "--record-format",
+        "json",
+    ]);
+    assert!(
+        matches!(out.status.code(), Some(0 | 3)),
+        "{}",
+        text(&out.stderr)
+    );
+    let bytes = std::fs::read(&json).expect("json recording");
+    let has = |needle: &[u8]| bytes.windows(needle.len()).any(|w| w == needle);
+    assert!(
+        has(b"jsonschema") && !has(b"FileDescriptor"),
+        "a JSON recording"
+    );
+    let proto = hilbench(&["replay", s(&mcap)]);
+    let from_json = hilbench(&["replay", s(&json)]);
+    assert_eq!(
+        from_json.status.code(),
+        Some(0),
+        "{}",
+        text(&from_json.stderr)
+    );
+    assert_eq!(
+        text(&from_json.stdout),
+        text(&proto.stdout),
+        "the same lines, counts included"
+    );
+
+    let old = repo().join("tests/fuzz_corpus/mcap/short_step.mcap");
+    let bytes = std::fs::read(&old).expect("the JSON fixture");
+    assert!(
+        bytes.windows(10).any(|w| w == b"jsonschema"),
+        "the fixture is a JSON recording"
+    );
+    let out = hilbench(&["replay", s(&old)]);
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}{}", text(&out.stderr));
+    let line = line_of(&stdout, "Kp=2 Ki=0.5", 0);
+    assert!(line.ends_with("identical"), "{line}");
+    assert!(compared(line) > 40, "0.25 s of 200 Hz commands: {line}");
+}
+
+/// `--record-format` needs `--record`, and takes protobuf or json only.
+#[test]
+fn record_format_needs_record() {
+    let out = hilbench(&["run", "-q", "--record-format", "json"]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("--record"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = hilbench(&["run", "-q", "--record", "x.mcap", "--record-format", "cbor"]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+}

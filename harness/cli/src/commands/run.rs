@@ -36,8 +36,9 @@ fn open_sinks(args: &RunArgs, composed: &Composed) -> anyhow::Result<Sinks> {
                 ("scenario_file", sc.file.as_str()),
                 ("seed", seed.as_str()),
             ];
+            let format = args.record_format.map(Into::into).unwrap_or_default();
             Some(
-                McapSink::create(path, &name, &sc.source_text, &meta)
+                McapSink::create_with_format(path, format, &name, &sc.source_text, &meta)
                     .with_context(|| format!("cannot create the recording {}", path.display()))?,
             )
         }

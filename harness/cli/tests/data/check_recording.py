@@ -3,8 +3,10 @@
 
 usage: check_recording.py DBC MCAP [CANDUMP]
 
-- Reads every message of every channel of MCAP with the `mcap` package and decodes its JSON;
-  prints `TOPICS n`, and `INTERRUPTED true|false` from /run/result.
+- Reads every message of every channel of MCAP with the `mcap` package and decodes it: a
+  protobuf one with `mcap-protobuf-support`'s decoder (from the schema in the file alone), a JSON
+  one with json; prints `TOPICS n`, `ENCODINGS` and the message encodings seen, and
+  `INTERRUPTED true|false` from /run/result.
 - With CANDUMP: decodes every line with cantools and the DBC, and compares, per DBC message, the
   sequence of decoded values with the values the run recorded on its own `/<case>/trialK/<Message>`
   channels: the same number, the same values (exactly: the run records what it decoded from the
@@ -18,7 +20,25 @@ import sys
 from collections import defaultdict
 
 import cantools
+from mcap.decoder import DecoderFactory as McapDecoderFactory
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
+
+
+class JsonDecoderFactory(McapDecoderFactory):
+    """JSON messages as dicts (mcap ships no JSON decoder)."""
+
+    def decoder_for(self, message_encoding, schema):
+        return json.loads if message_encoding == "json" else None
+
+
+def as_dict(decoded):
+    """A decoded message as {name: value}: a protobuf message's fields by json_name (a field
+    left out of the message, its default, included), a JSON message as it is."""
+    if isinstance(decoded, dict):
+        return decoded
+    return {f.json_name: getattr(decoded, f.name) for f in decoded.DESCRIPTOR.fields}
+
 
 dbc_path, mcap_path = sys.argv[1], sys.argv[2]
 candump_path = sys.argv[3] if len(sys.argv) > 3 else None
@@ -26,11 +46,14 @@ db = cantools.database.load_file(dbc_path)
 
 recorded = defaultdict(list)  # (trial prefix, message) -> [values dict]
 topics = set()
+encodings = set()
 interrupted = None
 with open(mcap_path, "rb") as f:
-    for schema, channel, message in make_reader(f).iter_messages():
+    reader = make_reader(f, decoder_factories=[ProtobufDecoderFactory(), JsonDecoderFactory()])
+    for schema, channel, message, decoded in reader.iter_decoded_messages():
         topics.add(channel.topic)
-        body = json.loads(message.data)
+        encodings.add(channel.message_encoding)
+        body = as_dict(decoded)
         if channel.topic == "/run/result":
             interrupted = body.get("interrupted")
             continue
@@ -38,6 +61,7 @@ with open(mcap_path, "rb") as f:
         if len(parts) == 3:
             recorded[(parts[0], parts[1], parts[2])].append(body)
 print("TOPICS", len(topics))
+print("ENCODINGS", " ".join(sorted(encodings)))
 print("INTERRUPTED", "true" if interrupted else "false")
 
 if candump_path:
