@@ -93,6 +93,9 @@ pub const RESULT_SCHEMA_NAME: &str = "hilbench.Result";
 const JSON: &str = "json";
 const JSON_SCHEMA: &str = "jsonschema";
 const PROTOBUF: &str = "protobuf";
+/// The chunks' zstd level: 1, zstd's fastest (the default, 3, spent more time compressing than
+/// the whole trial took to simulate, for a file 10 % smaller).
+const ZSTD_LEVEL: u32 = 1;
 /// Per-trial topic names that a values channel may not take.
 const RESERVED_CHANNELS: [&str; 3] = ["can", "events", "result"];
 
@@ -231,6 +234,8 @@ struct Chan {
 /// A values channel as fixed at its first call.
 #[derive(Debug)]
 struct ValuesDef {
+    /// The channel name.
+    name: String,
     schema_id: u16,
     names: Vec<String>,
     encoder: ValuesEncoder,
@@ -255,7 +260,8 @@ struct Trial {
     can: Option<Chan>,
     events: Option<Chan>,
     result: Option<Chan>,
-    values: HashMap<String, Chan>,
+    /// Per values channel (by its index in `McapSink::values`), its channel in this trial.
+    values: Vec<Option<Chan>>,
 }
 
 #[derive(Serialize)]
@@ -286,7 +292,11 @@ pub struct McapSink<W: Write + Seek> {
     can_schema: u16,
     event_schema: u16,
     result_schema: u16,
-    values: HashMap<String, ValuesDef>,
+    /// The values channels in the order of their first calls (a handful: a linear search,
+    /// starting where the last call's channel ends, beats hashing the name).
+    values: Vec<ValuesDef>,
+    /// Where the next values call's channel probably is (the calls repeat in one order).
+    values_hint: usize,
     /// Case label → topic segment.
     segments: HashMap<String, String>,
     used_segments: HashSet<String>,
@@ -303,7 +313,10 @@ impl<W: Write + Seek> fmt::Debug for McapSink<W> {
             .field("finished", &self.writer.is_none())
             .field("format", &self.format)
             .field("trial", &self.trial)
-            .field("values_channels", &self.values.keys().collect::<Vec<_>>())
+            .field(
+                "values_channels",
+                &self.values.iter().map(|d| &d.name).collect::<Vec<_>>(),
+            )
             .finish_non_exhaustive()
     }
 }
@@ -380,6 +393,7 @@ impl<W: Write + Seek> McapSink<W> {
         }
         let options = WriteOptions::new()
             .compression(Some(Compression::Zstd))
+            .compression_level(ZSTD_LEVEL)
             .compression_threads(0)
             .profile("")
             .library(LIBRARY);
@@ -426,7 +440,8 @@ impl<W: Write + Seek> McapSink<W> {
             can_schema,
             event_schema,
             result_schema,
-            values: HashMap::new(),
+            values: Vec::new(),
+            values_hint: 0,
             segments: HashMap::new(),
             used_segments: HashSet::new(),
             begun: HashSet::new(),
@@ -566,7 +581,7 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
             can: None,
             events: None,
             result: None,
-            values: HashMap::new(),
+            values: Vec::new(),
         });
         Ok(())
     }
@@ -634,8 +649,13 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
                 values.len()
             )));
         }
-        let def = match self.values.get(channel_name) {
-            Some(def) => {
+        let hint = self.values_hint;
+        let found = match self.values.get(hint) {
+            Some(d) if d.name == channel_name => Some(hint),
+            _ => self.values.iter().position(|d| d.name == channel_name),
+        };
+        let (index, def) = match found.and_then(|i| self.values.get(i).map(|d| (i, d))) {
+            Some((index, def)) => {
                 if !same_names(&def.names, names) {
                     return Err(format_error(format!(
                         "values channel {channel_name:?}: names {names:?} differ from the first \
@@ -643,7 +663,7 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
                         def.names
                     )));
                 }
-                def
+                (index, def)
             }
             None => {
                 check_values_channel(channel_name, names)?;
@@ -680,29 +700,35 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
                         (schema_id, ValuesEncoder::Protobuf(keys))
                     }
                 };
-                self.values.insert(
-                    channel_name.to_string(),
-                    ValuesDef {
-                        schema_id,
-                        names: names.iter().map(|n| (*n).to_string()).collect(),
-                        encoder,
-                    },
-                );
-                self.values
-                    .get(channel_name)
-                    .ok_or_else(|| format_error("values channel vanished"))?
+                self.values.push(ValuesDef {
+                    name: channel_name.to_string(),
+                    schema_id,
+                    names: names.iter().map(|n| (*n).to_string()).collect(),
+                    encoder,
+                });
+                let index = self.values.len() - 1;
+                (index, &self.values[index])
             }
         };
-        let mut chan = match trial.values.get(channel_name) {
-            Some(c) => *c,
+        self.values_hint = if index + 1 == self.values.len() {
+            0
+        } else {
+            index + 1
+        };
+        if trial.values.len() <= index {
+            trial.values.resize(index + 1, None);
+        }
+        let slot = &mut trial.values[index];
+        let mut chan = match *slot {
+            Some(c) => c,
             None => {
-                let meta = trial_metadata(trial);
+                let meta = BTreeMap::from([
+                    ("case".to_string(), trial.case.clone()),
+                    ("trial".to_string(), trial.trial.to_string()),
+                ]);
                 let topic = format!("{}/{channel_name}", trial.prefix);
-                let mut slot = None;
                 let encoding = self.format.message_encoding();
-                let c = channel(w, &mut slot, def.schema_id, &topic, encoding, &meta)?;
-                trial.values.insert(channel_name.to_string(), c);
-                c
+                channel(w, slot, def.schema_id, &topic, encoding, &meta)?
             }
         };
         self.buf.clear();
@@ -725,7 +751,7 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
             }
         }
         put(w, &mut chan, t, &self.buf)?;
-        trial.values.insert(channel_name.to_string(), chan);
+        *slot = Some(chan);
         Ok(())
     }
 
