@@ -316,6 +316,38 @@ fn two_processes_print_identical_results() {
     assert_eq!(a.stdout, b.stdout);
 }
 
+/// The same scenario and seed record the same file, byte for byte, in two processes: as
+/// protobuf and as JSON.
+#[test]
+fn two_processes_record_identical_files() {
+    let dir = scratch("record-determinism");
+    for format in ["protobuf", "json"] {
+        let files: Vec<Vec<u8>> = ["a", "b"]
+            .iter()
+            .map(|k| {
+                let path = dir.join(format!("{format}_{k}.mcap"));
+                let out = hilbench(&[
+                    "run",
+                    "-q",
+                    "scenarios/servo/step.toml",
+                    "--case",
+                    "0",
+                    "--trials",
+                    "2",
+                    "--record",
+                    path.to_str().expect("utf-8"),
+                    "--record-format",
+                    format,
+                ]);
+                assert!(matches!(out.status.code(), Some(0 | 3)), "{out:?}");
+                std::fs::read(&path).expect("the recording")
+            })
+            .collect();
+        assert!(files[0].len() > 100_000, "{format}: two trials recorded");
+        assert!(files[0] == files[1], "{format}: the two recordings differ");
+    }
+}
+
 /// Runs `tests/data/check_recording.py`, or returns `None` when Python checks are skipped.
 fn check_recording(args: &[&Path]) -> Option<String> {
     if std::env::var("HILBENCH_SKIP_PYTHON").as_deref() == Ok("1") {
