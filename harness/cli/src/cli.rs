@@ -186,7 +186,7 @@ pub struct RunArgs {
     pub record: Option<PathBuf>,
     /// How --record encodes its bus frames, values and events: protobuf (default; Foxglove and
     /// the mcap readers decode it with the schema embedded in the file) or json (JSON messages
-    /// with JSON schemas, as recordings were before; about three times the size).
+    /// with JSON schemas, as recordings were before).
     #[arg(long, value_name = "FORMAT", requires = "record")]
     pub record_format: Option<RecordFormatArg>,
     /// Write the bus traffic to this file in candump -L format (can-utils, python-can, cantools).

@@ -249,6 +249,28 @@ fn plot_of_a_recording_is_the_run_html_of_that_run() {
         a == b,
         "plot RUN.mcap differs from run --html of the same run"
     );
+    // The same from a JSON recording (`--record-format json`, and recordings made before
+    // protobuf): its values channels carry `null` where the protobuf ones carry NaN.
+    let json_mcap = dir.join("r_json.mcap");
+    run_ok(&[
+        "run",
+        "scenarios/elbow/table5_ps_m60.toml",
+        "--trials",
+        "1",
+        "-q",
+        "--record",
+        s(&json_mcap),
+        "--record-format",
+        "json",
+    ]);
+    let plotted_json = dir.join("plotted_json.html");
+    let o = hilbench(&["plot", s(&json_mcap), "-o", s(&plotted_json)]);
+    assert_eq!(o.status.code(), Some(0), "{}", report(&o));
+    let b_json = std::fs::read_to_string(&plotted_json).expect("plot page");
+    assert!(
+        a == b_json,
+        "plot RUN.mcap of a JSON recording differs from run --html of the same run"
+    );
 
     // From the JSON result: the same tables and events, no plots, and the page says why.
     let from_json = dir.join("json.html");

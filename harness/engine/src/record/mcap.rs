@@ -103,8 +103,8 @@ const RESERVED_CHANNELS: [&str; 3] = ["can", "events", "result"];
 /// way); see the [module documentation](self).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum RecordFormat {
-    /// Protobuf messages, each channel's schema a `FileDescriptorSet` (the default: about a
-    /// third of the size and a fraction of the time to write).
+    /// Protobuf messages, each channel's schema a `FileDescriptorSet` (the default, and the
+    /// faster to write).
     #[default]
     Protobuf,
     /// JSON messages with `jsonschema` schemas (the format before protobuf; still read).
