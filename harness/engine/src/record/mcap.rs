@@ -1,9 +1,9 @@
 //! A run recorded as MCAP, for Foxglove and the `mcap` tools.
 //!
 //! The file has the header profile `""` and library `"hilbench <version>"`, zstd-compressed
-//! chunks (single-threaded compression, so one run's file is byte for byte the same on every
-//! machine), the scenario file as an attachment (`application/toml`, log and create time 0), and
-//! one metadata record named `"hilbench"` holding the pairs given to [`McapSink::new`].
+//! chunks (level 1; single-threaded compression, so one run's file is byte for byte the same on
+//! every machine), the scenario file as an attachment (`application/toml`, log and create time
+//! 0), and one metadata record named `"hilbench"` holding the pairs given to [`McapSink::new`].
 //!
 //! ## Topics
 //!
