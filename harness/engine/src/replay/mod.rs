@@ -35,9 +35,7 @@ use crate::record::mcap::{CAN_SCHEMA_NAME, EVENT_SCHEMA_NAME, METADATA_NAME, RES
 use ::mcap::records::Record;
 use hilbench_core::dbc::Dbc;
 use hilbench_core::result::EndReason;
-use hilbench_core::{
-    CanFrame, Controller, ControllerError, ExtendedId, Frame, Id, SimTime, StandardId, TimedFrame,
-};
+use hilbench_core::{CanFrame, Controller, ControllerError, Frame, Id, SimTime, TimedFrame};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
@@ -303,17 +301,8 @@ impl CanMessage {
     }
 
     fn frame(&self) -> Result<CanFrame, String> {
-        let id: Id = if self.extended {
-            ExtendedId::new(self.id)
-                .ok_or_else(|| format!("extended id {:#x} exceeds 29 bits", self.id))?
-                .into()
-        } else {
-            u16::try_from(self.id)
-                .ok()
-                .and_then(StandardId::new)
-                .ok_or_else(|| format!("standard id {:#x} exceeds 11 bits", self.id))?
-                .into()
-        };
+        let id =
+            hilbench_core::can::id_from_raw(self.id, self.extended).map_err(|e| e.to_string())?;
         if self.remote {
             CanFrame::new_remote(id, self.dlc).ok_or_else(|| format!("dlc {} > 8", self.dlc))
         } else if self.data.len() != self.dlc {
