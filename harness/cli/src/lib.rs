@@ -1,8 +1,9 @@
 //! # hilbench-cli
 //!
-//! The composition root: maps a scenario's `plant = "servo"` and `[dut]` to constructors, and
-//! holds the `hilbench` command's subcommands. The only crate that names concrete plants and
-//! controllers, and the only user of `anyhow`.
+//! The composition root: maps a scenario's `plant = "…"` (through the rig registry, [`rigs`])
+//! and `[dut]` to constructors, and holds the `hilbench` command's subcommands. The only crate
+//! that names concrete plants and controllers (each rig in its own file under [`rigs`]), and
+//! the only user of `anyhow`.
 //!
 //! ```
 //! let composed = hilbench_cli::compose::compose(hilbench_cli::compose::default_scenario().unwrap()).unwrap();
@@ -18,5 +19,6 @@ pub mod dut;
 pub mod fit;
 pub mod outputs;
 pub mod plot;
+pub mod rigs;
 pub mod search;
 pub mod shard;

@@ -200,6 +200,6 @@ pub fn page(loaded: &Loaded) -> String {
     hilbench_reports::html::render(
         &loaded.result,
         &recorded_plots(loaded),
-        crate::compose::rig_plots(&loaded.result.plant),
+        crate::rigs::plots(&loaded.result.plant),
     )
 }

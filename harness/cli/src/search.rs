@@ -23,9 +23,6 @@ use hilbench_core::result::{CaseResult, Stability};
 use hilbench_core::scenario::{Jitter, ReferencePlan, Scenario, ScenarioError};
 use hilbench_core::Id;
 use hilbench_engine::RunError;
-use hilbench_plants::cpm::CpmParams;
-use hilbench_plants::elbow::ElbowParams;
-use hilbench_plants::servo::ServoParams;
 use proptest::strategy::{NewTree, Strategy, ValueTree};
 use proptest::test_runner::{
     Config, RngAlgorithm, RngSeed, TestCaseError, TestError, TestRng, TestRunner,
@@ -140,51 +137,24 @@ pub struct Knobs {
     pub command: &'static str,
 }
 
-impl Knobs {
-    /// The servo (003): the dimensions the search was first written for.
-    pub const SERVO: Knobs = Knobs {
-        delay: Some("actuation_delay_s"),
-        noise: "pot_noise_sd_v",
-        spikes: Some("spike_probability"),
-        spread: [
-            "mech_time_constant_s",
-            "friction_frac",
-            "full_drive_us",
-            "backlash_deg",
-        ],
-        angle: "initial_angle_deg",
-        command: "ServoCommand",
-    };
-    /// The elbow (000): the specimen's mass and moment arms, its passive stiffness and F/E
-    /// damping; the forearm's initial F/E angle.
-    pub const ELBOW: Knobs = Knobs {
-        delay: Some("actuation_delay_s"),
-        noise: "noise_scale",
-        spikes: None,
-        spread: [
-            "forearm_mass_scale",
-            "moment_arm_scale",
-            "passive_stiffness_scale",
-            "fe_damping_nms",
-        ],
-        angle: "fe0_deg",
-        command: "ElbowJogVelocity",
-    };
-    /// The knee CPM (002): the leg load, the coupler's stiffness, the leadscrew's inertia and
-    /// the slider's friction; the initial knee angle.
-    pub const CPM: Knobs = Knobs {
-        delay: None,
-        noise: "noise_scale",
-        spikes: None,
-        spread: [
-            "load_scale",
-            "coupler_stiffness_nm_per_rad",
-            "screw_inertia_kgm2",
-            "slider_friction_n",
-        ],
-        angle: "knee0_deg",
-        command: "CpmCommand",
-    };
+/// A rig's part of a [`Baseline`]: which parameters search varies and their values as the
+/// scenario's `[plant_params]` give them ([`crate::rigs::RigKind::search_baseline`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantBaseline {
+    /// Which parameter each dimension edits.
+    pub knobs: Knobs,
+    /// The actuation delay, s (0 where the plant has none).
+    pub actuation_delay_s: f64,
+    /// The noise parameter's value.
+    pub noise_base: f64,
+    /// The spike probability (0 where the plant has none).
+    pub spike_probability: f64,
+    /// The four spread parameters' values.
+    pub spread_base: [f64; 4],
+    /// The initial angle, deg.
+    pub initial_angle_deg: f64,
+    /// The initial angle's searched range, deg (the plant's accepted range).
+    pub angle_range: (f64, f64),
 }
 
 /// The scenario's unperturbed values of every dimension.
@@ -220,77 +190,31 @@ impl Baseline {
             Some(Jitter::Uniform { max_s }) => (max_s, false),
             Some(Jitter::Normal { .. }) => (0.0, true),
         };
-        let pp = &scenario.plant_params;
-        let (knobs, delay, noise, spikes, spread, angle, range) = match scenario.plant.as_str() {
-            "servo" => {
-                let p = ServoParams::from_table(pp).map_err(|e| err(&e))?;
-                (
-                    Knobs::SERVO,
-                    p.actuation_delay_s,
-                    p.pot_noise_sd_v,
-                    p.spike_probability,
-                    [
-                        p.mech_time_constant_s,
-                        p.friction_frac,
-                        p.full_drive_us,
-                        p.backlash_deg,
-                    ],
-                    p.initial_angle_deg,
-                    (0.0, p.pot_range_deg),
-                )
-            }
-            "elbow" => {
-                let p = ElbowParams::from_table(pp).map_err(|e| err(&e))?;
-                (
-                    Knobs::ELBOW,
-                    p.actuation_delay_s,
-                    p.noise_scale,
-                    0.0,
-                    [
-                        p.forearm_mass_scale,
-                        p.moment_arm_scale,
-                        p.passive_stiffness_scale,
-                        p.fe_damping_nms,
-                    ],
-                    p.fe0_deg,
-                    // ElbowParams accepts 0..=140; an obstacle must stay beyond the start.
-                    (0.0, p.obstacle_fe_deg.map_or(140.0, |o| o.min(140.0))),
-                )
-            }
-            "cpm" => {
-                let p = CpmParams::from_table(pp).map_err(|e| err(&e))?;
-                (
-                    Knobs::CPM,
-                    0.0,
-                    p.noise_scale,
-                    0.0,
-                    [
-                        p.load_scale,
-                        p.coupler_stiffness_nm_per_rad,
-                        p.screw_inertia_kgm2,
-                        p.slider_friction_n,
-                    ],
-                    p.knee0_deg,
-                    (0.0, 120.0),
-                )
-            }
-            other => {
-                return Err(SearchError::Invalid(format!(
-                    "{}: search knows the plants servo, elbow and cpm, not `{other}`",
-                    scenario.file
-                )))
-            }
+        let registry = crate::rigs::Registry::builtin();
+        let Some(rig) = registry.find(&scenario.plant) else {
+            let names: Vec<&str> = registry.names().collect();
+            let known = match names.split_last() {
+                Some((last, rest)) if !rest.is_empty() => format!("{} and {last}", rest.join(", ")),
+                _ => names.join(""),
+            };
+            return Err(SearchError::Invalid(format!(
+                "{}: search knows the plants {known}, not `{}`",
+                scenario.file, scenario.plant
+            )));
         };
+        let p = rig
+            .search_baseline(&scenario.plant_params)
+            .map_err(|e| err(&e))?;
         Ok(Baseline {
-            knobs,
-            actuation_delay_s: delay,
+            knobs: p.knobs,
+            actuation_delay_s: p.actuation_delay_s,
             jitter_max_s,
             jitter_is_normal,
-            noise_base: noise,
-            spike_probability: spikes,
-            spread_base: spread,
-            initial_angle_deg: angle,
-            angle_range: range,
+            noise_base: p.noise_base,
+            spike_probability: p.spike_probability,
+            spread_base: p.spread_base,
+            initial_angle_deg: p.initial_angle_deg,
+            angle_range: p.angle_range,
         })
     }
 }

@@ -52,10 +52,15 @@ use std::f64::consts::TAU;
 
 /// Input index of `drive_command_v`.
 pub const IN_DRIVE_COMMAND_V: usize = 0;
-/// Input index of `drive_enable`.
+
+/// The CPM's ground truth and measured reading, as the primary grade compares
+/// them (`Plant::graded_probes`): a fact of the kind, known without an instance.
+pub const GRADED_PROBES: (&str, &str) = ("knee_deg", "pot_sensor_deg");
+
 /// The events the CPM reports (`Plant::drain_events`), by kind: what a scenario's
 /// `forbid_events` may name.
 pub const EVENTS: &[&str] = &["limit_switch", "hard_stop", "current_limit"];
+/// Input index of `drive_enable`.
 pub const IN_DRIVE_ENABLE: usize = 1;
 /// Output index of `encoder_counts`.
 pub const OUT_ENCODER: usize = 0;
@@ -583,7 +588,7 @@ impl Plant for Cpm {
     }
 
     fn graded_probes(&self) -> (&'static str, &'static str) {
-        ("knee_deg", "pot_sensor_deg")
+        GRADED_PROBES
     }
 
     fn command(&mut self, now: SimTime, input: usize, value: f64) {

@@ -58,6 +58,10 @@ use std::collections::VecDeque;
 /// A triceps).
 pub const MUSCLES: [&str; 4] = ["biceps", "brachialis", "pronator_teres", "triceps"];
 
+/// The elbow's ground truth and measured reading, as the primary grade compares
+/// them (`Plant::graded_probes`): a fact of the kind, known without an instance.
+pub const GRADED_PROBES: (&str, &str) = ("fe_deg", "fe_sensor_deg");
+
 /// The events the elbow reports (`Plant::drain_events`), by kind: what a scenario's
 /// `forbid_events` may name.
 pub const EVENTS: &[&str] = &[
@@ -558,7 +562,7 @@ impl Plant for Elbow {
     }
 
     fn graded_probes(&self) -> (&'static str, &'static str) {
-        ("fe_deg", "fe_sensor_deg")
+        GRADED_PROBES
     }
 
     fn command(&mut self, now: SimTime, input: usize, value: f64) {

@@ -40,6 +40,10 @@ pub const IN_SERVO_WRITE: usize = 0;
 /// Output index of `pot_adc_counts`.
 pub const OUT_POT_ADC: usize = 0;
 
+/// The servo's ground truth and measured reading, as the primary grade compares
+/// them (`Plant::graded_probes`): a fact of the kind, known without an instance.
+pub const GRADED_PROBES: (&str, &str) = ("shaft_angle_deg", "measured_angle_deg");
+
 /// The safety events the servo reports (`Plant::drain_events`), by kind: what a scenario's
 /// `forbid_events` may name.
 pub const EVENTS: &[&str] = &["end_stop"];
@@ -305,7 +309,7 @@ impl Plant for Servo {
     }
 
     fn graded_probes(&self) -> (&'static str, &'static str) {
-        ("shaft_angle_deg", "measured_angle_deg")
+        GRADED_PROBES
     }
 
     fn command(&mut self, now: SimTime, input: usize, value: f64) {

@@ -193,9 +193,7 @@ pub fn run(args: MergeArgs) -> anyhow::Result<Outcome> {
     let sections: Vec<String> = merged
         .runs
         .iter()
-        .map(|r| {
-            hilbench_reports::html::section(r, &[], hilbench_cli::compose::rig_plots(&r.plant))
-        })
+        .map(|r| hilbench_reports::html::section(r, &[], hilbench_cli::rigs::plots(&r.plant)))
         .collect();
     let html = args.html.as_deref().map(|p| (p, sections.as_slice()));
     report(&merged, &args.report, None, 0, &[], html)

@@ -275,12 +275,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
 }
 
 /// The HTML report: the tables and, for each case, the plots of its first recorded trial,
-/// drawn as the rig's module describes them ([`hilbench_cli::compose::rig_plots`]).
+/// drawn as the rig's module describes them ([`hilbench_cli::rigs::RigSpec::plots`]).
 fn html_report(out: &hilbench_engine::run::RunOutput, composed: &Composed) -> String {
     hilbench_reports::html::render(
         &out.result,
         &html_plots(out, composed),
-        hilbench_cli::compose::rig_plots(&composed.scenario.plant),
+        composed.rig().spec().plots,
     )
 }
 

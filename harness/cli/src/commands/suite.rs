@@ -350,7 +350,7 @@ pub(super) fn run_all(
                                 page = Some(hilbench_reports::html::section(
                                     &out.result,
                                     &plots,
-                                    hilbench_cli::compose::rig_plots(&c.scenario.plant),
+                                    c.rig().spec().plots,
                                 ));
                             }
                             out.result
