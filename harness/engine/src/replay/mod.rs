@@ -764,6 +764,8 @@ pub fn replay_trial<C: Controller + ?Sized>(
         for f in &tx {
             stream(&mut streams, f.id()).replayed.push((now, *f));
         }
+        // A slow code path pushes the next wake-ups out, as in the trial loop (000 Figure 46).
+        loop_period.delay(dut.overrun());
     }
 
     // DBC order first, ids the DBC does not know after (in order of first appearance).
