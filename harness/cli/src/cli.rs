@@ -50,7 +50,8 @@ pub enum Command {
     /// Check scenario files without running them.
     Validate(ValidateArgs),
     /// Feed a recorded run's sensor stream to a controller and report where its commands
-    /// diverge from the recorded ones (exit 3 if they do).
+    /// diverge from the recorded ones (exit 3 if they do): the rig's reference controller (any
+    /// rig), its gains changed with --kp/--ki, or an external controller with --dut.
     Replay(ReplayArgs),
     /// Draw a run's HTML page after the fact: from a recording (run --record RUN.mcap: the same
     /// page as run --html, plots included) or from a JSON result (run --json: tables, verdict
@@ -279,12 +280,26 @@ pub struct ReplayArgs {
     /// Replay only this trial (default: every recorded trial).
     #[arg(long, value_name = "K")]
     pub trial: Option<u32>,
-    /// Replace the controller's proportional gain (0..=1000).
+    /// Replace the reference controller's proportional gain (0..=1000; for a rig whose
+    /// reference controller is a PI, as the servo's is).
     #[arg(long, value_name = "X")]
     pub kp: Option<f64>,
-    /// Replace the controller's integral gain (0..=1000).
+    /// Replace the reference controller's integral gain (0..=1000; as --kp).
     #[arg(long, value_name = "Y")]
     pub ki: Option<f64>,
+    /// The controller to check against the recording, as `run --dut` takes it: `reference`
+    /// (the rig's own with each case's parameters, default), `exec:CMD ARGS…`, `cabi:PATH`,
+    /// `cabi-inproc:PATH`, `socketcand[:ADDR]`, `avr:FIRMWARE.elf`; stepped in lockstep on the
+    /// recorded schedule. A controller that is not handed a case's gains (exec, socketcand,
+    /// avr) replays one case: the recording's only one, or the one --case picks. Not with
+    /// --kp/--ki.
+    #[arg(long, value_name = "SPEC", value_parser = |s: &str| crate::dut_spec(s))]
+    pub dut: Option<hilbench_cli::dut::DutSpec>,
+    /// With an external --dut: how long the harness waits for its answer to a lockstep tick,
+    /// ms (default 2000).
+    #[arg(long, value_name = "MS",
+          value_parser = clap::value_parser!(u64).range(1..=3_600_000))]
+    pub lockstep_timeout_ms: Option<u64>,
     /// Use this scenario file instead of the one attached to the recording.
     #[arg(long, value_name = "FILE")]
     pub scenario: Option<PathBuf>,

@@ -357,24 +357,32 @@ impl Composed {
     /// never claims gains that were not used, nor sets a published row of those gains beside
     /// it.
     pub fn without_controller_gains(&mut self) {
-        for (i, case) in self.cases.iter_mut().enumerate() {
-            let mut t = toml::Table::new();
-            if let Some(plant) = self
-                .scenario
-                .gains
-                .get(i)
-                .and_then(|g| g.get("plant"))
-                .and_then(toml::Value::as_table)
-            {
-                t.insert("plant".into(), toml::Value::Table(plant.clone()));
-            }
-            let c = case_of(&t);
-            case.label = if c.params.is_empty() && t.is_empty() {
+        for i in 0..self.cases.len() {
+            self.cases[i] = self.own_gains_case(i);
+        }
+    }
+
+    /// Case `i` as [`Composed::without_controller_gains`] relabels it: its `plant` part only,
+    /// the gains the controller's own.
+    pub fn own_gains_case(&self, i: usize) -> CaseSpec {
+        let mut t = toml::Table::new();
+        if let Some(plant) = self
+            .scenario
+            .gains
+            .get(i)
+            .and_then(|g| g.get("plant"))
+            .and_then(toml::Value::as_table)
+        {
+            t.insert("plant".into(), toml::Value::Table(plant.clone()));
+        }
+        let c = case_of(&t);
+        CaseSpec {
+            label: if c.params.is_empty() && t.is_empty() {
                 "the controller's own gains".into()
             } else {
                 format!("{} (the controller's own gains)", c.label)
-            };
-            case.params = c.params;
+            },
+            params: c.params,
         }
     }
 

@@ -1,6 +1,7 @@
 //! `hilbench replay` as a user meets it: a run recorded with `hilbench run --record`, replayed
-//! against the same controller (identical), against changed gains (a divergence at the step),
-//! on the wrong wake-up schedule (a divergence), and against files that are not recordings.
+//! against the same controller (identical, on every rig), against changed gains or controller
+//! parameters (a divergence), against an external controller (`--dut`), on the wrong wake-up
+//! schedule (a divergence), and against files that are not recordings.
 
 mod common;
 use common::*;
@@ -254,4 +255,178 @@ fn files_that_are_not_recordings_and_unknown_cases_are_errors() {
         &hilbench(&["replay", s(&mcap), "--kp", "2000"]),
         &["--kp 2000", "0..=1000"],
     );
+}
+
+/// 000's elbow under Appendix A's hybrid controller, whose slow passes push its next wake-ups
+/// out (`Controller::overrun`, 000 Figure 46): replay must apply them as the run did. A 5 s
+/// F/E step at 1 s, P/S held.
+const ELBOW: &str = r#"
+name = "elbow-replay"
+plant = "elbow"
+duration_s = 5.0
+trials = 2
+seed = 5
+reference_signal = "fe_setpoint_deg"
+[reference]
+kind = "step"
+t_s = 1.0
+from = 90.0
+to = 100.0
+[references.ps_setpoint_deg]
+kind = "constant"
+value = 0.0
+[loop_period]
+period_s = 0.04
+phase_s = 0.001
+"#;
+
+/// 002's CPM limit-switch scenario cut to its first 3 s (12 000 controller wake-ups a trial).
+fn cpm_scenario() -> String {
+    let text = std::fs::read_to_string(repo().join("scenarios/cpm/limit_switch.toml"))
+        .expect("read the CPM scenario");
+    let short = text.replace("duration_s = 40.0\n", "duration_s = 3.0\n");
+    assert_ne!(short, text, "the CPM scenario's duration was cut");
+    short
+}
+
+/// Records `scenario` (one trial per case) into a fresh directory; returns (scenario, mcap).
+fn record_text(name: &str, scenario: &str, extra: &[&str]) -> (PathBuf, PathBuf) {
+    let dir = scratch(name);
+    let file = dir.join("scenario.toml");
+    std::fs::write(&file, scenario).expect("write scenario");
+    let mcap = dir.join("run.mcap");
+    let mut args = vec!["run", "-q", s(&file), "--trials", "1", "--record", s(&mcap)];
+    args.extend_from_slice(extra);
+    let out = hilbench(&args);
+    assert!(
+        matches!(out.status.code(), Some(0 | 3)),
+        "run failed: {}",
+        text(&out.stderr)
+    );
+    (file, mcap)
+}
+
+/// `hilbench replay ARGS…`, asserting its exit code; returns stdout.
+fn replay_expecting(args: &[&str], code: i32) -> String {
+    let out = hilbench(&[&["replay"], args].concat());
+    let stdout = text(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(code),
+        "replay {args:?}\nstdout: {stdout}\nstderr: {}",
+        text(&out.stderr)
+    );
+    stdout
+}
+
+#[test]
+fn every_rig_replays_its_own_recording_identically() {
+    let (_, elbow) = record_text("rig-elbow", ELBOW, &[]);
+    let (_, cpm) = record_text("rig-cpm", &cpm_scenario(), &[]);
+    let (_, servo, _) = record("rig-servo");
+    // (recording, cases recorded, fewest commands a trial must have compared)
+    for (mcap, cases, least) in [(&elbow, 1, 100), (&cpm, 2, 10_000), (&servo, 2, 500)] {
+        let stdout = replay_expecting(&[s(mcap)], 0);
+        assert_eq!(stdout.lines().count(), cases, "{stdout}");
+        for line in stdout.lines() {
+            assert!(line.ends_with("identical"), "{}: {line}", mcap.display());
+            assert!(compared(line) >= least, "{line}");
+        }
+    }
+}
+
+#[test]
+fn a_changed_controller_parameter_diverges_on_the_elbow_and_the_cpm() {
+    // The elbow's F/E gain doubled (Appendix A: 0.04), the CPM's reference move homing at
+    // 8000 counts/s instead of its design 10 000.
+    let cpm = cpm_scenario();
+    for (name, scenario, from, to) in [
+        (
+            "elbow",
+            ELBOW.to_string(),
+            "[loop_period]",
+            "[dut.params]\nfe_kp = 0.08\n[loop_period]",
+        ),
+        (
+            "cpm",
+            cpm,
+            "home_offset_in = 0.30\n",
+            "home_offset_in = 0.30\nhoming_speed_counts_s = 8000.0\n",
+        ),
+    ] {
+        let (file, mcap) = record_text(&format!("changed-{name}"), &scenario, &[]);
+        let changed = scenario.replacen(from, to, 1);
+        assert_ne!(changed, scenario, "{name}: the parameter was changed");
+        let other = file.with_file_name("changed.toml");
+        std::fs::write(&other, changed).expect("write scenario");
+        let stdout = replay_expecting(&[s(&mcap), "--scenario", s(&other)], 3);
+        assert!(stdout.contains("first divergence at"), "{name}: {stdout}");
+        // The scenario as recorded still replays identically.
+        let stdout = replay_expecting(&[s(&mcap), "--scenario", s(&file)], 0);
+        assert!(stdout.lines().all(|l| l.ends_with("identical")), "{stdout}");
+    }
+    // The elbow's controller has no Kp/Ki to replace: refused, saying so.
+    let (_, elbow) = record_text("kp-elbow", ELBOW, &[]);
+    let out = hilbench(&["replay", s(&elbow), "--kp", "3"]);
+    assert_clean_error(&out, &["plant `elbow`", "has none"]);
+}
+
+/// Whether python3 runs; when it does not, fails saying so, unless `HILBENCH_SKIP_PYTHON=1`
+/// explicitly skips the test (CI never sets it).
+fn python3(test: &str) -> bool {
+    let ok = std::process::Command::new("python3")
+        .args(["-c", ""])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok && std::env::var("HILBENCH_SKIP_PYTHON").as_deref() == Ok("1") {
+        println!("SKIP {test}: python3 is missing; HILBENCH_SKIP_PYTHON=1");
+        return false;
+    }
+    assert!(
+        ok,
+        "{test} needs python3 (`apt-get install python3`, or set HILBENCH_SKIP_PYTHON=1 to skip it)"
+    );
+    true
+}
+
+#[test]
+fn an_external_controller_replays_against_a_servo_recording() {
+    if !python3("an_external_controller_replays_against_a_servo_recording") {
+        return;
+    }
+    let (_, mcap, _) = record("dut");
+    let pi = |kp: &str, ki: &str| {
+        format!("exec:python3 dut-adapters/python/servo_pi_stdio.py {kp} {ki}")
+    };
+    // The Python PI with the first case's gains reproduces the reference's commands.
+    let same = pi("2.0", "0.5");
+    let stdout = replay_expecting(&[s(&mcap), "--case", "0", "--dut", &same], 0);
+    let line = line_of(&stdout, CASES[0], 0);
+    assert!(line.contains("(replayed with --dut exec:python3"), "{line}");
+    assert!(line.ends_with("identical"), "{line}");
+    assert!(compared(line) > 500, "{line}");
+    // Another proportional gain diverges at the step.
+    let stdout = replay_expecting(&[s(&mcap), "--case", "0", "--dut", &pi("3.0", "0.5")], 3);
+    let t = divergence_time(line_of(&stdout, CASES[0], 0));
+    assert!((1.0..=1.1).contains(&t), "diverged at {t} s: {stdout}");
+    // It cannot be handed a case's gains, so it replays one case, and gains are its own.
+    let out = hilbench(&["replay", s(&mcap), "--dut", &same]);
+    assert_clean_error(&out, &["2 cases", "--case", "0 \"Kp=2 Ki=0.5\""]);
+    let out = hilbench(&[
+        "replay",
+        s(&mcap),
+        "--case",
+        "0",
+        "--dut",
+        &same,
+        "--kp",
+        "2",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    // A recording of the external controller itself (its case labelled as running its own
+    // gains) replays against it too.
+    let (_, own) = record_text("dut-own", SCENARIO, &["--case", "0", "--dut", &same]);
+    let stdout = replay_expecting(&[s(&own), "--dut", &same], 0);
+    let line = line_of(&stdout, "the controller's own gains", 0);
+    assert!(line.ends_with("identical"), "{line}");
 }

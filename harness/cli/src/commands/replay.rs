@@ -1,21 +1,29 @@
-//! `hilbench replay`: feed a recorded run's sensor stream to the reference controller (its gains
-//! possibly changed) and report, per trial, where its commands diverge from the recorded ones.
+//! `hilbench replay`: feed a recorded run's sensor stream to a controller and report, per
+//! trial, where its commands diverge from the recorded ones. The controller is the rig's
+//! reference controller (any rig) with each case's parameters, its PI gains possibly changed
+//! (`--kp`, `--ki`, where the rig's controller has them), or an external one (`--dut SPEC`, as
+//! `run --dut` takes it), so a firmware change is checked against a known-good recording.
 //!
 //! The scenario comes from the recording's attachment (or `--scenario`), with the run's seed
-//! from the recording's metadata; it gives the DBC, the loop timing and the gain sets. Each
+//! from the recording's metadata; it gives the DBC, the loop timing and the cases. Each
 //! trial is replayed on the wake-up schedule the run used (its seed from the trial's recorded
 //! result), so jittered runs replay too. Exit 0 when every trial is reproduced, 3 when one
-//! diverges, 1 on an error.
+//! diverges, 1 on an error, 2 for --dut with --kp/--ki.
 
 use crate::cli::ReplayArgs;
 use crate::Outcome;
 use anyhow::{bail, Context};
-use hilbench_cli::compose::{compose, default_scenario, DEFAULT_SCENARIO};
+use hilbench_cli::case::CaseSel;
+use hilbench_cli::compose::{compose, default_scenario, Composed, DutChoice, DEFAULT_SCENARIO};
+use hilbench_cli::dut::{DutOptions, DutSpec};
 use hilbench_core::rng::trial_seed;
 use hilbench_core::scenario::{Scenario, ScenarioError};
 use hilbench_engine::loop_period::LoopPeriod;
 use hilbench_engine::replay::{read_recording, replay_trial, Recording, ReplayReport};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::Duration;
 
 /// The directory of `path`, `.` when it has none.
 fn dir_of(path: &Path) -> PathBuf {
@@ -181,12 +189,23 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<Outcome> {
             )
         })?;
     }
-    let composed = compose(scenario)?;
-    let sc = &composed.scenario;
-    let overridden = args.kp.is_some() || args.ki.is_some();
-    let mut all_identical = true;
-    for t in picked {
-        let case = match composed.cases.iter().position(|c| c.label == t.case) {
+    let mut composed = compose(scenario)?;
+    let external = args
+        .dut
+        .as_ref()
+        .filter(|spec| **spec != DutSpec::Reference);
+    // Each recorded trial's case, by the scenario's own labels (before an external
+    // controller's cases are relabelled as running its own gains); a recording of a
+    // controller that was not handed the gains names its case as that relabels it, and so
+    // matches when the controller replayed is one such too.
+    let own_gains = external.is_some_and(|spec| !spec.takes_gains());
+    let mut cases = Vec::with_capacity(picked.len());
+    for t in &picked {
+        let found = (0..composed.cases.len()).find(|&i| {
+            composed.cases[i].label == t.case
+                || (own_gains && composed.own_gains_case(i).label == t.case)
+        });
+        cases.push(match found {
             Some(i) => i,
             // Both gains given: the case's own gains are not needed.
             None if args.kp.is_some() && args.ki.is_some() => 0,
@@ -195,7 +214,7 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<Outcome> {
                  --kp and --ki to replay it",
                 rec.path.display(),
                 t.case,
-                sc.file,
+                composed.scenario.file,
                 composed
                     .cases
                     .iter()
@@ -203,11 +222,43 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<Outcome> {
                     .collect::<Vec<_>>()
                     .join(", ")
             ),
-        };
-        let (mut dut, gains) = composed
-            .controller(case, args.kp, args.ki)
-            .map_err(anyhow::Error::msg)?;
+        });
+    }
+    if let Some(spec) = external {
+        install_external(
+            &mut composed,
+            spec,
+            &args,
+            &mut cases,
+            &rec.path,
+            &rec.cases(),
+        )?;
+    }
+    let sc = &composed.scenario;
+    let overridden = args.kp.is_some() || args.ki.is_some();
+    let mut all_identical = true;
+    for (t, &case) in picked.into_iter().zip(&cases) {
         let seed = t.seed.unwrap_or_else(|| trial_seed(sc.seed, t.trial));
+        let (mut dut, with) = match &composed.dut_choice {
+            DutChoice::External(make) => (
+                make(case, seed).map_err(anyhow::Error::msg)?,
+                format!(
+                    " (replayed with --dut {})",
+                    external.map_or(String::new(), |s| s.to_string())
+                ),
+            ),
+            DutChoice::Reference => {
+                let (dut, gains) = composed
+                    .controller(case, args.kp, args.ki)
+                    .map_err(anyhow::Error::msg)?;
+                let with = if overridden {
+                    format!(" (replayed with {gains})")
+                } else {
+                    String::new()
+                };
+                (dut, with)
+            }
+        };
         let schedule = LoopPeriod::new(sc.loop_period, sc.loop_phase, sc.jitter, seed)
             .with_pass_variation(sc.pass_variation);
         let report = replay_trial(
@@ -228,11 +279,6 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<Outcome> {
             )
         })?;
         all_identical &= report.identical();
-        let with = if overridden {
-            format!(" (replayed with {gains})")
-        } else {
-            String::new()
-        };
         outln!("{} trial {}{with}: {}", t.case, t.trial, describe(&report));
     }
     Ok(if all_identical {
@@ -240,4 +286,54 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<Outcome> {
     } else {
         Outcome::Fail
     })
+}
+
+/// Puts the external controller `spec` into `composed`, as `run --dut` does, in lockstep. A
+/// controller that is not handed a case's gains runs one case: every replayed trial must be of
+/// one case, which then is case 0 of `cases`.
+fn install_external(
+    composed: &mut Composed,
+    spec: &DutSpec,
+    args: &ReplayArgs,
+    cases: &mut [usize],
+    recording: &Path,
+    recorded_cases: &[&str],
+) -> anyhow::Result<()> {
+    if args.kp.is_some() || args.ki.is_some() {
+        crate::cli::usage_error(format!(
+            "--kp and --ki replace the reference controller's gains; --dut {spec} has its own"
+        ));
+    }
+    let one_case = if spec.takes_gains() {
+        None
+    } else {
+        let mut distinct = cases.to_vec();
+        distinct.sort_unstable();
+        distinct.dedup();
+        match distinct.as_slice() {
+            [i] => Some(CaseSel::Index(*i)),
+            _ => bail!(
+                "{}: the trials to replay are of {} cases, but --dut {spec} cannot be given a \
+                 case's gains: pick one with --case N or --case LABEL: {}",
+                recording.display(),
+                distinct.len(),
+                hilbench_cli::case::list(recorded_cases)
+            ),
+        }
+    };
+    let opts = DutOptions {
+        realtime: false,
+        lockstep_timeout: Duration::from_millis(args.lockstep_timeout_ms.unwrap_or(2000)),
+        connect_timeout: Duration::from_secs(120),
+        channel: "vcan0".into(),
+        stop: Arc::new(AtomicBool::new(false)),
+        mcu: None,
+        mcu_hz: None,
+    };
+    hilbench_cli::dut::install(composed, spec, &opts, one_case.as_ref())?;
+    if one_case.is_some() {
+        // Only that case is left.
+        cases.iter_mut().for_each(|c| *c = 0);
+    }
+    Ok(())
 }
