@@ -7,7 +7,7 @@
 //!
 //! Each perturbation ([`Perturbation`]) is applied by editing the scenario as TOML and
 //! validating the result again exactly as `hilbench run` would ([`Scenario::from_toml`] and
-//! [`compose`]), so the reproducer is the very text that was run. Every dimension is drawn on an
+//! [`compose_in`]), so the reproducer is the very text that was run. Every dimension is drawn on an
 //! integer grid of offsets from its unperturbed value (`0` = as written), and proptest's runner
 //! shrinks a failure with this module's value tree ([`strategy`]): each dimension back to "as
 //! written" where the failure does not need it, the rest bisected to the smallest change that
@@ -18,7 +18,8 @@
 //! the scenario's own seed: the same scenario and seed give the same search and the same
 //! reproducer, byte for byte.
 
-use crate::compose::{compose, ComposeError, Composed};
+use crate::compose::{compose_in, ComposeError, Composed};
+use crate::rigs::Registry;
 use hilbench_core::result::{CaseResult, Stability};
 use hilbench_core::scenario::{Jitter, ReferencePlan, Scenario, ScenarioError};
 use hilbench_core::Id;
@@ -181,8 +182,13 @@ pub struct Baseline {
 }
 
 impl Baseline {
-    /// The values of `scenario` (defaults included).
+    /// The values of `scenario` (defaults included), its plant one of the built-in rigs.
     pub fn of(scenario: &Scenario) -> Result<Baseline, SearchError> {
+        Baseline::of_in(&Registry::builtin(), scenario)
+    }
+
+    /// The values of `scenario` (defaults included), its plant one of `registry`'s rigs.
+    pub fn of_in(registry: &Registry, scenario: &Scenario) -> Result<Baseline, SearchError> {
         let err =
             |e: &dyn std::fmt::Display| SearchError::Invalid(format!("{}: {e}", scenario.file));
         let (jitter_max_s, jitter_is_normal) = match scenario.jitter {
@@ -190,7 +196,6 @@ impl Baseline {
             Some(Jitter::Uniform { max_s }) => (max_s, false),
             Some(Jitter::Normal { .. }) => (0.0, true),
         };
-        let registry = crate::rigs::Registry::builtin();
         let Some(rig) = registry.find(&scenario.plant) else {
             let names: Vec<&str> = registry.names().collect();
             let known = match names.split_last() {
@@ -668,6 +673,8 @@ pub struct SearchOptions {
     pub space: Space,
     /// Trials of a perturbation run at once (the result is the same whatever the number).
     pub jobs: usize,
+    /// The rigs the scenario's plant is looked up in (`hilbench search`: the built-in ones).
+    pub registry: Registry,
 }
 
 /// Where a search is.
@@ -750,7 +757,7 @@ impl Search {
             )));
         }
         let shown = scenario_path.display().to_string();
-        let composed: Composed = compose(scenario.clone())?;
+        let composed: Composed = compose_in(&options.registry, scenario.clone())?;
         let index = match &options.case {
             None => 0,
             Some(sel) => {
@@ -760,7 +767,7 @@ impl Search {
             }
         };
         let label = composed.cases[index].label.clone();
-        let base = Baseline::of(&scenario)?;
+        let base = Baseline::of_in(&options.registry, &scenario)?;
         let command = match composed.dbc.message(base.knobs.command) {
             Some(m) => match m.id {
                 Id::Standard(s) => (u32::from(s.as_raw()), false),
@@ -885,7 +892,7 @@ impl Search {
     fn prepare(&self, p: &Perturbation) -> Result<Composed, SearchError> {
         let text = self.text(p)?;
         let sc = Scenario::from_toml(&text, &self.path.display().to_string(), &self.out_dir)?;
-        Ok(compose(sc)?)
+        Ok(compose_in(&self.options.registry, sc)?)
     }
 
     /// Runs the case under `p` and grades it.

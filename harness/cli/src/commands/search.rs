@@ -44,6 +44,7 @@ pub fn run(args: SearchArgs) -> anyhow::Result<Outcome> {
         out_dir: args.out.clone(),
         space,
         jobs: args.jobs.map_or_else(crate::every_core, |j| j as usize),
+        registry: hilbench_cli::rigs::Registry::builtin(),
     };
     let search = Search::new(scenario, &args.scenario, options)?;
     let sc = search.scenario();
