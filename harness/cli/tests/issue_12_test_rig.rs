@@ -1,7 +1,8 @@
 //! issue 12: a rig defined entirely inside a test (a first-order plant, its P controller, its
-//! DBC and one scenario), registered through the rig registry and run, searched, recorded,
-//! replayed and drawn through the library, with no edit anywhere else. Everything between the
-//! `RIG` markers is the rig.
+//! DBC and one scenario), registered through the rig registry and run, checked against a
+//! baseline as `suite` does, searched, recorded, replayed and drawn through the library, with
+//! no edit anywhere else. Everything between the `RIG` markers is the rig. (The `hilbench`
+//! subcommands live in the binary and see only the built-in rigs.)
 
 use hilbench_cli::compose::{compose, compose_in, ComposeError};
 use hilbench_cli::rigs::cases::{case_of, keep, missing};
@@ -401,7 +402,34 @@ fn a_rig_defined_in_a_test_runs_searches_replays_and_draws() {
     );
     assert!(out.result.passed, "{:?}", case.case_checks);
 
-    // html: the page draws the plot the rig describes.
+    // suite's baseline check: the run is no regression against its own baseline; half the
+    // plant's gain (10 / (1 + 2) = 3.3° of error) is one, in that metric.
+    use hilbench_reports::baseline::{diff, suite_verdict, Baseline};
+    let runs = std::slice::from_ref(&out.result);
+    let base = Baseline::from_runs(runs, None);
+    let same = diff(&base, runs);
+    assert!(
+        suite_verdict(runs, Some((&base, &same))).passed(),
+        "{same:?}"
+    );
+    let weak_text =
+        LAG_SCENARIO.replace("[loop_period]", "[plant_params]\ngain = 0.5\n[loop_period]");
+    assert_ne!(weak_text, LAG_SCENARIO);
+    let weak = Scenario::from_toml(&weak_text, "lag-step.toml", &dir).expect("scenario");
+    let weak = compose_in(&reg, weak).expect("composes");
+    let weak = weak
+        .run_parallel(false, 2, &mut |_, _| {}, &stop)
+        .expect("runs")
+        .result;
+    let changes = diff(&base, std::slice::from_ref(&weak));
+    assert!(
+        changes.iter().any(
+            |c| c.kind.is_regression() && c.metric.as_deref() == Some("steady_state_error_deg")
+        ),
+        "{changes:?}"
+    );
+    assert!(!suite_verdict(&[weak], Some((&base, &changes))).passed());
+
     let labels: Vec<&str> = composed.cases.iter().map(|c| c.label.as_str()).collect();
     let plots = hilbench_cli::plot::trial_plots(&labels, &out.traces, &out.columns);
     let page = hilbench_reports::html::render(&out.result, &plots, composed.rig().spec().plots);
