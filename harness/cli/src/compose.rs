@@ -236,11 +236,8 @@ impl Composed {
     /// the scenario's fields when that is over [`hilbench_engine::budget::MEMORY_BUDGET_BYTES`].
     /// `keep_traces` (`--trace`, `--html`) counts every trial's trace as kept to the end.
     pub fn check_memory(&self, keep_traces: bool) -> Result<MemoryEstimate, Box<OverBudget>> {
-        // Every case's plant has the same probes. One that cannot be built fails the run
-        // before its first trial; counting it as having none only makes the estimate smaller.
-        let n_probes = self
-            .plant(0, self.scenario.seed)
-            .map_or(0, |p| p.probes().len());
+        // Every case's plant has the rig's probes.
+        let n_probes = self.rig.spec().probes.len();
         budget::check(
             &self.scenario,
             n_probes,

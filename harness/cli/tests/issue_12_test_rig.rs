@@ -238,6 +238,7 @@ static LAG_SPEC: RigSpec = RigSpec {
     dbc_text: LAG_DBC,
     events: &[],
     plots: &LAG_PLOTS,
+    probes: PROBES,
     graded_probes: ("y", "y_meas"),
 };
 

@@ -107,7 +107,8 @@ const OUTPUTS: &[SignalSpec] = &[
     },
 ];
 
-const PROBES: &[SignalSpec] = &[
+/// The CPM's probes (ground truth and diagnostics), by index: what `Plant::probes` returns.
+pub const PROBES: &[SignalSpec] = &[
     SignalSpec {
         name: "knee_deg",
         unit: "deg",

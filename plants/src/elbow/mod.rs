@@ -62,6 +62,9 @@ pub const MUSCLES: [&str; 4] = ["biceps", "brachialis", "pronator_teres", "trice
 /// them (`Plant::graded_probes`): a fact of the kind, known without an instance.
 pub const GRADED_PROBES: (&str, &str) = ("fe_deg", "fe_sensor_deg");
 
+/// The elbow's probes (ground truth and diagnostics), by index: what `Plant::probes` returns.
+pub static PROBES: &[SignalSpec] = &PROBES_ARR;
+
 /// The events the elbow reports (`Plant::drain_events`), by kind: what a scenario's
 /// `forbid_events` may name.
 pub const EVENTS: &[&str] = &[
@@ -558,7 +561,7 @@ impl Plant for Elbow {
     }
 
     fn probes(&self) -> &'static [SignalSpec] {
-        &PROBES_ARR
+        PROBES
     }
 
     fn graded_probes(&self) -> (&'static str, &'static str) {

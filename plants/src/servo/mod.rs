@@ -60,7 +60,8 @@ const OUTPUTS: &[SignalSpec] = &[SignalSpec {
     doc: "10-bit ADC code of the potentiometer wiper, 0..1023 (003 section 4.2.1)",
 }];
 
-const PROBES: &[SignalSpec] = &[
+/// The servo's probes (ground truth and diagnostics), by index: what `Plant::probes` returns.
+pub const PROBES: &[SignalSpec] = &[
     SignalSpec {
         name: "shaft_angle_deg",
         unit: "deg",

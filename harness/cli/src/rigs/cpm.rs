@@ -24,6 +24,7 @@ const SPEC: RigSpec = RigSpec {
     dbc_text: include_str!("../../../../scenarios/cpm/cpm.dbc"),
     events: cpm::EVENTS,
     plots: &cpm::PLOTS,
+    probes: cpm::PROBES,
     graded_probes: cpm::GRADED_PROBES,
 };
 

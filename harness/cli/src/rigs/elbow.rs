@@ -25,6 +25,7 @@ const SPEC: RigSpec = RigSpec {
     dbc_text: include_str!("../../../../scenarios/elbow/elbow.dbc"),
     events: elbow::EVENTS,
     plots: &elbow::PLOTS,
+    probes: elbow::PROBES,
     graded_probes: elbow::GRADED_PROBES,
 };
 

@@ -19,7 +19,7 @@ use crate::search::PlantBaseline;
 use hilbench_core::dbc::{Dbc, DbcError};
 use hilbench_core::plot::RigPlots;
 use hilbench_core::scenario::Scenario;
-use hilbench_core::{Controller, Plant};
+use hilbench_core::{Controller, Plant, SignalSpec};
 use hilbench_dut::DutError;
 use hilbench_engine::CaseSpec;
 use hilbench_plants::ParamError;
@@ -50,6 +50,8 @@ pub struct RigSpec {
     pub events: &'static [&'static str],
     /// The plots of the rig's HTML page.
     pub plots: &'static RigPlots,
+    /// The plant's probes (ground truth and diagnostics), as [`Plant::probes`] returns them.
+    pub probes: &'static [SignalSpec],
     /// The ground-truth and measured probes the primary grade compares, as
     /// [`Plant::graded_probes`] returns them.
     pub graded_probes: (&'static str, &'static str),
@@ -212,4 +214,52 @@ impl Registry {
 /// The plots of rig `name`'s page among the built-in rigs ([`Registry::plots`]).
 pub fn plots(name: &str) -> &'static RigPlots {
     Registry::builtin().plots(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A shipped scenario of each rig: what the static facts are checked against.
+    fn shipped(rig: &str) -> Scenario {
+        let file = match rig {
+            "servo" => "servo/step.toml",
+            "elbow" => "elbow/table8_fe_90.toml",
+            "cpm" => "cpm/limit_switch.toml",
+            other => panic!("no shipped scenario for rig {other}"),
+        };
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../scenarios")
+            .join(file);
+        Scenario::load(&path).expect("a shipped scenario")
+    }
+
+    #[test]
+    fn every_rigs_static_spec_is_what_its_plant_says() {
+        for rig in BUILTIN {
+            let spec = rig.spec();
+            let composed = crate::compose::compose(shipped(spec.name)).expect("composes");
+            assert_eq!(composed.rig().spec().name, spec.name);
+            let plant = composed.plant(0, 1).expect("a plant");
+            assert_eq!(plant.name(), spec.name);
+            assert_eq!(plant.probes(), spec.probes, "{}", spec.name);
+            assert_eq!(plant.graded_probes(), spec.graded_probes, "{}", spec.name);
+            assert!(!spec.probes.is_empty(), "{}", spec.name);
+        }
+    }
+
+    #[test]
+    fn the_registry_finds_by_name_and_the_first_of_a_name_wins() {
+        let reg = Registry::builtin();
+        assert_eq!(reg.names().collect::<Vec<_>>(), ["servo", "elbow", "cpm"]);
+        assert!(reg.find("nope").is_none());
+        assert_eq!(reg.plots("nope"), &RigPlots::NONE);
+        // A second "elbow" added after the built-in one is never the one found.
+        let again = reg.clone().with(BUILTIN[1]);
+        assert_eq!(
+            again.find("elbow").map(|r| r.spec().dbc_file),
+            Some("scenarios/elbow/elbow.dbc")
+        );
+        assert_eq!(again.names().filter(|n| *n == "elbow").count(), 2);
+    }
 }

@@ -56,6 +56,7 @@ const SPEC: RigSpec = RigSpec {
     dbc_text: include_str!("../../../../scenarios/servo/servo.dbc"),
     events: servo::EVENTS,
     plots: &servo::PLOTS,
+    probes: servo::PROBES,
     graded_probes: servo::GRADED_PROBES,
 };
 
