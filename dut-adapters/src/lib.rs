@@ -13,8 +13,3 @@
 //! workspace allowed `unsafe`.
 
 pub mod external;
-
-/// The reference controllers moved to their own crate; this re-export keeps the old paths
-/// working until every caller names `hilbench_controllers`.
-pub use hilbench_controllers as reference;
-pub use hilbench_controllers::DutError;
