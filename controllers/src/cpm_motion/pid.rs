@@ -61,6 +61,7 @@ impl NiPid {
 
     /// One PID sample: trajectory position `r`, feedback `x` (counts). Returns the DAC value,
     /// −32767..=32767.
+    #[inline]
     pub fn update(&mut self, r: f64, x: f64) -> f64 {
         let g = &self.gains;
         let e = r - x;

@@ -80,6 +80,7 @@ impl Pvt {
     }
 
     /// Commanded (counts, knee deg) at `t` s into the move (holding the end after it).
+    #[inline]
     pub fn at(&self, t: f64) -> (f64, f64) {
         let last = self.points.len() - 1;
         if t >= self.duration() {
@@ -118,6 +119,7 @@ pub(super) struct Jog {
 }
 
 impl Jog {
+    #[inline]
     pub(super) fn step(&mut self, dt: f64) {
         let dv = self.target_vel - self.vel;
         let max = self.accel * dt;

@@ -52,6 +52,7 @@ impl KneeTable {
     }
 
     /// Knee angle (deg) and dθ/ds (deg/in) at slider position `s_in`.
+    #[inline]
     pub fn knee(&self, s_in: f64) -> (f64, f64) {
         if s_in <= self.s[0] {
             return (self.th_lo + self.m_lo * (s_in - self.s[0]), self.m_lo);
