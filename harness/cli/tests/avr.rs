@@ -709,11 +709,14 @@ fn the_firmwares_uart_lines_reach_the_result_the_recording_and_the_log() {
         if !m.channel.topic.ends_with("/events") {
             continue;
         }
-        let e: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON");
-        if e["kind"] == "uart" {
-            let t_ns = e["t_ns"].as_u64().expect("t_ns");
-            assert_eq!(m.log_time, t_ns);
-            recorded.push((t_ns, e["detail"].as_str().expect("detail").to_string()));
+        // The recording's events are protobuf (the default `--record-format`).
+        assert_eq!(m.channel.message_encoding, "protobuf");
+        let e =
+            <hilbench_engine::record::proto::EventMessage as prost::Message>::decode(&m.data[..])
+                .expect("a hilbench.Event");
+        if e.kind == "uart" {
+            assert_eq!(m.log_time, e.t_ns);
+            recorded.push((e.t_ns, e.detail));
         }
     }
     assert_eq!(recorded.len(), events.len());
