@@ -34,6 +34,7 @@
 //! take the names from `json_name`. A double carries NaN and ±infinity natively: a non-finite
 //! value is written as it is.
 
+use prost::encoding::WireType;
 use prost::Message;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
@@ -212,30 +213,22 @@ pub fn values_names(schema_name: &str, data: &[u8]) -> Result<Vec<String>, Strin
 
 // ---- Encoding ----
 
-const VARINT: u8 = 0;
-const FIXED64: u8 = 1;
-const LEN: u8 = 2;
-
-/// Appends `v` as a base-128 varint.
-#[inline]
-pub fn put_varint(buf: &mut Vec<u8>, mut v: u64) {
-    while v >= 0x80 {
-        buf.push((v as u8) | 0x80);
-        v >>= 7;
-    }
-    buf.push(v as u8);
-}
+// Varints and keys are prost's own (`prost::encoding`); only the message layouts are ours.
+const VARINT: u8 = WireType::Varint as u8;
+const FIXED64: u8 = WireType::SixtyFourBit as u8;
+const LEN: u8 = WireType::LengthDelimited as u8;
+const FIXED32: u8 = WireType::ThirtyTwoBit as u8;
 
 #[inline]
-fn put_key(buf: &mut Vec<u8>, number: u32, wire_type: u8) {
-    put_varint(buf, (u64::from(number) << 3) | u64::from(wire_type));
+fn put_key(buf: &mut Vec<u8>, number: u32, wire_type: WireType) {
+    prost::encoding::encode_key(number, wire_type, buf);
 }
 
 #[inline]
 fn put_bytes(buf: &mut Vec<u8>, number: u32, bytes: &[u8]) {
     if !bytes.is_empty() {
-        put_key(buf, number, LEN);
-        put_varint(buf, bytes.len() as u64);
+        put_key(buf, number, WireType::LengthDelimited);
+        prost::encoding::encode_varint(bytes.len() as u64, buf);
         buf.extend_from_slice(bytes);
     }
 }
@@ -243,8 +236,8 @@ fn put_bytes(buf: &mut Vec<u8>, number: u32, bytes: &[u8]) {
 #[inline]
 fn put_uint(buf: &mut Vec<u8>, number: u32, v: u64) {
     if v != 0 {
-        put_key(buf, number, VARINT);
-        put_varint(buf, v);
+        put_key(buf, number, WireType::Varint);
+        prost::encoding::encode_varint(v, buf);
     }
 }
 
@@ -292,7 +285,7 @@ impl ValuesKeys {
         let mut ends = Vec::with_capacity(n);
         for k in 0..n {
             let number = u32::try_from(k + 2).unwrap_or(u32::MAX >> 3);
-            put_key(&mut bytes, number, FIXED64);
+            put_key(&mut bytes, number, WireType::SixtyFourBit);
             ends.push(bytes.len());
         }
         ValuesKeys { bytes, ends }
@@ -358,18 +351,7 @@ pub struct EventMessage {
 }
 
 fn get_varint(buf: &mut &[u8]) -> Result<u64, String> {
-    let mut v = 0u64;
-    for shift in (0..64).step_by(7) {
-        let (&b, rest) = buf
-            .split_first()
-            .ok_or("truncated varint (the message ends inside it)")?;
-        *buf = rest;
-        v |= u64::from(b & 0x7f) << shift;
-        if b & 0x80 == 0 {
-            return Ok(v);
-        }
-    }
-    Err("a varint longer than 10 bytes".into())
+    prost::encoding::decode_varint(buf).map_err(|e| e.to_string())
 }
 
 fn take<'a>(buf: &mut &'a [u8], n: u64) -> Result<&'a [u8], String> {
@@ -410,7 +392,7 @@ pub fn decode_values(mut buf: &[u8], n: usize) -> Result<(u64, Vec<f64>), String
                 let len = get_varint(&mut buf)?;
                 take(&mut buf, len)?;
             }
-            (_, 5) => {
+            (_, FIXED32) => {
                 take(&mut buf, 4)?;
             }
             (k, wt) => return Err(format!("field {k}: unsupported wire type {wt}")),
