@@ -654,7 +654,7 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
             Some(d) if d.name == channel_name => Some(hint),
             _ => self.values.iter().position(|d| d.name == channel_name),
         };
-        let (index, def) = match found.and_then(|i| self.values.get(i).map(|d| (i, d))) {
+        let (index, def) = match found.map(|i| (i, &self.values[i])) {
             Some((index, def)) => {
                 if !same_names(&def.names, names) {
                     return Err(format_error(format!(
