@@ -159,9 +159,13 @@ pub fn channel_unit(channel: &str) -> &'static str {
     ""
 }
 
+/// The prefix of the counts of a trial's events by kind (`events.cable_slack`), as the grader
+/// names them.
+pub const EVENT_COUNTS: &str = "events";
+
 /// What `metric` means. A channel's figure is `<channel>.<what>`: `<what>` from [`CHANNEL`]
-/// in the channel's unit; any other `<what>` is a count of the channel's events (a plant event
-/// named after it, e.g. `events.cable_slack`), of which fewer is better.
+/// in the channel's unit. `events.<kind>` counts the trial's events of that kind, of which fewer
+/// is better. Anything else is unknown.
 pub fn describe(metric: &str) -> Described<'_> {
     let of = |k: &MetricKind, unit: &'static str| Described {
         label: if k.label.is_empty() { metric } else { k.label },
@@ -182,7 +186,7 @@ pub fn describe(metric: &str) -> Described<'_> {
             };
             return of(k, unit);
         }
-        if !what.is_empty() && what.bytes().all(|b| b.is_ascii_lowercase() || b == b'_') {
+        if channel == EVENT_COUNTS && !what.is_empty() {
             return Described {
                 label: metric,
                 unit: "",

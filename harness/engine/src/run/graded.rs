@@ -89,7 +89,10 @@ pub(super) fn trial<R: RecordSink + ?Sized>(
             .iter()
             .filter(|e| e.kind == kind.as_str())
             .count();
-        checks.push(at_most_zero(format!("events.{kind}"), n as u64));
+        checks.push(at_most_zero(
+            format!("{}.{kind}", hilbench_core::metric::EVENT_COUNTS),
+            n as u64,
+        ));
     }
     if out.heartbeat_monitored {
         checks.push(at_most_zero(
