@@ -103,3 +103,40 @@ fn a_dbc_harness_signal_the_scenario_does_not_define_is_refused_by_name() {
         "{m}"
     );
 }
+
+/// The primary grade is one of the channels: with it turned off, its `[grading.pass]` limits
+/// would grade nothing, so the run refuses them instead of passing; with it on, its checks
+/// come first among the trial's, before the tracking channels'.
+#[test]
+fn primary_limits_need_the_primary_grade_and_its_checks_come_first() {
+    let channel = "[[grading.channels]]\nname = \"held\"\ntarget = 90.0\n\
+                   probe = \"shaft_angle_deg\"\n[grading.channels.pass]\nmax_error_sd = 1000.0\n";
+    let off = format!(
+        "{SCENARIO}[grading]\nprimary = false\n[grading.pass]\nmax_max_abs_error_deg = 5.0\n\
+         {channel}"
+    );
+    let m = load_text(&off)
+        .run(false, &mut |_, _| {})
+        .expect_err("a primary limit without the primary grade")
+        .to_string();
+    assert!(
+        m.contains("max_max_abs_error_deg") && m.contains("grading.primary = false"),
+        "{m}"
+    );
+    // Without the limit the same scenario runs, graded on its channel alone.
+    let only = format!("{SCENARIO}[grading]\nprimary = false\n{channel}");
+    let out = run(&load_text(&only), false);
+    let t0 = &out.result.cases[0].trials[0];
+    assert_eq!(metric(&t0.metrics, "mean_abs_error_deg"), None);
+    assert_eq!(t0.checks[0].metric, "held.error_sd");
+    // With it on: the primary's metrics and checks, then the channel's.
+    let on = format!("{SCENARIO}[grading.pass]\nmax_max_abs_error_deg = 50.0\n{channel}");
+    let out = run(&load_text(&on), false);
+    let t0 = &out.result.cases[0].trials[0];
+    assert_eq!(t0.metrics[0].name, "mean_abs_error_deg");
+    let names: Vec<&str> = t0.checks.iter().map(|c| c.metric.as_str()).collect();
+    assert_eq!(
+        &names[..3],
+        ["max_abs_error_deg", "stability", "held.error_sd"]
+    );
+}

@@ -7,7 +7,10 @@
 //! - [`binding`]: a DBC bound to a plant's signals (the DBC is a scenario input);
 //! - [`loop_period`]: the controller's wake-up models (fixed, jittered);
 //! - [`trial`]: one trial — plant steps, sensor publications, bus frames, controller wake-ups;
-//! - [`metrics`] and [`grade`]: the source theses' metric definitions and pass/fail checks;
+//! - [`metrics`]: the source theses' metric definitions;
+//! - [`graders`]: one grading model, every graded channel graded per trial and per case: the
+//!   primary grade ([`grade`]: step, tracking, sweep point, stability, `[grading.pass]`) and
+//!   the tracking channels ([`channels`]: 000 section 4.1's measures);
 //! - [`run`]: every case and trial of a scenario;
 //! - [`budget`]: the memory a run will need, checked against a stated budget before it starts.
 //!
@@ -28,6 +31,7 @@ pub mod budget;
 pub mod bus;
 pub mod channels;
 pub mod grade;
+pub mod graders;
 pub mod loop_period;
 pub mod metrics;
 pub mod record;

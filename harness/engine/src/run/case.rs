@@ -1,16 +1,19 @@
-//! One case's result from its trials: the metric summaries and the case-level checks.
+//! One case's result from its trials: the metric summaries, and each channel's case-level
+//! metrics and checks.
 
 use super::CaseSpec;
-use crate::metrics::sine::bandwidth_3db;
+use crate::graders::{CaseData, GradedChannel};
 use crate::metrics::stats::summarize;
-use hilbench_core::result::{metric, CaseResult, Check, Metric, MetricSummary, TrialResult};
-use hilbench_core::scenario::{ReferencePlan, Scenario};
+use hilbench_core::result::{metric, CaseResult, MetricSummary, TrialResult};
 
+/// The case's result: `trials` in trial order, and per trial that ran, what each of
+/// `channels` kept of it (`case_data[t][c]`).
 pub(super) fn case_result(
     case: &CaseSpec,
     trials: Vec<TrialResult>,
-    sweep: &[(f64, f64)],
-    sc: &Scenario,
+    channels: &[GradedChannel],
+    case_data: &[Vec<CaseData>],
+    sweep: bool,
 ) -> CaseResult {
     let names: Vec<String> = trials
         .first()
@@ -32,18 +35,11 @@ pub(super) fn case_result(
         .collect();
     let mut case_metrics = Vec::new();
     let mut case_checks = Vec::new();
-    if matches!(sc.reference, ReferencePlan::Sweep { .. }) {
-        let bw = bandwidth_3db(sweep);
-        case_metrics.push(Metric::new("bandwidth_3db_hz", bw));
-        if let Some(limit) = sc.grading.pass.min_bandwidth_hz {
-            case_checks.push(Check {
-                metric: "bandwidth_3db_hz".into(),
-                value: bw,
-                op: ">=".into(),
-                limit,
-                passed: bw.is_some_and(|b| b >= limit),
-            });
-        }
+    for (c, ch) in channels.iter().enumerate() {
+        let data: Vec<&CaseData> = case_data.iter().filter_map(|t| t.get(c)).collect();
+        let (m, checks) = ch.grade_case(&data, sweep);
+        case_metrics.extend(m);
+        case_checks.extend(checks);
     }
     let passed = trials.iter().all(|t| t.passed) && case_checks.iter().all(|c| c.passed);
     CaseResult {

@@ -1,15 +1,14 @@
-//! One trial run and graded: the primary grade, the channels, the bus, event and heartbeat
-//! checks, and the result recorded.
+//! One trial run and graded: its channels (the primary grade among them), the bus, event and
+//! heartbeat checks, and the result recorded.
 
-use super::setup::{graded_indices, record_error, trial_plan};
+use super::setup::{record_error, trial_plan};
 use super::{Inputs, RunError};
 use crate::binding::Bindings;
-use crate::channels::ResolvedChannel;
-use crate::grade::{checks, grade, TrialKind};
+use crate::graders::{CaseData, GradedChannel, TrialPlan};
 use crate::trace::Trace;
 use crate::trial::{run_trial, TrialConfig};
 use hilbench_core::record::{RecordError, RecordSink};
-use hilbench_core::result::{metric, Check, EndReason, EventRecord, TrialResult};
+use hilbench_core::result::{Check, EndReason, EventRecord, Stability, TrialResult};
 use hilbench_core::{Controller, Plant, SimTime};
 use std::sync::atomic::AtomicBool;
 
@@ -17,22 +16,21 @@ use std::sync::atomic::AtomicBool;
 pub(super) struct Outcome {
     /// The graded trial.
     pub result: TrialResult,
-    /// Per graded channel, the trial's measurement (for the case's precision); `None` for a
-    /// trial that could not start.
-    pub measured: Option<Vec<Vec<f64>>>,
-    /// `(frequency, gain)` of a sweep point.
-    pub sweep_point: Option<(f64, f64)>,
+    /// Per graded channel, what it keeps for its case-level grade; `None` for a trial that
+    /// could not start.
+    pub case_data: Option<Vec<CaseData>>,
     /// The trace, when the run keeps them.
     pub trace: Option<Trace>,
 }
 
-/// Trial `k` of case `ci` on a freshly built plant and controller, graded against the case's
-/// channels (`channels`, with the case's parameters in place), its result recorded in `rec`.
+/// Trial `k` of case `ci` on a freshly built plant and controller, graded on the case's
+/// channels (`channels`, the primary grade first, with the case's parameters in place), its
+/// result recorded in `rec`.
 #[allow(clippy::too_many_arguments)] // one trial's distinct inputs
 pub(super) fn trial<R: RecordSink + ?Sized>(
     inputs: &Inputs<'_>,
     bindings: &Bindings,
-    channels: &[ResolvedChannel],
+    channels: &[GradedChannel],
     ci: usize,
     k: u32,
     plant: &mut dyn Plant,
@@ -43,7 +41,6 @@ pub(super) fn trial<R: RecordSink + ?Sized>(
     let sc = inputs.sc;
     let case = &inputs.cases[ci];
     let seed = hilbench_core::rng::trial_seed(sc.seed, k);
-    let (truth, graded) = graded_indices(sc, plant)?;
     let (reference, kind, duration) = trial_plan(sc, k);
     let cfg = TrialConfig::from_scenario(
         sc,
@@ -61,18 +58,19 @@ pub(super) fn trial<R: RecordSink + ?Sized>(
         trial: k,
         source: Box::new(source),
     })?;
-    let (mut metrics, stability) = if sc.grading.primary {
-        grade(&out.trace, &reference, kind, &sc.grading, graded, truth)
-    } else {
-        (Vec::new(), hilbench_core::result::Stability::NotAssessed)
-    };
-    let mut checks = checks(&metrics, &stability, &sc.grading.pass);
-    let mut measured = Vec::with_capacity(channels.len());
+    let plan = TrialPlan { reference, kind };
+    let mut metrics = Vec::new();
+    let mut checks = Vec::new();
+    let mut stability = Stability::NotAssessed;
+    let mut case_data = Vec::with_capacity(channels.len());
     for ch in channels {
-        let (m, c, x) = ch.grade_and_measure(&out.trace);
-        metrics.extend(m);
-        checks.extend(c);
-        measured.push(x);
+        let g = ch.grade_trial(&out.trace, &plan);
+        metrics.extend(g.metrics);
+        checks.extend(g.checks);
+        if let Some(s) = g.stability {
+            stability = s;
+        }
+        case_data.push(g.case_data);
     }
     // What the controller put on the bus that the rig could not use: a real drive rejects such
     // frames, so a controller that sends them fails the trial, naming them.
@@ -101,10 +99,6 @@ pub(super) fn trial<R: RecordSink + ?Sized>(
         ));
     }
     let finished = out.end == EndReason::Finished;
-    let sweep_point = match kind {
-        TrialKind::SweepPoint { freq_hz, .. } => metric(&metrics, "gain").map(|g| (freq_hz, g)),
-        _ => None,
-    };
     let result = TrialResult {
         trial: k,
         seed,
@@ -129,8 +123,7 @@ pub(super) fn trial<R: RecordSink + ?Sized>(
     record(inputs, ci, &result, duration, rec)?;
     Ok(Outcome {
         result,
-        measured: Some(measured),
-        sweep_point,
+        case_data: Some(case_data),
         trace: inputs.keep_traces.then_some(out.trace),
     })
 }
@@ -150,7 +143,7 @@ pub(super) fn could_not_start<R: RecordSink + ?Sized>(
         seed: hilbench_core::rng::trial_seed(inputs.sc.seed, k),
         passed: false,
         metrics: Vec::new(),
-        stability: hilbench_core::result::Stability::NotAssessed,
+        stability: Stability::NotAssessed,
         checks: Vec::new(),
         end: EndReason::ControllerFailed {
             message: format!("the trial could not start: {message}"),
@@ -163,8 +156,7 @@ pub(super) fn could_not_start<R: RecordSink + ?Sized>(
     record(inputs, ci, &result, SimTime::ZERO, rec)?;
     Ok(Outcome {
         result,
-        measured: None,
-        sweep_point: None,
+        case_data: None,
         trace: None,
     })
 }

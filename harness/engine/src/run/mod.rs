@@ -17,7 +17,7 @@ pub use setup::{preflight, trials_per_case};
 
 use crate::binding::{BindError, Bindings};
 use crate::bus::ResolvedFault;
-use crate::channels::ResolvedChannel;
+use crate::graders::GradedChannel;
 use crate::trace::{Trace, TraceColumns};
 use crate::trial::{Pacing, TrialError};
 use graded::Outcome;
@@ -25,7 +25,7 @@ use hilbench_core::dbc::Dbc;
 use hilbench_core::record::{RecordError, RecordSink};
 use hilbench_core::result::{Metric, RunResult};
 use hilbench_core::rng::trial_seed;
-use hilbench_core::scenario::Scenario;
+use hilbench_core::scenario::{ReferencePlan, Scenario};
 use hilbench_core::{Controller, DutInfo, Plant, SimTime};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
@@ -116,10 +116,10 @@ struct Inputs<'a> {
 /// What every trial of a run shares that is known once its first plant is built.
 struct Bound {
     bindings: Bindings,
-    /// The scenario's grading channels (for the cases' precision).
-    channels: Vec<ResolvedChannel>,
+    /// The scenario's graded channels, the primary grade first (for the cases' grades).
+    channels: Vec<GradedChannel>,
     /// Per case, the channels with that case's parameters in place.
-    case_channels: Vec<Vec<ResolvedChannel>>,
+    case_channels: Vec<Vec<GradedChannel>>,
 }
 
 /// A run in progress: its inputs, its binding once made, and each case's trials so far.
@@ -253,25 +253,16 @@ impl<'a> Run<'a> {
                 continue;
             }
             let mut trial_results = Vec::with_capacity(outcomes.len());
-            let mut sweep_points = Vec::new();
-            let mut runs: Vec<Vec<Vec<f64>>> = vec![Vec::new(); channels.len()];
+            let mut case_data = Vec::with_capacity(outcomes.len());
             for o in outcomes {
-                for (run, x) in runs.iter_mut().zip(o.measured.into_iter().flatten()) {
-                    run.push(x);
-                }
-                sweep_points.extend(o.sweep_point);
+                case_data.extend(o.case_data);
                 if let Some(t) = o.trace {
                     traces.push((ci, o.result.trial, t));
                 }
                 trial_results.push(o.result);
             }
-            let mut case = case::case_result(case, trial_results, &sweep_points, sc);
-            for (ch, runs) in channels.iter().zip(&runs) {
-                let (m, c) = ch.precision(runs);
-                case.case_metrics.push(m);
-                case.passed &= c.iter().all(|c| c.passed);
-                case.case_checks.extend(c);
-            }
+            let sweep = matches!(sc.reference, ReferencePlan::Sweep { .. });
+            let case = case::case_result(case, trial_results, &channels, &case_data, sweep);
             out_cases.push(case);
         }
         let interrupted = stop.load(Ordering::Relaxed);

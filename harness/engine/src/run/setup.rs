@@ -4,8 +4,9 @@
 use super::{CaseSpec, RunError};
 use crate::binding::{bind_with, Bindings, NODE_NAMES};
 use crate::bus::{resolve, ResolvedFault};
-use crate::channels::{resolve as resolve_channels, ResolvedChannel};
+use crate::channels::resolve as resolve_channels;
 use crate::grade::{threshold_metrics, TrialKind};
+use crate::graders::{GradedChannel, PrimaryChannel};
 use crate::trial::TrialError;
 use hilbench_core::dbc::{dbc_raw_id, Dbc};
 use hilbench_core::plant::signal_index;
@@ -15,13 +16,13 @@ use hilbench_core::scenario::{GradedSignal, ReferencePlan, Scenario};
 use hilbench_core::Plant;
 
 /// The DBC bound to `plant`'s, the harness's and the reference's signals, and the scenario's
-/// grading channels resolved against them: done once per run (every plant the factory builds
-/// has the same static signal tables), and by [`preflight`].
+/// graded channels resolved against them, the primary grade first: done once per run (every
+/// plant the factory builds has the same static signal tables), and by [`preflight`].
 pub(super) fn bind_plant(
     sc: &Scenario,
     dbc: &Dbc,
     plant: &dyn Plant,
-) -> Result<(Bindings, Vec<ResolvedChannel>), RunError> {
+) -> Result<(Bindings, Vec<GradedChannel>), RunError> {
     let names: Vec<&str> = sc.harness_signals.iter().map(|(n, _)| n.as_str()).collect();
     let b = bind_with(
         dbc,
@@ -45,16 +46,26 @@ pub(super) fn bind_plant(
         file: sc.file.clone(),
         message,
     })?;
-    Ok((b, channels))
+    let mut graded = Vec::with_capacity(channels.len() + 1);
+    if sc.grading.primary {
+        let (truth, measured) = graded_indices(sc, plant)?;
+        graded.push(GradedChannel::Primary(PrimaryChannel {
+            grading: sc.grading.clone(),
+            graded: measured,
+            truth,
+        }));
+    }
+    graded.extend(channels.into_iter().map(GradedChannel::Tracking));
+    Ok((b, graded))
 }
 
 /// Each case's grading channels: a `target_param` channel takes the case's value, and a
 /// parameter the case does not have is refused, naming the channel and the case's parameters.
 pub(super) fn case_channels(
     sc: &Scenario,
-    channels: &[ResolvedChannel],
+    channels: &[GradedChannel],
     cases: &[CaseSpec],
-) -> Result<Vec<Vec<ResolvedChannel>>, RunError> {
+) -> Result<Vec<Vec<GradedChannel>>, RunError> {
     cases
         .iter()
         .map(|case| {
@@ -71,7 +82,7 @@ pub(super) fn case_channels(
 }
 
 /// The probe indices of `plant`'s ground truth and of the signal the scenario grades.
-pub(super) fn graded_indices(sc: &Scenario, plant: &dyn Plant) -> Result<(usize, usize), RunError> {
+fn graded_indices(sc: &Scenario, plant: &dyn Plant) -> Result<(usize, usize), RunError> {
     let (truth_name, measured_name) = plant.graded_probes();
     let probe = |name: &str| {
         signal_index(plant.probes(), name).ok_or_else(|| {
@@ -100,7 +111,6 @@ pub fn preflight(
     resolve_faults(sc, dbc)?;
     let (_, channels) = bind_plant(sc, dbc, plant)?;
     case_channels(sc, &channels, cases)?;
-    graded_indices(sc, plant)?;
     // The references: each sampled every millisecond over the run (at most a million
     // samples) and at its end, through its DBC signal's encoder.
     let duration = sc.duration.as_secs_f64();
@@ -264,6 +274,30 @@ pub(super) fn check_thresholds(sc: &Scenario) -> Result<(), RunError> {
         file: sc.file.clone(),
         message: format!("grading.pass: `{name}` does not apply to a {kind} scenario"),
     };
+    // The primary grade's limits with no primary grade would grade nothing: refused rather
+    // than passed.
+    // (Each `<=` limit's field is its metric's name after `max_`.)
+    let primary_limits = threshold_metrics(&sc.grading.pass)
+        .into_iter()
+        .map(|(name, _, _)| format!("max_{name}"))
+        .chain(
+            sc.grading
+                .pass
+                .min_bandwidth_hz
+                .map(|_| "min_bandwidth_hz".to_string()),
+        );
+    for field in primary_limits {
+        if !sc.grading.primary {
+            return Err(RunError::Unsupported {
+                file: sc.file.clone(),
+                message: format!(
+                    "grading.pass.{field} is a limit of the primary grade, which this scenario \
+                     does not have (grading.primary = false, or no [reference]): put the limit \
+                     on a [[grading.channels]] entry"
+                ),
+            });
+        }
+    }
     for (name, _, _) in threshold_metrics(&sc.grading.pass) {
         let step_metric = matches!(
             name,
