@@ -98,6 +98,8 @@ pub struct Composed {
     /// The controller under test: the plant's reference controller (the default) or an
     /// external one.
     pub dut_choice: DutChoice,
+    /// The scenario's `[table]` (`hilbench tables`), validated.
+    pub table: Option<crate::table_section::TableSpec>,
 }
 
 /// Builds an external controller for case `case` and a trial seeded `seed`, one per trial, in
@@ -169,6 +171,10 @@ pub fn compose_in(registry: &Registry, scenario: Scenario) -> Result<Composed, C
                 .join(", "),
         });
     };
+    let mut scenario = scenario;
+    check_sections(&scenario, rig)?;
+    rig.apply_sections(&mut scenario)?;
+    let table = crate::table_section::parse(&scenario)?;
     let spec = rig.spec();
     let (dbc_file, dbc_text) = match &scenario.dbc {
         DbcSource::Default => (
@@ -191,6 +197,7 @@ pub fn compose_in(registry: &Registry, scenario: Scenario) -> Result<Composed, C
         setup,
         pacing: Pacing::Virtual,
         dut_choice: DutChoice::Reference,
+        table,
     };
     // Before anything runs, and so in `validate` too: a scenario whose traces would not fit
     // in memory is refused here rather than aborting on an allocation.
@@ -220,6 +227,47 @@ pub fn compose_in(registry: &Registry, scenario: Scenario) -> Result<Composed, C
         }
     })?;
     Ok(composed)
+}
+
+/// Every top-level section the scenario gives beyond core's tables must be its rig's or a
+/// report's: a misspelt `[gradng]` or a `[panel]` on a rig that has none is refused, naming
+/// what is allowed.
+fn check_sections(scenario: &Scenario, rig: &dyn RigKind) -> Result<(), ComposeError> {
+    let owned: Vec<&str> = rig
+        .sections()
+        .iter()
+        .copied()
+        .chain([crate::table_section::SECTION])
+        .collect();
+    let Some(name) = scenario
+        .sections
+        .keys()
+        .find(|k| !owned.contains(&k.as_str()))
+    else {
+        return Ok(());
+    };
+    let known: Vec<&str> = hilbench_core::scenario::TOP_LEVEL_TABLES
+        .iter()
+        .copied()
+        .chain(owned.iter().copied())
+        .collect();
+    Err(ComposeError::Scenario(ScenarioError::Invalid {
+        file: scenario.file.clone(),
+        field: name.clone(),
+        value: format!(
+            "[{name}]{}",
+            hilbench_core::suggest::did_you_mean(name, known.iter().copied())
+        ),
+        allowed: format!(
+            "the tables {} (plant `{}` has {})",
+            known.join(", "),
+            scenario.plant,
+            match rig.sections() {
+                [] => "no sections of its own".to_string(),
+                s => format!("its own {}", s.join(", ")),
+            }
+        ),
+    }))
 }
 
 impl Composed {

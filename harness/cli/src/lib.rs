@@ -22,3 +22,4 @@ pub mod plot;
 pub mod rigs;
 pub mod search;
 pub mod shard;
+pub mod table_section;

@@ -33,7 +33,10 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
     let mut composed: Vec<Composed> = Vec::new();
     for f in &files {
         let mut sc = Scenario::load(f)?;
-        if sc.table.is_none() && sc.compare.is_none() {
+        let has_table = sc
+            .sections
+            .contains_key(hilbench_cli::table_section::SECTION);
+        if !has_table && sc.compare.is_none() {
             continue;
         }
         if let Some(t) = args.trials {
@@ -91,7 +94,7 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
     let mut sections: Vec<scorecard::Section> = Vec::new();
     for (c, (r, _, _)) in composed.iter().zip(results) {
         let result = r?;
-        let Some(spec) = &c.scenario.table else {
+        let Some(spec) = &c.table else {
             if let Some(cmp) = &c.scenario.compare {
                 sections.push(scorecard::section(&c.scenario, cmp, &result)?);
             }
@@ -173,13 +176,8 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
         // scenarios; a table whose scenarios differ says so).
         let mut roles: Vec<(String, Vec<String>)> = Vec::new();
         let mut fit_files: Vec<String> = Vec::new();
-        for c in composed.iter().filter(|c| c.scenario.table.is_some()) {
-            let id = c
-                .scenario
-                .table
-                .as_ref()
-                .map(|t| t.id.clone())
-                .unwrap_or_default();
+        for c in composed.iter().filter(|c| c.table.is_some()) {
+            let id = c.table.as_ref().map(|t| t.id.clone()).unwrap_or_default();
             let role = match super::scorecard::scenario_role(&c.scenario)? {
                 None => "no calibration".to_string(),
                 Some((r, fit)) => {

@@ -8,7 +8,8 @@ use crate::search::{Knobs, PlantBaseline};
 use hilbench_controllers::cpm_motion::{CpmMotion, MotionParams, NiGains, UserInputs};
 use hilbench_controllers::DutError;
 use hilbench_core::dbc::Dbc;
-use hilbench_core::scenario::Scenario;
+use hilbench_core::reference::Reference;
+use hilbench_core::scenario::{valid_signal_name, Scenario, ScenarioError};
 use hilbench_core::{Controller, Plant};
 use hilbench_engine::CaseSpec;
 use hilbench_plants::cpm::{self, CpmParams};
@@ -80,9 +81,80 @@ fn panel(sc: &Scenario) -> Result<UserInputs, DutError> {
     Ok(inputs)
 }
 
+/// `[panel]`: the front-panel inputs the harness publishes as `panel_<key>` signals
+/// (constants), e.g. `speed_deg_per_min = 750`; the key `run_s` makes `panel_run` step from 0
+/// to 1 at that time (the operator pressing run), otherwise `panel_run` is 1 throughout. The
+/// signals follow the scenario's `[references]`, keys in name order, `panel_run` last.
+fn panel_signals(sc: &Scenario) -> Result<Vec<(String, Reference)>, ScenarioError> {
+    let Some(panel) = sc.sections.get(PANEL) else {
+        return Ok(Vec::new());
+    };
+    let invalid = |field: &str, value: String, allowed: &str| ScenarioError::Invalid {
+        file: sc.file.clone(),
+        field: field.into(),
+        value,
+        allowed: allowed.into(),
+    };
+    let mut signals = Vec::new();
+    let mut run_s = None;
+    // In name order, whatever order the file gives them in.
+    let mut keys: Vec<(&String, &toml::Value)> = panel.iter().collect();
+    keys.sort_by(|a, b| a.0.cmp(b.0));
+    for (key, value) in keys {
+        let field = format!("panel.{key}");
+        let value = match value {
+            toml::Value::Integer(i) => *i as f64,
+            toml::Value::Float(f) => *f,
+            other => return Err(invalid(&field, other.to_string(), "a number")),
+        };
+        if !value.is_finite() {
+            return Err(invalid(&field, value.to_string(), "a finite number"));
+        }
+        if key == "run_s" {
+            if !(0.0..=86_400.0).contains(&value) {
+                return Err(invalid(&field, value.to_string(), "0..=86400"));
+            }
+            run_s = Some(value);
+        } else if !valid_signal_name(key) || key == "run" {
+            return Err(invalid(
+                &field,
+                "given".into(),
+                "a signal name (letters, digits, _), not `run`",
+            ));
+        } else {
+            signals.push((format!("panel_{key}"), Reference::Constant { value }));
+        }
+    }
+    if run_s.is_some() || !signals.is_empty() {
+        let r = match run_s {
+            Some(t) => Reference::Step {
+                t_s: t,
+                from: 0.0,
+                to: 1.0,
+            },
+            None => Reference::Constant { value: 1.0 },
+        };
+        signals.push(("panel_run".into(), r));
+    }
+    Ok(signals)
+}
+
+/// The CPM's own scenario section.
+const PANEL: &str = "panel";
+
 impl RigKind for Cpm {
     fn spec(&self) -> &'static RigSpec {
         &SPEC
+    }
+
+    fn sections(&self) -> &'static [&'static str] {
+        &[PANEL]
+    }
+
+    fn apply_sections(&self, scenario: &mut Scenario) -> Result<(), ComposeError> {
+        let signals = panel_signals(scenario)?;
+        scenario.harness_signals.extend(signals);
+        Ok(())
     }
 
     fn setup(

@@ -72,6 +72,20 @@ pub trait RigKind: Sync + std::fmt::Debug {
         at: &Files<'_>,
     ) -> Result<(Box<dyn RigSetup>, Vec<CaseSpec>), ComposeError>;
 
+    /// The top-level sections of a scenario that this rig owns, beside core's tables (the
+    /// CPM's `[panel]`); a scenario may give no other (see [`crate::compose`]). Default none.
+    fn sections(&self) -> &'static [&'static str] {
+        &[]
+    }
+
+    /// Applies the rig's sections ([`Scenario::sections`]) to `scenario` before it is set
+    /// up: the signals they add to [`Scenario::harness_signals`], their fields checked. Default:
+    /// nothing to apply.
+    fn apply_sections(&self, scenario: &mut Scenario) -> Result<(), ComposeError> {
+        let _ = scenario;
+        Ok(())
+    }
+
     /// The unperturbed values of the dimensions `hilbench search` varies, from the scenario's
     /// `[plant_params]`; the error is the plant's parameter error.
     fn search_baseline(&self, plant_params: &toml::Table) -> Result<PlantBaseline, ParamError>;

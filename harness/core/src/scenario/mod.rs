@@ -5,7 +5,8 @@
 //! proves the ranges hold. Every error names the file and the field, and gives the allowed range.
 //! Plant- and controller-specific tables (`[plant_params]`, `[[dut.gains]]`, `[dut.params]`) are
 //! kept as TOML tables here and parsed by the plant and adapter crates, which report errors the
-//! same way.
+//! same way; so are the top-level sections that belong to a rig or a report
+//! ([`Scenario::sections`]).
 //!
 //! ```toml
 //! name = "servo-step"
@@ -25,14 +26,18 @@
 //! ki = 0.5
 //! ```
 
+mod build;
 mod grading;
 mod raw;
 mod validate;
 
+use build::parse_raw;
+pub use build::{TOP_LEVEL_FIELDS, TOP_LEVEL_TABLES};
 pub use grading::*;
 pub use raw::*;
+pub use validate::valid_signal_name;
 pub use validate::Files;
-use validate::{calibration_params, valid_signal_name, Validator};
+use validate::Validator;
 
 use crate::reference::{parse_trace_csv, Reference};
 use crate::time::SimTime;
@@ -131,10 +136,13 @@ pub struct Scenario {
     pub faults: Vec<crate::faults::FaultSpec>,
     /// The DBC signal that carries the reference.
     pub reference_signal: String,
-    /// Named harness signals (further references, front-panel inputs) in a fixed order.
+    /// Named harness signals in a fixed order: the `[references]`, then what the rig's own
+    /// sections add (the CPM's front-panel inputs, when the rig sets the scenario up).
     pub harness_signals: Vec<(String, Reference)>,
-    /// The published table this scenario regenerates a part of.
-    pub table: Option<TableSpec>,
+    /// The file's top-level tables that core does not define, by name, for their owners: a
+    /// rig's (the CPM's `[panel]`) or a report's (`hilbench tables`' `[table]`). Core does not
+    /// check them; `hilbench_cli::compose` refuses a section that nobody owns.
+    pub sections: std::collections::BTreeMap<String, toml::Table>,
     /// The file's text, kept for recordings and reproducers.
     pub source_text: String,
 }
@@ -181,15 +189,16 @@ impl Scenario {
     /// Validates scenario text, reading the files it names (DBC, trace, comparison) through
     /// `files`, which maps a path as written to the path it stands for and its contents. An
     /// embedded scenario serves its files from the binary this way.
+    ///
+    /// Top-level tables core does not define are kept, unchecked, in [`Scenario::sections`] for
+    /// their owners (a rig's `[panel]`, the tables report's `[table]`); any other unknown key is
+    /// refused here.
     pub fn from_toml_with(
         text: &str,
         file: &str,
         files: &Files<'_>,
     ) -> Result<Scenario, ScenarioError> {
-        let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
-            file: file.into(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
+        let (raw, sections) = parse_raw(text, file)?;
         let v = Validator { file, files };
         let trials = v.in_range("trials", raw.trials, 1..=100_000)? as u32;
         let primary = raw.reference.is_some() && raw.grading.primary.unwrap_or(true);
@@ -225,22 +234,7 @@ impl Scenario {
         let mut raw_loop = raw.loop_period;
         let calibration = match &raw.calibration {
             None => None,
-            Some(rel) => {
-                let (path, text) = v.read(rel, "calibration")?;
-                let shown = format!("{} (calibration in {file})", path.display());
-                let (fitted, pass_variation) =
-                    calibration_params(&text).map_err(|message| ScenarioError::Parse {
-                        file: shown.clone(),
-                        message,
-                    })?;
-                for (k, x) in fitted {
-                    plant_params.entry(k).or_insert(x);
-                }
-                if raw_loop.pass_variation.is_none() {
-                    raw_loop.pass_variation = pass_variation;
-                }
-                Some(path)
-            }
+            Some(rel) => Some(v.calibration(rel, &mut plant_params, &mut raw_loop)?),
         };
         let dbc = match raw.bus.dbc {
             None => DbcSource::Default,
@@ -249,133 +243,9 @@ impl Scenario {
                 DbcSource::File { path, text }
             }
         };
-        let loop_period = v.secs_in(
-            "loop_period.period_s",
-            raw_loop.period_s.unwrap_or(0.005),
-            0.000_01..=10.0,
-        )?;
-        let loop_phase = v.secs_in(
-            "loop_period.phase_s",
-            raw_loop.phase_s.unwrap_or(0.001),
-            0.0..=10.0,
-        )?;
-        match raw_loop.jitter {
-            Some(Jitter::Uniform { max_s }) if !(0.0..=1.0).contains(&max_s) => {
-                return Err(v.invalid("loop_period.jitter.max_s", max_s, "0..=1 s"))
-            }
-            Some(Jitter::Normal { sd_s }) if !(0.0..=1.0).contains(&sd_s) => {
-                return Err(v.invalid("loop_period.jitter.sd_s", sd_s, "0..=1 s"))
-            }
-            _ => {}
-        }
-        if let Some(pv) = raw_loop.pass_variation {
-            let (field, value) = match pv {
-                PassVariation::Uniform { max_s } => ("loop_period.pass_variation.max_s", max_s),
-                PassVariation::Normal { sd_s } => ("loop_period.pass_variation.sd_s", sd_s),
-            };
-            // Positively: NaN fails.
-            if !(value >= 0.0 && pv.bound_s() < loop_period.as_secs_f64()) {
-                return Err(v.invalid(
-                    field,
-                    value,
-                    "0 up to (not including) loop_period.period_s (3 sd_s for normal)",
-                ));
-            }
-        }
-        let trace_period = v.secs_in(
-            "trace_period_s",
-            raw.trace_period_s.unwrap_or(loop_period.as_secs_f64()),
-            0.000_01..=10.0,
-        )?;
-        let g = raw.grading;
-        let signal = match g.signal.as_deref() {
-            None | Some("measured") => GradedSignal::Measured,
-            Some("truth") => GradedSignal::Truth,
-            Some(other) => {
-                return Err(v.invalid(
-                    "grading.signal",
-                    format!("\"{other}\""),
-                    "\"measured\" or \"truth\"",
-                ))
-            }
-        };
-        let mut grading = Grading {
-            signal,
-            band_frac: v.in_range("grading.band_pct", g.band_pct.unwrap_or(5.0), 0.01..=100.0)?
-                / 100.0,
-            steady_window_s: v.in_range(
-                "grading.steady_window_s",
-                g.steady_window_s.unwrap_or(1.0),
-                0.001..=86_400.0,
-            )?,
-            stability_window_s: v.in_range(
-                "grading.stability_window_s",
-                g.stability_window_s.unwrap_or(3.0),
-                0.01..=86_400.0,
-            )?,
-            oscillation_threshold: v.in_range(
-                "grading.oscillation_threshold",
-                g.oscillation_threshold.unwrap_or(2.0),
-                0.0..=1e6,
-            )?,
-            pass: v.thresholds(g.pass)?,
-            channels: Vec::new(),
-            primary,
-        };
-        let mut harness_signals = Vec::new();
-        for (name, r) in raw.references {
-            let field = format!("references.{name}");
-            if !valid_signal_name(&name) {
-                return Err(v.invalid(
-                    &field,
-                    format!("\"{name}\""),
-                    "a DBC signal name (letters, digits, _)",
-                ));
-            }
-            match v.reference(r) {
-                Ok(ReferencePlan::Single(r)) => harness_signals.push((name, r)),
-                Ok(ReferencePlan::Sweep { .. }) => {
-                    return Err(v.invalid(&field, "sweep", "a single reference (not a sweep)"))
-                }
-                Err(ScenarioError::Invalid {
-                    file,
-                    field: f,
-                    value,
-                    allowed,
-                }) => {
-                    return Err(ScenarioError::Invalid {
-                        file,
-                        field: f.replacen("reference", &field, 1),
-                        value,
-                        allowed,
-                    })
-                }
-                Err(e) => return Err(e),
-            }
-        }
-        // A reference that starts changing only after the run ends grades nothing (a table of
-        // n/a): refused, naming the field.
-        let starts =
-            std::iter::once(("reference".to_string(), &reference)).filter_map(|(f, p)| match p {
-                ReferencePlan::Single(r) => Some((f, r)),
-                ReferencePlan::Sweep { .. } => None,
-            });
-        let named = harness_signals
-            .iter()
-            .map(|(n, r)| (format!("references.{n}"), r));
-        for (field, r) in starts.chain(named) {
-            if let Some((key, t)) = r.start_s() {
-                if t >= duration.as_secs_f64() {
-                    return Err(v.invalid(
-                        &format!("{field}.{key}"),
-                        t,
-                        &format!(
-                            "before duration_s ({duration_s} s): the reference would change only after the run"
-                        ),
-                    ));
-                }
-            }
-        }
+        let timing = v.timing(&raw_loop, raw.trace_period_s)?;
+        let mut grading = v.grading(&raw.grading, primary)?;
+        let harness_signals = v.harness_signals(raw.references, &reference, duration)?;
         let reference_signal = raw
             .reference_signal
             .unwrap_or_else(|| "setpoint_deg".to_string());
@@ -388,91 +258,7 @@ impl Scenario {
                 "a DBC signal name (letters, digits, _) not also in [references]",
             ));
         }
-        let mut run_s = None;
-        for (key, value) in raw.panel {
-            let field = format!("panel.{key}");
-            if !value.is_finite() {
-                return Err(v.invalid(&field, value, "a finite number"));
-            }
-            if key == "run_s" {
-                run_s = Some(v.in_range(&field, value, 0.0..=86_400.0)?);
-            } else if !valid_signal_name(&key) || key == "run" {
-                return Err(v.invalid(
-                    &field,
-                    "given",
-                    "a signal name (letters, digits, _), not `run`",
-                ));
-            } else {
-                harness_signals.push((format!("panel_{key}"), Reference::Constant { value }));
-            }
-        }
-        if run_s.is_some() || harness_signals.iter().any(|(n, _)| n.starts_with("panel_")) {
-            let r = match run_s {
-                Some(t) => Reference::Step {
-                    t_s: t,
-                    from: 0.0,
-                    to: 1.0,
-                },
-                None => Reference::Constant { value: 1.0 },
-            };
-            harness_signals.push(("panel_run".into(), r));
-        }
-        for (i, c) in g.channels.into_iter().enumerate() {
-            let field = |f: &str| format!("grading.channels[{i}].{f}");
-            let reference = match (c.reference, c.target, c.target_param) {
-                (None, None, Some(p)) => ChannelReference::CaseParam(p),
-                (Some(r), None, None) if r.starts_with("report_") => ChannelReference::Report(r),
-                (Some(r), None, None) => {
-                    if r != reference_signal && !harness_signals.iter().any(|(n, _)| *n == r) {
-                        let mut known = vec![reference_signal.clone()];
-                        known.extend(harness_signals.iter().map(|(n, _)| n.clone()));
-                        return Err(v.invalid(
-                            &field("reference"),
-                            format!("\"{r}\""),
-                            &format!("{} or a report_* signal", known.join(", ")),
-                        ));
-                    }
-                    ChannelReference::Harness(r)
-                }
-                (None, Some(t), None) if t.is_finite() => ChannelReference::Target(t),
-                _ => {
-                    return Err(v.invalid(
-                        &field("reference"),
-                        "given",
-                        "exactly one of `reference` (a signal name), `target` (a number) or \
-                         `target_param` (a case parameter)",
-                    ))
-                }
-            };
-            let from_s = v.in_range(&field("from_s"), c.from_s.unwrap_or(0.0), 0.0..=86_400.0)?;
-            let max_lag_s =
-                v.in_range(&field("max_lag_s"), c.max_lag_s.unwrap_or(2.0), 0.0..=600.0)?;
-            // Every limit a number in range: NaN would compare false and never fail.
-            let p = &c.pass;
-            for (name, value) in [
-                ("max_abs_mean_error", p.max_abs_mean_error),
-                ("max_error_sd", p.max_error_sd),
-                ("max_abs_error", p.max_abs_error),
-                ("max_precision", p.max_precision),
-                ("max_lag_s", p.max_lag_s),
-                ("max_abs_final_error", p.max_abs_final_error),
-            ] {
-                if let Some(x) = value {
-                    v.in_range(&field(&format!("pass.{name}")), x, 0.0..=1e9)?;
-                }
-            }
-            grading.channels.push(Channel {
-                name: c.name,
-                reference,
-                probe: c.probe,
-                derivative: c.derivative,
-                remove_lag: c.remove_lag,
-                max_lag_s,
-                from_s,
-                pass: c.pass,
-                table: c.table,
-            });
-        }
+        grading.channels = v.channels(raw.grading.channels)?;
         if raw.dut.kind != "reference" {
             return Err(v.invalid(
                 "dut.kind",
@@ -510,31 +296,6 @@ impl Scenario {
             1e-4..=10.0,
         )?;
         let max_harness_stall = SimTime::from_secs_f64(stall_s).unwrap_or(SimTime::ZERO);
-        let as_text = |field: &str, x: toml::Value| match x {
-            toml::Value::String(s) => Ok(s),
-            toml::Value::Integer(i) => Ok(i.to_string()),
-            toml::Value::Float(f) => Ok(f.to_string()),
-            _ => Err(v.invalid(field, "given", "a number or a string")),
-        };
-        let table = match raw.table {
-            None => None,
-            Some(t) => Some(TableSpec {
-                source: t.source,
-                id: as_text("table.id", t.id)?,
-                title: t.title,
-                param: t.param.unwrap_or_else(|| t.condition.clone()),
-                titles: t.titles.into_iter().collect(),
-                condition: t.condition,
-                value: t.value.map(|x| as_text("table.value", x)).transpose()?,
-                published: match t.published {
-                    None => None,
-                    Some(p) => {
-                        let (path, text) = v.read(&p, "table.published")?;
-                        Some((path.display().to_string(), text))
-                    }
-                },
-            }),
-        };
         Ok(Scenario {
             name: raw.name,
             description: raw.description,
@@ -550,21 +311,21 @@ impl Scenario {
             dut_avr: raw.dut.avr,
             bitrate,
             dbc,
-            loop_period,
-            loop_phase,
+            loop_period: timing.loop_period,
+            loop_phase: timing.loop_phase,
             jitter: raw_loop.jitter,
             pass_variation: raw_loop.pass_variation,
             plant_params,
             calibration,
             grading,
-            trace_period,
+            trace_period: timing.trace_period,
             compare,
             watchdog,
             max_harness_stall,
             faults: raw.bus.faults,
             reference_signal,
             harness_signals,
-            table,
+            sections,
             source_text: text.into(),
         })
     }

@@ -1,10 +1,12 @@
-//! The file as written: serde mirrors of every table, with `deny_unknown_fields`.
+//! The file as written: serde mirrors of every table core defines, with `deny_unknown_fields`
+//! (the top level's unknown keys are sorted out by [`super::Scenario::from_toml_with`]: a table
+//! there is a section for its owner, anything else an error).
 
 use super::*;
 
-/// The file as written. See the module docs for an example.
+/// The file as written, without the sections core does not define. See the module docs for an
+/// example.
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct RawScenario {
     /// Scenario name, used in reports.
     pub name: String,
@@ -32,11 +34,6 @@ pub struct RawScenario {
     /// angle, e.g. `[references.ps_setpoint_deg]`). Single references only (no sweeps).
     #[serde(default)]
     pub references: std::collections::BTreeMap<String, RawReference>,
-    /// Front-panel inputs the harness publishes as `panel_<key>` signals (constants), e.g.
-    /// `speed_deg_per_min = 750`; the key `run_s` makes `panel_run` step from 0 to 1 at that
-    /// time (the operator pressing run), otherwise `panel_run` is 1 throughout.
-    #[serde(default)]
-    pub panel: std::collections::BTreeMap<String, f64>,
     /// The controller under test.
     #[serde(default)]
     pub dut: RawDut,
@@ -66,56 +63,6 @@ pub struct RawScenario {
     /// Real-time runs (`--realtime`): what the harness tolerates of its own lateness.
     #[serde(default)]
     pub realtime: RawRealtime,
-    /// The published table this scenario regenerates a part of (`hilbench tables`).
-    pub table: Option<RawTable>,
-}
-
-/// `[table]` as written: which published table, and which of its columns, this scenario's
-/// cases regenerate.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawTable {
-    /// The document, e.g. `000 Appendix B`.
-    pub source: String,
-    /// The table's number or name in it, e.g. `3`.
-    pub id: toml::Value,
-    /// Its heading.
-    #[serde(default)]
-    pub title: String,
-    /// What its columns vary, e.g. `triceps_load_lb`.
-    pub condition: String,
-    /// This scenario's column when it has one case (`-90`, `"20s_period"`); without it, each
-    /// case's parameter named `condition` is its column.
-    pub value: Option<toml::Value>,
-    /// The published figures (CSV in `000_appendix_b.csv`'s format), relative to the scenario.
-    pub published: Option<String>,
-    /// The case parameter whose value is each case's column, when not named `condition`
-    /// (e.g. `triceps_load_lbf` for the condition `triceps_load_lb`).
-    pub param: Option<String>,
-    /// Headings of the other tables this scenario's channels fill (`table = "2"`), by id.
-    #[serde(default)]
-    pub titles: std::collections::BTreeMap<String, String>,
-}
-
-/// A validated `[table]`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TableSpec {
-    /// The document.
-    pub source: String,
-    /// The table's id, as text.
-    pub id: String,
-    /// Its heading.
-    pub title: String,
-    /// What its columns vary.
-    pub condition: String,
-    /// This scenario's column, as text, when fixed.
-    pub value: Option<String>,
-    /// The published figures: (path as shown, CSV text).
-    pub published: Option<(String, String)>,
-    /// The case parameter that gives each case's column.
-    pub param: String,
-    /// Headings of the other tables its channels fill, by id.
-    pub titles: Vec<(String, String)>,
 }
 
 /// `[watchdog]` as written.

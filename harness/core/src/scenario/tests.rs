@@ -19,22 +19,52 @@ fn parse(text: &str) -> Result<Scenario, ScenarioError> {
 }
 
 #[test]
-fn named_references_and_panel_inputs_become_harness_signals_in_a_fixed_order() {
+fn named_references_become_harness_signals_and_foreign_tables_are_kept_for_their_owners() {
     let s = parse(&format!(
         "{STEP}\n[references.ps_setpoint_deg]\nkind = \"constant\"\nvalue = -90.0\n\
-         [panel]\nspeed_deg_per_min = 750\nrun_s = 2.0\n"
+         [panel]\nspeed_deg_per_min = 750\nrun_s = 2.0\n[table]\nid = 3\n"
     ))
     .expect("valid");
     let names: Vec<&str> = s.harness_signals.iter().map(|(n, _)| n.as_str()).collect();
-    assert_eq!(
-        names,
-        ["ps_setpoint_deg", "panel_speed_deg_per_min", "panel_run"]
-    );
+    // The rig turns its `[panel]` into signals when it sets the scenario up; core only keeps it.
+    assert_eq!(names, ["ps_setpoint_deg"]);
     assert_eq!(s.harness_signals[0].1.value(5.0), -90.0);
-    assert_eq!(s.harness_signals[1].1.value(0.0), 750.0);
-    // The operator presses run at 2 s.
-    assert_eq!(s.harness_signals[2].1.value(1.99), 0.0);
-    assert_eq!(s.harness_signals[2].1.value(2.0), 1.0);
+    let keys: Vec<&str> = s.sections.keys().map(String::as_str).collect();
+    assert_eq!(keys, ["panel", "table"]);
+    assert_eq!(
+        s.sections["panel"].get("speed_deg_per_min"),
+        Some(&toml::Value::Integer(750))
+    );
+    assert_eq!(parse(STEP).expect("valid").sections.len(), 0);
+}
+
+/// Every name in the lists the messages give is one core reads (a table core defines never
+/// ends up among the sections), and a plain unknown key is an error naming it, its line and
+/// the nearest field.
+#[test]
+fn core_s_own_tables_never_become_sections_and_unknown_keys_are_refused() {
+    for name in TOP_LEVEL_TABLES {
+        // An empty table may be refused (`[reference]` needs its kind); it is never kept.
+        if let Ok(s) = parse(&format!("{STEP}\n[{name}]\n")) {
+            assert!(!s.sections.contains_key(*name), "{name}");
+        }
+    }
+    for name in TOP_LEVEL_FIELDS {
+        // The field given as an array (a type core refuses) instead of as the file gives it.
+        let body: String = STEP
+            .lines()
+            .filter(|l| !l.starts_with(&format!("{name} =")))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let e = parse(&format!("{name} = [1]\n{body}")).expect_err(name);
+        assert!(!e.to_string().contains("unknown field"), "{name}: {e}");
+    }
+    let e = parse(&STEP.replace("trials = 3", "trails = 3")).expect_err("misspelt");
+    let m = e.to_string();
+    assert!(
+        m.starts_with("test.toml: line 5: unknown field `trails`") && m.contains("\"trials\"?"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -45,13 +75,15 @@ fn a_bad_named_reference_or_channel_names_its_field() {
     ))
     .expect_err("negative frequency");
     assert!(e.to_string().contains("references.ps.freq_hz"), "{e}");
+    // Whether anything sends a named reference is the run's to say, once it knows the rig's
+    // signals; a name that cannot be a signal is refused here.
     let e = parse(&format!(
-        "{STEP}\n[[grading.channels]]\nname = \"fe\"\nreference = \"nope\"\nprobe = \"x\"\n"
+        "{STEP}\n[[grading.channels]]\nname = \"fe\"\nreference = \"no pe\"\nprobe = \"x\"\n"
     ))
-    .expect_err("unknown reference");
+    .expect_err("not a signal name");
     let m = e.to_string();
     assert!(
-        m.contains("grading.channels[0].reference") && m.contains("setpoint_deg"),
+        m.contains("grading.channels[0].reference") && m.contains("a DBC signal name"),
         "{m}"
     );
     let e = parse(&format!(

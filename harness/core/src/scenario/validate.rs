@@ -2,7 +2,8 @@
 
 use super::*;
 
-pub(super) fn valid_signal_name(s: &str) -> bool {
+/// Whether `s` can name a DBC signal: letters, digits and `_`, not starting with a digit.
+pub fn valid_signal_name(s: &str) -> bool {
     !s.is_empty()
         && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
         && !s.starts_with(|c: char| c.is_ascii_digit())
