@@ -335,6 +335,7 @@ fn junk_from_the_controller_fails_the_trial_by_name() {
     let out = hilbench_engine::run_scenario(
         &composed.scenario,
         &composed.dbc,
+        composed.rig().spec().plant,
         &composed.cases,
         &mut build,
         &Pacing::Virtual,

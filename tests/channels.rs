@@ -140,3 +140,33 @@ fn primary_limits_need_the_primary_grade_and_its_checks_come_first() {
         ["max_abs_error_deg", "stability", "held.error_sd"]
     );
 }
+
+/// The run binds its DBC to the plant kind before any plant exists, so a factory that builds
+/// another kind of plant would have its signals read at the wrong indices: refused by name.
+#[test]
+fn a_factory_that_builds_another_kind_of_plant_is_refused() {
+    let composed = load_text(SCENARIO);
+    let mut build = |case: usize, seed: u64| -> Result<hilbench_engine::Rig, String> {
+        let elbow = hilbench_plants::elbow::Elbow::new(&Default::default(), seed)
+            .map_err(|e| e.to_string())?;
+        Ok((Box::new(elbow), composed.reference(case)?))
+    };
+    let e = hilbench_engine::run_scenario(
+        &composed.scenario,
+        &composed.dbc,
+        composed.rig().spec().plant,
+        &composed.cases,
+        &mut build,
+        &hilbench_engine::trial::Pacing::Virtual,
+        false,
+        &mut |_, _| {},
+        &mut (),
+        &std::sync::atomic::AtomicBool::new(false),
+    )
+    .expect_err("an elbow for a servo run");
+    assert!(
+        e.to_string()
+            .contains("the factory built a `elbow` plant for a run bound to `servo`"),
+        "{e}"
+    );
+}

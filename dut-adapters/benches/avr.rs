@@ -64,6 +64,7 @@ fn trial(sc: &Scenario, dbc: &Dbc, dut: &dyn Fn() -> Box<dyn Controller>) {
     let out = run_scenario(
         sc,
         dbc,
+        &hilbench_plants::servo::SPEC,
         &cases,
         &mut build,
         &Pacing::Virtual,

@@ -136,6 +136,7 @@ fn run_with(scenario: &str, trials: Option<u32>, via: Via) -> RunOutput {
     run_scenario(
         &sc,
         &dbc,
+        &hilbench_plants::servo::SPEC,
         &cases,
         &mut build,
         &Pacing::Virtual,

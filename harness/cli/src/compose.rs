@@ -202,18 +202,20 @@ pub fn compose_in(registry: &Registry, scenario: Scenario) -> Result<Composed, C
     // Before anything runs, and so in `validate` too: a scenario whose traces would not fit
     // in memory is refused here rather than aborting on an allocation.
     composed.check_memory(false)?;
-    // What the run would refuse before its first step, refused now (so `validate` does too).
-    let plant = composed
+    // The rig's factory builds a plant from the set-up (else the first trial would fail).
+    composed
         .plant(0, composed.scenario.seed)
         .map_err(|message| ComposeError::Preflight {
             message: format!("{file}: {message}"),
             file: file.clone(),
         })?;
+    // What the run would refuse before its first step, refused now (so `validate` does too),
+    // checked against the rig's plant kind.
     hilbench_engine::run::preflight(
         &composed.scenario,
         &composed.dbc,
         &composed.cases,
-        plant.as_ref(),
+        composed.rig.spec().plant,
     )
     .map_err(|e| {
         let message = e.to_string();
@@ -285,7 +287,7 @@ impl Composed {
     /// `keep_traces` (`--trace`, `--html`) counts every trial's trace as kept to the end.
     pub fn check_memory(&self, keep_traces: bool) -> Result<MemoryEstimate, Box<OverBudget>> {
         // Every case's plant has the rig's probes.
-        let n_probes = self.rig.spec().probes.len();
+        let n_probes = self.rig.spec().plant.probes.len();
         budget::check(
             &self.scenario,
             n_probes,
@@ -315,6 +317,7 @@ impl Composed {
         run_scenario(
             &self.scenario,
             &self.dbc,
+            self.rig.spec().plant,
             &self.cases,
             &mut build,
             &self.pacing,
@@ -346,6 +349,7 @@ impl Composed {
         run_scenario_parallel(
             &self.scenario,
             &self.dbc,
+            self.rig.spec().plant,
             &self.cases,
             &build,
             jobs,
@@ -453,7 +457,7 @@ impl Composed {
 
     /// The plant's default graded probes (ground truth, as the rig measures it), e.g. for plots.
     pub fn graded_probes(&self) -> (&'static str, &'static str) {
-        self.rig.spec().graded_probes
+        self.rig.spec().plant.graded_probes
     }
 
     /// The scenario's rig.

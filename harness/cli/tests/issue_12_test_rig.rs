@@ -12,7 +12,9 @@ use hilbench_core::can::{CanFrame, TimedFrame};
 use hilbench_core::dbc::{Dbc, MessageDef};
 use hilbench_core::plot::{PlotLine, PlotSpec, RigPlots, Style, Window};
 use hilbench_core::scenario::Scenario;
-use hilbench_core::{Controller, ControllerError, DutInfo, Frame, Plant, SignalSpec, SimTime};
+use hilbench_core::{
+    Controller, ControllerError, DutInfo, Frame, Plant, PlantSpec, SignalSpec, SimTime,
+};
 use hilbench_engine::CaseSpec;
 use hilbench_plants::ParamError;
 use std::sync::atomic::AtomicBool;
@@ -102,6 +104,14 @@ impl LagParams {
     }
 }
 
+static LAG_PLANT: PlantSpec = PlantSpec {
+    name: "lag",
+    inputs: IN,
+    outputs: OUT,
+    probes: PROBES,
+    graded_probes: ("y", "y_meas"),
+};
+
 struct Lag {
     p: LagParams,
     y: f64,
@@ -111,23 +121,11 @@ struct Lag {
 }
 
 impl Plant for Lag {
-    fn name(&self) -> &'static str {
-        "lag"
+    fn spec(&self) -> &'static PlantSpec {
+        &LAG_PLANT
     }
     fn step_period(&self) -> SimTime {
         SimTime::from_millis(1)
-    }
-    fn inputs(&self) -> &'static [SignalSpec] {
-        IN
-    }
-    fn outputs(&self) -> &'static [SignalSpec] {
-        OUT
-    }
-    fn probes(&self) -> &'static [SignalSpec] {
-        PROBES
-    }
-    fn graded_probes(&self) -> (&'static str, &'static str) {
-        ("y", "y_meas")
     }
     fn command(&mut self, _now: SimTime, _input: usize, value: f64) {
         if !self.stopped && value.is_finite() {
@@ -238,8 +236,7 @@ static LAG_SPEC: RigSpec = RigSpec {
     dbc_text: LAG_DBC,
     events: &[],
     plots: &LAG_PLOTS,
-    probes: PROBES,
-    graded_probes: ("y", "y_meas"),
+    plant: &LAG_PLANT,
 };
 
 /// Per case: its plant parameters and its `kp`.

@@ -36,5 +36,5 @@ pub mod time;
 
 pub use can::{CanFrame, ExtendedId, Frame, Id, StandardId, TimedFrame};
 pub use controller::{Capabilities, Controller, ControllerError, DutInfo};
-pub use plant::{Actuation, Plant, PlantEvent, SignalSpec};
+pub use plant::{Actuation, Plant, PlantEvent, PlantSpec, SignalSpec};
 pub use time::SimTime;

@@ -68,20 +68,49 @@ pub struct Actuation {
     pub applied: SimTime,
 }
 
+/// What a kind of plant is, with no instance: its name and its static signal tables. The engine
+/// binds a scenario's DBC and resolves its graded channels against it before any plant is
+/// built; every plant of the kind returns it from [`Plant::spec`].
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct PlantSpec {
+    /// Short name, as scenarios spell it (`servo`, `cpm`, `elbow`).
+    pub name: &'static str,
+    /// Command inputs the plant accepts, by index.
+    pub inputs: &'static [SignalSpec],
+    /// Sensor outputs the plant reports to the controller, by index.
+    pub outputs: &'static [SignalSpec],
+    /// Ground truth and diagnostics, by index: for grading and traces only.
+    pub probes: &'static [SignalSpec],
+    /// The probes a scenario grades by default: (ground truth, as measured by the rig's sensor).
+    pub graded_probes: (&'static str, &'static str),
+}
+
 /// A rig and its specimen: physics, sensor chains and actuator chains.
 pub trait Plant {
-    /// Short name, as scenarios spell it (`servo`, `cpm`, `elbow`).
-    fn name(&self) -> &'static str;
+    /// The plant's kind: its name and signal tables, the same for every instance.
+    fn spec(&self) -> &'static PlantSpec;
     /// The fixed physics step.
     fn step_period(&self) -> SimTime;
-    /// Command inputs the plant accepts, by index.
-    fn inputs(&self) -> &'static [SignalSpec];
-    /// Sensor outputs the plant reports to the controller, by index.
-    fn outputs(&self) -> &'static [SignalSpec];
-    /// Ground truth and diagnostics, by index: for grading and traces only.
-    fn probes(&self) -> &'static [SignalSpec];
-    /// The probes a scenario grades by default: (ground truth, as measured by the rig's sensor).
-    fn graded_probes(&self) -> (&'static str, &'static str);
+    /// [`PlantSpec::name`].
+    fn name(&self) -> &'static str {
+        self.spec().name
+    }
+    /// [`PlantSpec::inputs`].
+    fn inputs(&self) -> &'static [SignalSpec] {
+        self.spec().inputs
+    }
+    /// [`PlantSpec::outputs`].
+    fn outputs(&self) -> &'static [SignalSpec] {
+        self.spec().outputs
+    }
+    /// [`PlantSpec::probes`].
+    fn probes(&self) -> &'static [SignalSpec] {
+        self.spec().probes
+    }
+    /// [`PlantSpec::graded_probes`].
+    fn graded_probes(&self) -> (&'static str, &'static str) {
+        self.spec().graded_probes
+    }
 
     /// Command input `input` received `value` at `now`.
     fn command(&mut self, now: SimTime, input: usize, value: f64);

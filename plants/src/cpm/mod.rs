@@ -47,7 +47,7 @@ pub use plots::PLOTS;
 use crate::params::ParamError;
 use hilbench_core::blocks::{Adc, Block, GaussianNoise, MainsHum};
 use hilbench_core::rng::ComponentRng;
-use hilbench_core::{Actuation, Plant, PlantEvent, SignalSpec, SimTime};
+use hilbench_core::{Actuation, Plant, PlantEvent, PlantSpec, SignalSpec, SimTime};
 use std::f64::consts::TAU;
 
 /// Input index of `drive_command_v`.
@@ -56,6 +56,15 @@ pub const IN_DRIVE_COMMAND_V: usize = 0;
 /// The CPM's ground truth and measured reading, as the primary grade compares
 /// them (`Plant::graded_probes`): a fact of the kind, known without an instance.
 pub const GRADED_PROBES: (&str, &str) = ("knee_deg", "pot_sensor_deg");
+
+/// The cpm plant's kind: its name and signal tables.
+pub static SPEC: PlantSpec = PlantSpec {
+    name: "cpm",
+    inputs: INPUTS,
+    outputs: OUTPUTS,
+    probes: PROBES,
+    graded_probes: GRADED_PROBES,
+};
 
 /// The events the CPM reports (`Plant::drain_events`), by kind: what a scenario's
 /// `forbid_events` may name.
@@ -568,28 +577,12 @@ impl Cpm {
 }
 
 impl Plant for Cpm {
-    fn name(&self) -> &'static str {
-        "cpm"
+    fn spec(&self) -> &'static PlantSpec {
+        &SPEC
     }
 
     fn step_period(&self) -> SimTime {
         self.dt
-    }
-
-    fn inputs(&self) -> &'static [SignalSpec] {
-        INPUTS
-    }
-
-    fn outputs(&self) -> &'static [SignalSpec] {
-        OUTPUTS
-    }
-
-    fn probes(&self) -> &'static [SignalSpec] {
-        PROBES
-    }
-
-    fn graded_probes(&self) -> (&'static str, &'static str) {
-        GRADED_PROBES
     }
 
     fn command(&mut self, now: SimTime, input: usize, value: f64) {

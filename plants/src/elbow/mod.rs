@@ -51,7 +51,7 @@ use crate::params::ParamError;
 use anatomy::fits;
 use hilbench_core::blocks::{Block, GaussianNoise};
 use hilbench_core::rng::ComponentRng;
-use hilbench_core::{Actuation, Plant, PlantEvent, SignalSpec, SimTime};
+use hilbench_core::{Actuation, Plant, PlantEvent, PlantSpec, SignalSpec, SimTime};
 use std::collections::VecDeque;
 
 /// The four muscles, in axis order (000 Appendix A: X biceps, Y brachialis, Z pronator teres,
@@ -61,6 +61,15 @@ pub const MUSCLES: [&str; 4] = ["biceps", "brachialis", "pronator_teres", "trice
 /// The elbow's ground truth and measured reading, as the primary grade compares
 /// them (`Plant::graded_probes`): a fact of the kind, known without an instance.
 pub const GRADED_PROBES: (&str, &str) = ("fe_deg", "fe_sensor_deg");
+
+/// The elbow plant's kind: its name and signal tables.
+pub static SPEC: PlantSpec = PlantSpec {
+    name: "elbow",
+    inputs: &INPUTS_ARR,
+    outputs: &OUTPUTS_ARR,
+    probes: &PROBES_ARR,
+    graded_probes: GRADED_PROBES,
+};
 
 /// The elbow's probes (ground truth and diagnostics), by index: what `Plant::probes` returns.
 pub static PROBES: &[SignalSpec] = &PROBES_ARR;
@@ -544,28 +553,12 @@ impl Elbow {
 }
 
 impl Plant for Elbow {
-    fn name(&self) -> &'static str {
-        "elbow"
+    fn spec(&self) -> &'static PlantSpec {
+        &SPEC
     }
 
     fn step_period(&self) -> SimTime {
         self.dt
-    }
-
-    fn inputs(&self) -> &'static [SignalSpec] {
-        &INPUTS_ARR
-    }
-
-    fn outputs(&self) -> &'static [SignalSpec] {
-        &OUTPUTS_ARR
-    }
-
-    fn probes(&self) -> &'static [SignalSpec] {
-        PROBES
-    }
-
-    fn graded_probes(&self) -> (&'static str, &'static str) {
-        GRADED_PROBES
     }
 
     fn command(&mut self, now: SimTime, input: usize, value: f64) {

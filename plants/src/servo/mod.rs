@@ -33,7 +33,7 @@ use hilbench_core::blocks::{
     Adc, Backlash, Block, Deadband, DelayLine, GaussianNoise, SampleHold, Saturation, Spikes,
 };
 use hilbench_core::rng::ComponentRng;
-use hilbench_core::{Actuation, Plant, PlantEvent, SignalSpec, SimTime};
+use hilbench_core::{Actuation, Plant, PlantEvent, PlantSpec, SignalSpec, SimTime};
 
 /// Input index of `servo_write`.
 pub const IN_SERVO_WRITE: usize = 0;
@@ -43,6 +43,15 @@ pub const OUT_POT_ADC: usize = 0;
 /// The servo's ground truth and measured reading, as the primary grade compares
 /// them (`Plant::graded_probes`): a fact of the kind, known without an instance.
 pub const GRADED_PROBES: (&str, &str) = ("shaft_angle_deg", "measured_angle_deg");
+
+/// The servo plant's kind: its name and signal tables.
+pub static SPEC: PlantSpec = PlantSpec {
+    name: "servo",
+    inputs: INPUTS,
+    outputs: OUTPUTS,
+    probes: PROBES,
+    graded_probes: GRADED_PROBES,
+};
 
 /// The safety events the servo reports (`Plant::drain_events`), by kind: what a scenario's
 /// `forbid_events` may name.
@@ -289,28 +298,12 @@ impl Servo {
 }
 
 impl Plant for Servo {
-    fn name(&self) -> &'static str {
-        "servo"
+    fn spec(&self) -> &'static PlantSpec {
+        &SPEC
     }
 
     fn step_period(&self) -> SimTime {
         self.dt
-    }
-
-    fn inputs(&self) -> &'static [SignalSpec] {
-        INPUTS
-    }
-
-    fn outputs(&self) -> &'static [SignalSpec] {
-        OUTPUTS
-    }
-
-    fn probes(&self) -> &'static [SignalSpec] {
-        PROBES
-    }
-
-    fn graded_probes(&self) -> (&'static str, &'static str) {
-        GRADED_PROBES
     }
 
     fn command(&mut self, now: SimTime, input: usize, value: f64) {

@@ -25,8 +25,7 @@ const SPEC: RigSpec = RigSpec {
     dbc_text: include_str!("../../../../scenarios/cpm/cpm.dbc"),
     events: cpm::EVENTS,
     plots: &cpm::PLOTS,
-    probes: cpm::PROBES,
-    graded_probes: cpm::GRADED_PROBES,
+    plant: &cpm::SPEC,
 };
 
 /// The leg load, the coupler's stiffness, the leadscrew's inertia and the slider's friction;

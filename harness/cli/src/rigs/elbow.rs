@@ -25,8 +25,7 @@ const SPEC: RigSpec = RigSpec {
     dbc_text: include_str!("../../../../scenarios/elbow/elbow.dbc"),
     events: elbow::EVENTS,
     plots: &elbow::PLOTS,
-    probes: elbow::PROBES,
-    graded_probes: elbow::GRADED_PROBES,
+    plant: &elbow::SPEC,
 };
 
 /// The specimen's mass and moment arms, its passive stiffness and F/E damping; the forearm's

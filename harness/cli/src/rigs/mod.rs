@@ -6,7 +6,7 @@
 //!
 //! ```
 //! let servo = hilbench_cli::rigs::Registry::builtin().find("servo").unwrap();
-//! assert_eq!(servo.spec().graded_probes, ("shaft_angle_deg", "measured_angle_deg"));
+//! assert_eq!(servo.spec().plant.graded_probes, ("shaft_angle_deg", "measured_angle_deg"));
 //! ```
 
 pub mod cases;
@@ -20,7 +20,7 @@ use hilbench_controllers::DutError;
 use hilbench_core::dbc::{Dbc, DbcError};
 use hilbench_core::plot::RigPlots;
 use hilbench_core::scenario::Scenario;
-use hilbench_core::{Controller, Plant, SignalSpec};
+use hilbench_core::{Controller, Plant, PlantSpec};
 use hilbench_engine::CaseSpec;
 use hilbench_plants::ParamError;
 
@@ -50,11 +50,9 @@ pub struct RigSpec {
     pub events: &'static [&'static str],
     /// The plots of the rig's HTML page.
     pub plots: &'static RigPlots,
-    /// The plant's probes (ground truth and diagnostics), as [`Plant::probes`] returns them.
-    pub probes: &'static [SignalSpec],
-    /// The ground-truth and measured probes the primary grade compares, as
-    /// [`Plant::graded_probes`] returns them.
-    pub graded_probes: (&'static str, &'static str),
+    /// The plant's kind (its signal tables, probes and graded probes), as every plant of the
+    /// rig returns it from [`Plant::spec`]: the run binds the DBC to it before building one.
+    pub plant: &'static PlantSpec,
 }
 
 /// A kind of rig: its static facts, how a scenario of it is set up, and what search varies.
@@ -256,9 +254,9 @@ mod tests {
             assert_eq!(composed.rig().spec().name, spec.name);
             let plant = composed.plant(0, 1).expect("a plant");
             assert_eq!(plant.name(), spec.name);
-            assert_eq!(plant.probes(), spec.probes, "{}", spec.name);
-            assert_eq!(plant.graded_probes(), spec.graded_probes, "{}", spec.name);
-            assert!(!spec.probes.is_empty(), "{}", spec.name);
+            assert_eq!(plant.spec(), spec.plant, "{}", spec.name);
+            assert_eq!(spec.plant.name, spec.name);
+            assert!(!spec.plant.probes.is_empty(), "{}", spec.name);
         }
     }
 

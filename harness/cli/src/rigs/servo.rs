@@ -56,8 +56,7 @@ const SPEC: RigSpec = RigSpec {
     dbc_text: include_str!("../../../../scenarios/servo/servo.dbc"),
     events: servo::EVENTS,
     plots: &servo::PLOTS,
-    probes: servo::PROBES,
-    graded_probes: servo::GRADED_PROBES,
+    plant: &servo::SPEC,
 };
 
 /// The dimensions search was first written for.

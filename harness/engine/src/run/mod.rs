@@ -26,7 +26,7 @@ use hilbench_core::record::{RecordError, RecordSink};
 use hilbench_core::result::{Metric, RunResult};
 use hilbench_core::rng::trial_seed;
 use hilbench_core::scenario::{ReferencePlan, Scenario};
-use hilbench_core::{Controller, DutInfo, Plant, SimTime};
+use hilbench_core::{Controller, DutInfo, Plant, PlantSpec, SimTime};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 
@@ -113,7 +113,7 @@ struct Inputs<'a> {
     faults: Vec<ResolvedFault>,
 }
 
-/// What every trial of a run shares that is known once its first plant is built.
+/// What every trial of a run shares, known from the plant's kind before any plant is built.
 struct Bound {
     bindings: Bindings,
     /// The scenario's graded channels, the primary grade first (for the cases' grades).
@@ -122,11 +122,16 @@ struct Bound {
     case_channels: Vec<Vec<GradedChannel>>,
 }
 
-/// A run in progress: its inputs, its binding once made, and each case's trials so far.
+/// A run in progress: its inputs, its binding, and each case's trials so far.
 struct Run<'a> {
     inputs: Inputs<'a>,
     trials: u32,
-    bound: Option<Bound>,
+    /// The plant kind the run is bound to; every plant the factory builds must be of it.
+    plant: &'a PlantSpec,
+    bound: Bound,
+    /// A trial has run: the set-up is sound, and a controller that cannot start from now on
+    /// fails its own trial instead of the run.
+    started: bool,
     /// The controller and the plant's probe names, from the first trial that ran.
     dut: Option<(DutInfo, Vec<&'static str>)>,
     /// Per case, its trials in trial order.
@@ -137,11 +142,14 @@ impl<'a> Run<'a> {
     fn new(
         sc: &'a Scenario,
         dbc: &'a Dbc,
+        plant: &'a PlantSpec,
         cases: &'a [CaseSpec],
         pacing: &'a Pacing,
         keep_traces: bool,
     ) -> Result<Self, RunError> {
         setup::check_thresholds(sc)?;
+        let (bindings, channels) = setup::bind_plant(sc, dbc, plant)?;
+        let case_channels = setup::case_channels(sc, &channels, cases)?;
         Ok(Run {
             inputs: Inputs {
                 sc,
@@ -152,7 +160,13 @@ impl<'a> Run<'a> {
                 faults: setup::resolve_faults(sc, dbc)?,
             },
             trials: trials_per_case(sc),
-            bound: None,
+            plant,
+            bound: Bound {
+                bindings,
+                channels,
+                case_channels,
+            },
+            started: false,
             dut: None,
             outcomes: cases.iter().map(|_| Vec::new()).collect(),
         })
@@ -160,22 +174,6 @@ impl<'a> Run<'a> {
 
     fn total(&self) -> usize {
         self.inputs.cases.len() * self.trials as usize
-    }
-
-    /// Binds the run to `plant`, once (the first one built: every plant the factory builds has
-    /// the same static signal tables).
-    fn bind(&mut self, plant: &dyn Plant) -> Result<(), RunError> {
-        let inputs = &self.inputs;
-        if self.bound.is_none() {
-            let (bindings, channels) = setup::bind_plant(inputs.sc, inputs.dbc, plant)?;
-            let case_channels = setup::case_channels(inputs.sc, &channels, inputs.cases)?;
-            self.bound = Some(Bound {
-                bindings,
-                channels,
-                case_channels,
-            });
-        }
-        Ok(())
     }
 
     /// Trial `k` of case `ci`, built by `build` and recorded in `rec`.
@@ -201,15 +199,14 @@ impl<'a> Run<'a> {
         let outcome = match built {
             // Once a trial has run (the set-up is sound), a controller that cannot start fails
             // its own trial. Before that, it is the run's set-up error.
-            Err(message) => match &self.bound {
-                Some(_) => graded::could_not_start(&self.inputs, ci, k, &message, rec)?,
-                None => return Err(RunError::Build(message)),
-            },
+            Err(message) if self.started => {
+                graded::could_not_start(&self.inputs, ci, k, &message, rec)?
+            }
+            Err(message) => return Err(RunError::Build(message)),
             Ok((mut plant, mut dut)) => {
-                self.bind(plant.as_ref())?;
-                let Some(b) = &self.bound else {
-                    return Err(RunError::Build("the run has no set-up".into()));
-                };
+                check_kind(self.plant, plant.as_ref())?;
+                self.started = true;
+                let b = &self.bound;
                 let o = graded::trial(
                     &self.inputs,
                     &b.bindings,
@@ -240,12 +237,8 @@ impl<'a> Run<'a> {
     ) -> Result<RunOutput, RunError> {
         let sc = self.inputs.sc;
         let dbc = self.inputs.dbc;
-        let reports = self
-            .bound
-            .as_ref()
-            .map(|b| b.bindings.reports.clone())
-            .unwrap_or_default();
-        let channels = self.bound.map(|s| s.channels).unwrap_or_default();
+        let reports = self.bound.bindings.reports.clone();
+        let channels = self.bound.channels;
         let mut out_cases = Vec::with_capacity(self.inputs.cases.len());
         let mut traces = Vec::new();
         for (ci, (case, outcomes)) in self.inputs.cases.iter().zip(self.outcomes).enumerate() {
@@ -323,6 +316,7 @@ impl<'a> Run<'a> {
 pub fn run_scenario<R: RecordSink + ?Sized>(
     sc: &Scenario,
     dbc: &Dbc,
+    plant: &PlantSpec,
     cases: &[CaseSpec],
     build: &mut Factory<'_>,
     pacing: &Pacing,
@@ -331,7 +325,7 @@ pub fn run_scenario<R: RecordSink + ?Sized>(
     rec: &mut R,
     stop: &AtomicBool,
 ) -> Result<RunOutput, RunError> {
-    let mut run = Run::new(sc, dbc, cases, pacing, keep_traces)?;
+    let mut run = Run::new(sc, dbc, plant, cases, pacing, keep_traces)?;
     let total = run.total();
     'cases: for ci in 0..cases.len() {
         for k in 0..run.trials {
@@ -345,8 +339,8 @@ pub fn run_scenario<R: RecordSink + ?Sized>(
     run.finish(rec, stop)
 }
 
-/// [`run_scenario`] on `jobs` threads, with nothing recorded: the first trial runs alone (it
-/// binds the set-up, and a set-up error is reported as it is one at a time), then the others
+/// [`run_scenario`] on `jobs` threads, with nothing recorded: the first trial runs alone (a
+/// controller that cannot start is then the run's set-up error, as it is one at a time), then the others
 /// `jobs` at a time. The result is the same, byte for byte, whatever `jobs`; on an error, the
 /// one of the earliest trial in case and trial order is returned. `progress(done, total)` is
 /// called on this thread as trials finish.
@@ -354,6 +348,7 @@ pub fn run_scenario<R: RecordSink + ?Sized>(
 pub fn run_scenario_parallel(
     sc: &Scenario,
     dbc: &Dbc,
+    plant: &PlantSpec,
     cases: &[CaseSpec],
     build: &SharedFactory<'_>,
     jobs: usize,
@@ -362,7 +357,7 @@ pub fn run_scenario_parallel(
     progress: &mut dyn FnMut(usize, usize),
     stop: &AtomicBool,
 ) -> Result<RunOutput, RunError> {
-    let mut run = Run::new(sc, dbc, cases, pacing, keep_traces)?;
+    let mut run = Run::new(sc, dbc, plant, cases, pacing, keep_traces)?;
     let total = run.total();
     if total == 0 || stop.load(Ordering::Relaxed) {
         return run.finish(&mut (), stop);
@@ -373,9 +368,8 @@ pub fn run_scenario_parallel(
     let rest: Vec<(usize, u32)> = (1..total)
         .map(|i| (i / trials, (i % trials) as u32))
         .collect();
-    let Some(bound) = &run.bound else {
-        return run.finish(&mut (), stop);
-    };
+    let bound = &run.bound;
+    let kind = run.plant;
     let inputs = &run.inputs;
     let next = AtomicUsize::new(0);
     // Set on the first error: the trials not yet started are not run.
@@ -395,17 +389,21 @@ pub fn run_scenario_parallel(
                         // Stopped by a signal during the controller's start: as run_scenario.
                         Err(_) if stop.load(Ordering::Relaxed) => break,
                         Err(message) => graded::could_not_start(inputs, ci, k, &message, &mut ()),
-                        Ok((mut plant, mut dut)) => graded::trial(
-                            inputs,
-                            &bound.bindings,
-                            &bound.case_channels[ci],
-                            ci,
-                            k,
-                            plant.as_mut(),
-                            dut.as_mut(),
-                            &mut (),
-                            stop,
-                        ),
+                        Ok((mut plant, mut dut)) => {
+                            check_kind(kind, plant.as_ref()).and_then(|()| {
+                                graded::trial(
+                                    inputs,
+                                    &bound.bindings,
+                                    &bound.case_channels[ci],
+                                    ci,
+                                    k,
+                                    plant.as_mut(),
+                                    dut.as_mut(),
+                                    &mut (),
+                                    stop,
+                                )
+                            })
+                        }
                     };
                     if outcome.is_err() {
                         failed.store(true, Ordering::Relaxed);
@@ -433,6 +431,20 @@ pub fn run_scenario_parallel(
         }
     }
     run.finish(&mut (), stop)
+}
+
+/// A plant the factory built must be of the kind the run was bound to (a factory bug otherwise:
+/// its signals would be read at the bound one's indices).
+fn check_kind(kind: &PlantSpec, plant: &dyn Plant) -> Result<(), RunError> {
+    if plant.spec() == kind {
+        Ok(())
+    } else {
+        Err(RunError::Build(format!(
+            "the factory built a `{}` plant for a run bound to `{}`",
+            plant.name(),
+            kind.name
+        )))
+    }
 }
 
 /// The graded channels graded against a constant whose probe is a DBC signal with named values

@@ -13,21 +13,21 @@ use hilbench_core::plant::signal_index;
 use hilbench_core::record::RecordError;
 use hilbench_core::reference::Reference;
 use hilbench_core::scenario::{GradedSignal, ReferencePlan, Scenario};
-use hilbench_core::Plant;
+use hilbench_core::PlantSpec;
 
-/// The DBC bound to `plant`'s, the harness's and the reference's signals, and the scenario's
-/// graded channels resolved against them, the primary grade first: done once per run (every
-/// plant the factory builds has the same static signal tables), and by [`preflight`].
+/// The DBC bound to the plant kind's, the harness's and the reference's signals, and the
+/// scenario's graded channels resolved against them, the primary grade first: done once per
+/// run, before any plant is built, and by [`preflight`].
 pub(super) fn bind_plant(
     sc: &Scenario,
     dbc: &Dbc,
-    plant: &dyn Plant,
+    plant: &PlantSpec,
 ) -> Result<(Bindings, Vec<GradedChannel>), RunError> {
     let names: Vec<&str> = sc.harness_signals.iter().map(|(n, _)| n.as_str()).collect();
     let b = bind_with(
         dbc,
-        plant.inputs(),
-        plant.outputs(),
+        plant.inputs,
+        plant.outputs,
         &sc.reference_signal,
         &names,
     )
@@ -37,7 +37,7 @@ pub(super) fn bind_plant(
     })?;
     let channels = resolve_channels(
         &sc.grading.channels,
-        plant.probes(),
+        plant.probes,
         &sc.reference_signal,
         &sc.harness_signals,
         &b,
@@ -81,13 +81,12 @@ pub(super) fn case_channels(
         })
 }
 
-/// The probe indices of `plant`'s ground truth and of the signal the scenario grades.
-fn graded_indices(sc: &Scenario, plant: &dyn Plant) -> Result<(usize, usize), RunError> {
-    let (truth_name, measured_name) = plant.graded_probes();
+/// The probe indices of the plant kind's ground truth and of the signal the scenario grades.
+fn graded_indices(sc: &Scenario, plant: &PlantSpec) -> Result<(usize, usize), RunError> {
+    let (truth_name, measured_name) = plant.graded_probes;
     let probe = |name: &str| {
-        signal_index(plant.probes(), name).ok_or_else(|| {
-            RunError::Build(format!("plant `{}` has no probe `{name}`", plant.name()))
-        })
+        signal_index(plant.probes, name)
+            .ok_or_else(|| RunError::Build(format!("plant `{}` has no probe `{name}`", plant.name)))
     };
     let truth = probe(truth_name)?;
     let graded = match sc.grading.signal {
@@ -97,8 +96,8 @@ fn graded_indices(sc: &Scenario, plant: &dyn Plant) -> Result<(usize, usize), Ru
     Ok((truth, graded))
 }
 
-/// Everything [`run_scenario`] checks before its first step, without stepping, for `plant` (one
-/// the scenario's factory built): the faults resolve, the DBC binds the plant's, the
+/// Everything [`run_scenario`] checks before its first step, without stepping, for the plant
+/// kind `plant` (the one the scenario's factory builds): the faults resolve, the DBC binds the plant's, the
 /// harness's and the reference's signals, every grading channel resolves, and every reference
 /// the harness sends stays encodable over the whole run. `validate` runs it, so it accepts
 /// only what `run` then starts.
@@ -106,7 +105,7 @@ pub fn preflight(
     sc: &Scenario,
     dbc: &Dbc,
     cases: &[CaseSpec],
-    plant: &dyn Plant,
+    plant: &PlantSpec,
 ) -> Result<(), RunError> {
     resolve_faults(sc, dbc)?;
     let (_, channels) = bind_plant(sc, dbc, plant)?;
