@@ -22,7 +22,8 @@
 //! ```
 
 use crate::table::{is_sweep, rows};
-use crate::text::{stability_phrase, sweep_table, verdict, BLOCK};
+use crate::text::{sweep_table, verdict, BLOCK};
+use hilbench_core::phrase;
 use hilbench_core::plot::RigPlots;
 use hilbench_core::result::{BusSummary, CaseResult, RunResult, TrialResult};
 use hilbench_core::scenario::GradedSignal;
@@ -392,7 +393,7 @@ pub(crate) fn trial_summary(tr: &TrialResult) -> String {
             if tr.passed { "passed" } else { "failed" }
         ),
         format!("seed {}", tr.seed),
-        stability_phrase(&tr.stability),
+        phrase::stability(&tr.stability),
     ];
     parts.push(crate::text::end_phrase(&tr.end).unwrap_or_else(|| "ran its full length".into()));
     let failed: Vec<&str> = tr

@@ -2,22 +2,20 @@
 //! `<testsuite>` per run, one `<testcase>` per case and trial, and a `<failure>` that names
 //! every failed check with its value and threshold, or why the trial ended early.
 
-use crate::text::{end_phrase, stability_phrase};
-use hilbench_core::result::{RunResult, TrialResult};
+use crate::text::end_phrase;
+use hilbench_core::phrase;
+use hilbench_core::result::{RunResult, Stability, TrialResult};
 use std::fmt::Write;
 
 use crate::html::escape as esc;
 
-/// Why a trial failed, one line per reason.
+/// Why a trial failed, one line per reason; values in full ([`phrase::check`] without a
+/// precision), for the tools that read them.
 fn failure_lines(t: &TrialResult) -> Vec<String> {
     let mut lines = Vec::new();
     lines.extend(end_phrase(&t.end));
     for c in t.checks.iter().filter(|c| !c.passed) {
-        lines.push(match (c.metric.as_str(), c.value) {
-            ("stability", _) => format!("stability: {}", stability_phrase(&t.stability)),
-            (m, Some(v)) => format!("{m} = {v} violates {} {}", c.op, c.limit),
-            (m, None) => format!("{m}: not reached (required {} {})", c.op, c.limit),
-        });
+        lines.push(phrase::check(c, &t.stability).to_string());
     }
     lines
 }
@@ -283,10 +281,7 @@ fn write_testsuite(s: &mut String, run: &RunResult, wall_s: Option<f64>, known: 
             if ch.passed {
                 let _ = writeln!(s, "{open}/>");
             } else {
-                let msg = match ch.value {
-                    Some(v) => format!("{} = {v} violates {} {}", ch.metric, ch.op, ch.limit),
-                    None => format!("{}: not found (required {} {})", ch.metric, ch.op, ch.limit),
-                };
+                let msg = phrase::check(ch, &Stability::Stable).to_string();
                 let kind = if is_known(run, &c.label, known) {
                     Failing::Known
                 } else {

@@ -1,6 +1,7 @@
 //! The terminal rendering: a heading, the tables in blocks of four cases, and the verdict.
 
 use crate::table::{is_sweep, rows, Rows};
+use hilbench_core::phrase;
 use hilbench_core::result::{CaseResult, Check, EndReason, Latency, RunResult, Stability};
 use std::fmt::Write;
 
@@ -53,12 +54,7 @@ pub fn trials(run: &RunResult) -> String {
             }
             let _ = writeln!(s);
             for k in t.checks.iter().filter(|k| !k.passed) {
-                let value = k.value.map_or("none".to_string(), |v| format!("{v:.4}"));
-                let _ = writeln!(
-                    s,
-                    "      {} {} {} violated: {value}",
-                    k.metric, k.op, k.limit
-                );
+                let _ = writeln!(s, "      {:.4}", phrase::check(k, &t.stability));
             }
             let mut kinds: Vec<(&str, usize)> = Vec::new();
             for e in &t.events {
@@ -334,17 +330,11 @@ pub fn verdict(run: &RunResult) -> String {
             }
         }
         for (_, failing) in failing_checks(c) {
-            let (first, stability) = failing[0];
             let n = format!("{}/{}", failing.len(), c.trials.len());
-            lines.push(describe(first, stability, &failing, &n));
+            lines.push(format!("{:.4}", phrase::over_trials(&failing, &n)));
         }
         for ch in c.case_checks.iter().filter(|ch| !ch.passed) {
-            lines.push(describe(
-                ch,
-                &Stability::Stable,
-                &[(ch, &Stability::Stable)],
-                "case",
-            ));
+            lines.push(format!("{:.4}", phrase::check(ch, &Stability::Stable)));
         }
         for line in lines {
             let _ = writeln!(s, "    {line}");
@@ -422,49 +412,9 @@ fn failing_checks(c: &CaseResult) -> Vec<(&str, Vec<(&Check, &Stability)>)> {
         .collect()
 }
 
-/// A stability verdict in words, e.g. `sustained oscillation of ±5.8° at 12.4 Hz`.
-pub fn stability_phrase(stability: &Stability) -> String {
-    match stability {
-        Stability::SustainedOscillation {
-            amplitude_deg,
-            frequency_hz,
-        } => format!("sustained oscillation of ±{amplitude_deg:.1}° at {frequency_hz:.1} Hz"),
-        Stability::Diverging { growth_ratio } => {
-            format!("diverging (amplitude ×{growth_ratio:.1} over the window)")
-        }
-        Stability::Stable => "stable".into(),
-        Stability::NotAssessed => "not judged".into(),
-    }
-}
-
-fn describe(ch: &Check, stability: &Stability, all: &[(&Check, &Stability)], n: &str) -> String {
-    if ch.metric == "stability" {
-        let what = stability_phrase(stability);
-        return format!("stability ({n} trials): {what}; the scenario requires a stable loop");
-    }
-    let values: Vec<f64> = all.iter().filter_map(|(c, _)| c.value).collect();
-    let missing = all.len() - values.len();
-    let worst = if ch.op == ">=" {
-        values.iter().copied().fold(f64::INFINITY, f64::min)
-    } else {
-        values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-    };
-    let mut line = format!(
-        "{} {} {} violated in {n} trials",
-        ch.metric, ch.op, ch.limit
-    );
-    if !values.is_empty() {
-        line.push_str(&format!(" (worst {worst:.4})"));
-    }
-    if missing > 0 {
-        line.push_str(&format!("; not reached in {missing}"));
-    }
-    line
-}
-
 /// The run's worst failure in one line, for suite summaries, with its worst value, case and
-/// trial count; `None` if every case passed. E.g. `overshoot_pct <= 5: 11.0025 (Kp=1 Ki=0.8,
-/// 10/10 trials)`. Worst first: a trial that ended early, an unstable loop, a metric never
+/// trial count; `None` if every case passed. E.g. `overshoot_pct <= 5 violated: 11.0025 (Kp=1
+/// Ki=0.8, 10/10 trials)` ([`phrase::check`]). Worst first: a trial that ended early, an unstable loop, a metric never
 /// reached, a count above a zero limit, then the check that misses its limit by the largest
 /// fraction of it.
 pub fn worst_failure(run: &RunResult) -> Option<String> {
@@ -488,36 +438,30 @@ pub fn worst_failure(run: &RunResult) -> Option<String> {
             );
         }
         for (name, failing) in failing_checks(c) {
-            let (first, stability) = failing[0];
             let count = format!("{}, {}/{n} trials", c.label, failing.len());
-            if name == "stability" {
+            if name == phrase::STABILITY {
+                let (first, stability) = failing[0];
                 offer(
                     UNSTABLE,
-                    format!("stability: {} ({count})", stability_phrase(stability)),
+                    format!("{} ({count})", phrase::check(first, stability)),
                 );
                 continue;
             }
-            let (severity, value) = failing
+            // The trial that misses the limit by the most (the first of equals).
+            let (severity, (worst, stability)) = failing
                 .iter()
-                .map(|(ch, _)| (exceedance(ch), ch.value))
-                .fold(
-                    (f64::NEG_INFINITY, None),
-                    |a, b| if b.0 > a.0 { b } else { a },
-                );
-            let value = value.map_or("not reached".into(), |v| format!("{v:.4}"));
+                .map(|&(ch, st)| (exceedance(ch), (ch, st)))
+                .reduce(|a, b| if b.0 > a.0 { b } else { a })
+                .unwrap_or((f64::NEG_INFINITY, failing[0]));
             offer(
                 severity,
-                format!("{name} {} {}: {value} ({count})", first.op, first.limit),
+                format!("{:.4} ({count})", phrase::check(worst, stability)),
             );
         }
         for ch in c.case_checks.iter().filter(|ch| !ch.passed) {
-            let value = ch.value.map_or("not found".into(), |v| format!("{v:.4}"));
             offer(
                 exceedance(ch),
-                format!(
-                    "{} {} {}: {value} ({})",
-                    ch.metric, ch.op, ch.limit, c.label
-                ),
+                format!("{:.4} ({})", phrase::check(ch, &Stability::Stable), c.label),
             );
         }
     }

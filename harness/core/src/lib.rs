@@ -4,7 +4,8 @@
 //! ids (re-exported from `embedded-can`), the DBC-driven codec ([`dbc`]), the [`Plant`] and
 //! [`Controller`] traits, the shared sensor and actuator [`blocks`], per-component seeded
 //! generators ([`rng`]), reference signals ([`reference`]), the scenario schema ([`scenario`]),
-//! bounded reading of input files ([`files`]) and the serialisable result types ([`result`]).
+//! bounded reading of input files ([`files`]), the serialisable result types ([`result`]), what
+//! each metric means ([`metric`]) and how a check of one reads ([`phrase`]).
 //!
 //! ```
 //! use hilbench_core::{SimTime, CanFrame};
@@ -24,6 +25,7 @@ pub mod faults;
 pub mod files;
 pub mod metric;
 pub mod pchip;
+pub mod phrase;
 pub mod plant;
 pub mod plot;
 pub mod record;
