@@ -204,7 +204,7 @@ mod tests {
                 found_at_case: 4,
                 shrink_steps: 2,
                 minimal: vec!["delay 0.2 s".into()],
-                failed: vec!["overshoot_pct = 9 (must be <= 5)".into()],
+                failed: vec!["overshoot_pct <= 5 violated: 9.0000".into()],
                 reproducer: format!("s-repro-{}.toml", shard_seed(7, k)),
             }),
         }

@@ -58,7 +58,7 @@ fn the_broken_controller_is_caught_and_its_reproducer_fails() {
     for needle in [
         "# Reproducer written by `hilbench search`",
         "# What failed:",
-        "(must be <= ",
+        " violated: ",
         "# Minimal perturbation (shrunk)",
         "--seed 1 --cases 64",
         "\ntrials = 1\n",
@@ -122,7 +122,7 @@ fn with_the_delay_held_to_5_ms_only_the_broken_controller_fails() {
         "plant_params.initial_angle_deg: 0 -> 161 deg",
         "{text}"
     );
-    assert!(text.contains("settling_time_s = "), "{text}");
+    assert!(text.contains("settling_time_s <= 1 violated: "), "{text}");
     let repro = dir.join("servo-broken-no-clamp-repro-1.toml");
     let file = std::fs::read_to_string(&repro).expect("reproducer");
     assert!(file.contains("initial_angle_deg = 161.0\n"), "{file}");
@@ -289,8 +289,8 @@ fn search_on_the_elbow_varies_the_specimen_and_writes_a_failing_reproducer() {
     assert!(!failed.is_empty(), "{}", report(&run));
     let mut found: Vec<String> = reason
         .iter()
-        // `[trial N: ]metric = value (must be …)`, or `[trial N: ]stability: … (must be
-        // stable)`.
+        // `[trial N: ]metric <= limit violated: value`, or `[trial N: ]stability: …; the
+        // scenario requires a stable loop`.
         .map(|l| {
             let l = match l.strip_prefix("trial ") {
                 Some(rest) => rest.split_once(": ").expect("trial N: ").1,

@@ -3,6 +3,7 @@
 
 use super::perturbation::tidy;
 use super::{Search, Violation};
+use hilbench_core::phrase;
 use hilbench_core::result::{CaseResult, Stability};
 use std::fmt::Write as _;
 
@@ -112,7 +113,7 @@ fn or_none(lines: Vec<String>) -> Vec<String> {
     }
 }
 
-/// What failed in `case`: each failing check with its value and threshold, a stability verdict,
+/// What failed in `case`: each failing check as [`phrase::check`] words it (value to four places),
 /// and an end other than "finished", trial by trial.
 pub fn failures(case: &CaseResult) -> Vec<String> {
     let mut out = Vec::new();
@@ -124,33 +125,14 @@ pub fn failures(case: &CaseResult) -> Vec<String> {
             String::new()
         };
         for c in t.checks.iter().filter(|c| !c.passed) {
-            if c.metric == "stability" {
-                out.push(format!(
-                    "{at}stability: {} (must be stable)",
-                    stability(&t.stability)
-                ));
-            } else {
-                let value = c
-                    .value
-                    .map_or("none (not reached)".to_string(), |v| format!("{v:.4}"));
-                out.push(format!(
-                    "{at}{} = {value} (must be {} {})",
-                    c.metric, c.op, c.limit
-                ));
-            }
+            out.push(format!("{at}{:.4}", phrase::check(c, &t.stability)));
         }
         if let Some(why) = hilbench_reports::text::end_phrase(&t.end) {
             out.push(format!("{at}end: {why}"));
         }
     }
     for c in case.case_checks.iter().filter(|c| !c.passed) {
-        let value = c
-            .value
-            .map_or("none (not reached)".to_string(), |v| format!("{v:.4}"));
-        out.push(format!(
-            "{} = {value} (must be {} {})",
-            c.metric, c.op, c.limit
-        ));
+        out.push(format!("{:.4}", phrase::check(c, &Stability::Stable)));
     }
     if out.is_empty() {
         out.push("the case did not pass".to_string());
@@ -158,14 +140,75 @@ pub fn failures(case: &CaseResult) -> Vec<String> {
     out
 }
 
-fn stability(s: &Stability) -> String {
-    match s {
-        Stability::Stable => "stable".into(),
-        Stability::SustainedOscillation {
-            amplitude_deg,
-            frequency_hz,
-        } => format!("sustained oscillation, {amplitude_deg:.3} deg at {frequency_hz:.3} Hz"),
-        Stability::Diverging { growth_ratio } => format!("diverging, growth {growth_ratio:.3}"),
-        Stability::NotAssessed => "not assessed".into(),
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hilbench_core::result::{BusSummary, Check, EndReason, TrialResult};
+
+    fn trial(n: u32, stability: Stability, checks: Vec<Check>) -> TrialResult {
+        TrialResult {
+            trial: n,
+            seed: u64::from(n),
+            metrics: vec![],
+            stability,
+            passed: checks.iter().all(|c| c.passed),
+            checks,
+            end: EndReason::Finished,
+            bus: BusSummary::default(),
+            dut_wakeups: 0,
+            events: vec![],
+            realtime: None,
+        }
+    }
+
+    fn check(metric: &str, value: Option<f64>, passed: bool) -> Check {
+        Check {
+            metric: metric.into(),
+            value,
+            op: "<=".into(),
+            limit: 5.0,
+            passed,
+        }
+    }
+
+    #[test]
+    fn failures_phrase_each_failed_check_trial_by_trial() {
+        let unstable = Stability::SustainedOscillation {
+            amplitude_deg: 5.8,
+            frequency_hz: 12.4,
+        };
+        let case = CaseResult {
+            label: "Kp=6".into(),
+            params: vec![],
+            trials: vec![
+                trial(
+                    0,
+                    unstable,
+                    vec![
+                        check("overshoot_pct", Some(7.0), false),
+                        check("rise_time_s", Some(0.1), true),
+                        check("stability", None, false),
+                    ],
+                ),
+                trial(
+                    1,
+                    Stability::Stable,
+                    vec![check("settling_time_s", None, false)],
+                ),
+            ],
+            summary: vec![],
+            case_metrics: vec![],
+            case_checks: vec![],
+            passed: false,
+        };
+        assert_eq!(
+            failures(&case),
+            [
+                "trial 0: overshoot_pct <= 5 violated: 7.0000",
+                "trial 0: stability: sustained oscillation of ±5.8° at 12.4 Hz; the scenario \
+                 requires a stable loop",
+                "trial 1: settling_time_s <= 5 violated: not reached",
+            ]
+        );
     }
 }
