@@ -14,6 +14,7 @@ use crate::html::{
     bus_summary, escape, events, figure_with, trial_summary, Decor, Line, Mark, TrialPlot, EXTRA,
     MEASURED, REFERENCE, TRUTH,
 };
+use crate::svg::short;
 use hilbench_core::plot::{PlotSpec, RigPlots, Style, Window};
 use hilbench_core::result::{CaseResult, RunResult, TrialResult};
 use hilbench_core::scenario::GradedSignal;
@@ -627,17 +628,6 @@ fn mark_events(decor: &mut Decor, trial: Option<&TrialResult>, range: Option<(f6
         Some(n) => format!("{n} {text}"),
         None => text,
     });
-}
-
-/// A number for a sentence: at most three decimals, no trailing zeros.
-fn short(v: f64) -> String {
-    let s = format!("{v:.3}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" {
-        "0".into()
-    } else {
-        s.replace('-', "−")
-    }
 }
 
 #[cfg(test)]

@@ -19,8 +19,14 @@ fn padded(lo: f64, hi: f64) -> (f64, f64) {
     (lo - 0.05 * span, hi + 0.05 * span)
 }
 
-/// An axis label: at most three decimals, no trailing zeros, no `-0`.
+/// An axis label: [`short`].
 fn tick(v: &f64) -> String {
+    short(*v)
+}
+
+/// A number for an axis label or a sentence: at most three decimals, no trailing zeros, no
+/// `-0`, a true minus sign.
+pub(crate) fn short(v: f64) -> String {
     let s = format!("{v:.3}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
     if s == "-0" {

@@ -22,8 +22,14 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 /// Every `*.toml` under `path` (recursively, in path order; not `*.fit.toml` or `*.cal.toml`),
-/// or `path` itself if it is a file.
-pub(super) fn collect(path: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
+/// or `path` itself if it is a file. A path that does not exist is an error if `must_exist`
+/// (`suite`, `tables`); otherwise it is listed, for loading to say what is wrong with it
+/// (`validate`, which reports file by file).
+pub(super) fn collect(
+    path: &Path,
+    out: &mut Vec<PathBuf>,
+    must_exist: bool,
+) -> std::io::Result<()> {
     if path.is_dir() {
         let mut entries: Vec<_> = std::fs::read_dir(path)?.collect::<Result<_, _>>()?;
         entries.sort_by_key(|e| e.path());
@@ -36,10 +42,10 @@ pub(super) fn collect(path: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()
                 continue;
             }
             if p.is_dir() || p.extension().is_some_and(|x| x == "toml") {
-                collect(&p, out)?;
+                collect(&p, out, must_exist)?;
             }
         }
-    } else if path.exists() {
+    } else if path.exists() || !must_exist {
         out.push(path.to_path_buf());
     } else {
         return Err(std::io::Error::new(
@@ -396,7 +402,7 @@ pub fn run(args: SuiteArgs) -> anyhow::Result<Outcome> {
     }
     let mut files = Vec::new();
     for p in &args.paths {
-        collect(p, &mut files).with_context(|| format!("{}: cannot read", p.display()))?;
+        collect(p, &mut files, true).with_context(|| format!("{}: cannot read", p.display()))?;
     }
     files.sort();
     files.dedup();

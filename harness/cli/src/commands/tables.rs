@@ -28,7 +28,7 @@ fn value_text(x: f64) -> String {
 pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
     let mut files: Vec<PathBuf> = Vec::new();
     for p in &args.paths {
-        collect(p, &mut files).with_context(|| format!("{}: cannot read", p.display()))?;
+        collect(p, &mut files, true).with_context(|| format!("{}: cannot read", p.display()))?;
     }
     let mut composed: Vec<Composed> = Vec::new();
     for f in &files {

@@ -2,10 +2,13 @@
 //! table, the tables with their `plant` sub-tables split off and merged over
 //! `[plant_params]`, and an error named after the entry that caused it.
 
+use super::Files;
+use crate::compose::ComposeError;
 use hilbench_controllers::DutError;
 use hilbench_core::result::Metric;
 use hilbench_core::scenario::Scenario;
 use hilbench_engine::CaseSpec;
+use hilbench_plants::ParamError;
 
 /// The error of case `i`'s merged table (`base` with the entry's `over` on top), named after the
 /// entry when the entry is what made it fail: `base` alone parses, or the message names one of
@@ -95,6 +98,32 @@ impl CaseTable {
             Some(toml::Value::Table(t)) => t.clone(),
             _ => toml::Table::new(),
         }
+    }
+
+    /// Case `i`'s plant parameters, parsed by `parse` from [`CaseTable::plant`]. An error the
+    /// case's own `plant` entry causes is named after it, `dut.gains[i].plant`
+    /// ([`entry_error`]); one of `[plant_params]` (`scenario_params`, which `parse` is tried
+    /// on alone) is the plant's.
+    pub fn plant_params<P>(
+        &self,
+        i: usize,
+        scenario_params: &toml::Table,
+        at: &Files<'_>,
+        parse: impl Fn(&toml::Table) -> Result<P, ParamError>,
+    ) -> Result<P, ComposeError> {
+        parse(&self.plant).map_err(|e| {
+            let base_ok = parse(scenario_params).is_ok();
+            match entry_error(
+                &e.to_string(),
+                &self.plant_over(),
+                base_ok,
+                "plant_params",
+                &format!("dut.gains[{i}].plant"),
+            ) {
+                Some(message) => at.in_case(message),
+                None => at.plant(e),
+            }
+        })
     }
 }
 

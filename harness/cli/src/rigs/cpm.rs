@@ -1,7 +1,7 @@
 //! 002's knee CPM machine: per case, the plant parameters and the NI motion controller's
 //! gains; the front panel's inputs from the scenario's `[panel]`.
 
-use super::cases::{case_of, case_tables, entry_error, keep, missing};
+use super::cases::{case_of, case_tables, keep, missing};
 use super::{Files, RigKind, RigSetup, RigSpec};
 use crate::compose::ComposeError;
 use crate::search::{Knobs, PlantBaseline};
@@ -97,20 +97,7 @@ impl RigKind for Cpm {
         let mut plants = Vec::with_capacity(tables.len());
         let mut gains = Vec::with_capacity(tables.len());
         for (i, c) in tables.iter().enumerate() {
-            plants.push(CpmParams::from_table(&c.plant).map_err(|e| {
-                let base_ok = CpmParams::from_table(&scenario.plant_params).is_ok();
-                let over = c.plant_over();
-                match entry_error(
-                    &e.to_string(),
-                    &over,
-                    base_ok,
-                    "plant_params",
-                    &format!("dut.gains[{i}].plant"),
-                ) {
-                    Some(message) => at.in_case(message),
-                    None => at.plant(e),
-                }
-            })?);
+            plants.push(c.plant_params(i, &scenario.plant_params, at, CpmParams::from_table)?);
             let g = NiGains::from_table(&c.controller, &format!("dut.gains[{i}]"))
                 .map_err(|e| at.dut(e))?;
             g.validate(&format!("dut.gains[{i}]"))

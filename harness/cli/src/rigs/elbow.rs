@@ -84,19 +84,7 @@ impl RigKind for Elbow {
         let mut plants = Vec::with_capacity(tables.len());
         let mut dut_tables = Vec::with_capacity(tables.len());
         for (i, c) in tables.iter().enumerate() {
-            plants.push(ElbowParams::from_table(&c.plant).map_err(|e| {
-                let base_ok = ElbowParams::from_table(&scenario.plant_params).is_ok();
-                match entry_error(
-                    &e.to_string(),
-                    &c.plant_over(),
-                    base_ok,
-                    "plant_params",
-                    &format!("dut.gains[{i}].plant"),
-                ) {
-                    Some(message) => at.in_case(message),
-                    None => at.plant(e),
-                }
-            })?);
+            plants.push(c.plant_params(i, &scenario.plant_params, at, ElbowParams::from_table)?);
             dut_tables.push(merged(&dut_params, &c.controller));
         }
         // A controller table that fails only with a case's keys over `[dut.params]` is that
