@@ -70,33 +70,35 @@ fn ser(t: &toml::Table) -> Result<String, SearchError> {
 }
 
 /// Rewrites the scenario's relative file references (`bus.dbc`, a trace reference's `file`,
-/// `compare.file`, `calibration`) from `from` (the scenario's directory) to `to` (the reproducer's).
+/// the `[references]`' trace files too, `compare.file`, `calibration`, `table.published`) from
+/// `from` (the scenario's directory) to `to` (the reproducer's).
 pub(super) fn rebase_paths(t: &mut toml::Table, from: &Path, to: &Path) {
-    let fix = |v: &mut toml::Value| {
-        if let toml::Value::String(s) = v {
+    let fix = |v: Option<&mut toml::Value>| {
+        if let Some(toml::Value::String(s)) = v {
             *s = rebase(s, from, to);
         }
     };
-    if let Some(toml::Value::Table(bus)) = t.get_mut("bus") {
-        if let Some(v) = bus.get_mut("dbc") {
-            fix(v);
+    let is_trace = |r: &toml::Table| r.get("kind").and_then(toml::Value::as_str) == Some("trace");
+    if let Some(toml::Value::Table(r)) = t.get_mut("reference") {
+        if is_trace(r) {
+            fix(r.get_mut("file"));
         }
     }
-    if let Some(toml::Value::Table(r)) = t.get_mut("reference") {
-        if r.get("kind").and_then(toml::Value::as_str) == Some("trace") {
-            if let Some(v) = r.get_mut("file") {
-                fix(v);
+    if let Some(toml::Value::Table(refs)) = t.get_mut("references") {
+        for (_, r) in refs.iter_mut() {
+            if let toml::Value::Table(r) = r {
+                if is_trace(r) {
+                    fix(r.get_mut("file"));
+                }
             }
         }
     }
-    if let Some(toml::Value::Table(c)) = t.get_mut("compare") {
-        if let Some(v) = c.get_mut("file") {
-            fix(v);
+    for (table, key) in [("bus", "dbc"), ("compare", "file"), ("table", "published")] {
+        if let Some(toml::Value::Table(x)) = t.get_mut(table) {
+            fix(x.get_mut(key));
         }
     }
-    if let Some(v) = t.get_mut("calibration") {
-        fix(v);
-    }
+    fix(t.get_mut("calibration"));
 }
 
 /// `rel` (relative to `from`) as a path relative to `to`; unchanged if absolute, or if either
@@ -150,6 +152,43 @@ mod tests {
         assert_eq!(rebase("x.dbc", &a, &b), "../../a/x.dbc");
         assert_eq!(rebase("x.dbc", &a, &a), "x.dbc");
         assert_eq!(rebase("/abs/x.dbc", &a, &b), "/abs/x.dbc");
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+
+    /// Every file a scenario names follows it into the reproducer's directory: a
+    /// `[table].published` or a named reference's trace left relative to the old one would
+    /// make the reproducer fail to load.
+    #[test]
+    fn rebase_paths_rewrites_every_file_a_scenario_names() {
+        let tmp = std::env::temp_dir().join(format!("hilbench-rebase-all-{}", std::process::id()));
+        let a = tmp.join("a");
+        let b = tmp.join("b");
+        std::fs::create_dir_all(&a).expect("dir");
+        std::fs::create_dir_all(&b).expect("dir");
+        for f in ["x.dbc", "r.csv", "n.csv", "c.csv", "p.csv", "k.toml"] {
+            std::fs::write(a.join(f), "").expect("file");
+        }
+        let mut t: toml::Table = toml::from_str(
+            "calibration = \"k.toml\"\n[bus]\ndbc = \"x.dbc\"\n\
+             [reference]\nkind = \"trace\"\nfile = \"r.csv\"\n\
+             [references.aux]\nkind = \"trace\"\nfile = \"n.csv\"\n\
+             [compare]\nfile = \"c.csv\"\n[table]\npublished = \"p.csv\"\n",
+        )
+        .expect("toml");
+        rebase_paths(&mut t, &a, &b);
+        let at = |path: &[&str]| {
+            let mut v = t.get(path[0]).expect("key");
+            for k in &path[1..] {
+                v = v.get(k).expect("key");
+            }
+            v.as_str().expect("a string").to_string()
+        };
+        assert_eq!(at(&["calibration"]), "../a/k.toml");
+        assert_eq!(at(&["bus", "dbc"]), "../a/x.dbc");
+        assert_eq!(at(&["reference", "file"]), "../a/r.csv");
+        assert_eq!(at(&["references", "aux", "file"]), "../a/n.csv");
+        assert_eq!(at(&["compare", "file"]), "../a/c.csv");
+        assert_eq!(at(&["table", "published"]), "../a/p.csv");
         let _ = std::fs::remove_dir_all(&tmp);
     }
 
