@@ -4,7 +4,9 @@
 use crate::util::{load_text, repo, run};
 use hilbench_core::dbc::Dbc;
 use hilbench_core::reference::Reference;
-use hilbench_core::{CanFrame, Controller, ControllerError, DutInfo, Plant, SimTime, TimedFrame};
+use hilbench_core::{
+    CanFrame, Controller, ControllerError, DutInfo, Outbox, Plant, SimTime, Step, TimedFrame,
+};
 use hilbench_engine::binding::bind;
 use hilbench_engine::trial::{run_trial, Pacing, TrialConfig};
 use hilbench_plants::servo::{probe, Servo, ServoParams};
@@ -139,8 +141,8 @@ impl Controller for Scripted {
         &mut self,
         now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         let hb_in = self
             .dbc
             .message("HarnessHeartbeat")
@@ -152,7 +154,7 @@ impl Controller for Scripted {
             }
         }
         if now > self.until {
-            return Ok(());
+            return Ok(Step::ON_TIME);
         }
         let cmd = self
             .dbc
@@ -176,7 +178,7 @@ impl Controller for Scripted {
                     .map_err(|e| ControllerError::Protocol(e.to_string()))?,
             );
         }
-        Ok(())
+        Ok(Step::ON_TIME)
     }
 }
 
@@ -259,8 +261,8 @@ impl Controller for Junk {
         &mut self,
         _now: SimTime,
         _rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         tx.push(
             CanFrame::standard(0x7FF, &[1, 2, 3])
                 .ok_or_else(|| ControllerError::Protocol("id".into()))?,
@@ -270,7 +272,7 @@ impl Controller for Junk {
             CanFrame::standard(0x20, &[0x7F])
                 .ok_or_else(|| ControllerError::Protocol("id".into()))?,
         );
-        Ok(())
+        Ok(Step::ON_TIME)
     }
 }
 
@@ -300,12 +302,12 @@ impl Controller for Crashes {
         &mut self,
         now: SimTime,
         _rx: &[TimedFrame],
-        _tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        _tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         if now > SimTime::from_millis(100) {
             Err(ControllerError::Crashed("segfault in step()".into()))
         } else {
-            Ok(())
+            Ok(Step::ON_TIME)
         }
     }
 }

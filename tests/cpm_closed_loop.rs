@@ -15,7 +15,9 @@ use hilbench_controllers::cpm_motion::{
 };
 use hilbench_controllers::DutError;
 use hilbench_core::dbc::{Dbc, MessageDef};
-use hilbench_core::{CanFrame, Controller, Frame, Plant, SimTime, TimedFrame};
+use hilbench_core::{Controller, Frame, Outbox, Plant, SimTime, TimedFrame};
+use hilbench_engine::loop_period::LoopPeriod;
+use hilbench_engine::sched::WakeSchedule;
 use hilbench_plants::cpm::{
     probe, Cpm, CpmParams, IN_DRIVE_COMMAND_V, IN_DRIVE_ENABLE, OUT_ENCODER, OUT_LIMIT_FWD,
     OUT_LIMIT_REV, OUT_POT_ADC,
@@ -128,6 +130,10 @@ struct Rig {
     t: SimTime,
     k: u64,
     inbox: Vec<TimedFrame>,
+    tx: Outbox,
+    /// The controller's wake-ups: every 4 physics steps, 2 steps after each feedback frame.
+    wakes: WakeSchedule,
+    wake: SimTime,
     due: Vec<(SimTime, f64, f64)>,
     over_since: Option<f64>,
     enc0: f64,
@@ -154,6 +160,12 @@ impl Rig {
         let plant = Cpm::new(&p, seed).expect("plant");
         let ctl = CpmMotion::new(&dbc, motion, &gains).expect("controller");
         let knee0 = plant.probe(probe::KNEE_DEG);
+        let dt = plant.step_period();
+        let mut wakes = WakeSchedule::new(
+            LoopPeriod::new(dt.saturating_mul(4), dt.saturating_mul(2), None, seed),
+            ctl.capabilities().own_clock,
+        );
+        let wake = wakes.first();
         Rig {
             plant,
             ctl,
@@ -174,6 +186,9 @@ impl Rig {
             t: SimTime::ZERO,
             k: 0,
             inbox: Vec::new(),
+            tx: Outbox::new(),
+            wakes,
+            wake,
             due: Vec::new(),
             over_since: None,
             enc0: 0.0,
@@ -228,14 +243,17 @@ impl Rig {
             let f = self.frame(&self.panel.clone(), &self.panel_values.clone());
             self.inbox.push(f);
         }
-        if k % 4 == 2 {
-            let mut tx: Vec<CanFrame> = Vec::new();
-            self.ctl
+        if self.t >= self.wake {
+            let mut tx = std::mem::take(&mut self.tx);
+            tx.begin(self.t);
+            let step = self
+                .ctl
                 .step(self.t, &self.inbox, &mut tx)
                 .expect("controller step");
+            self.wake = self.wakes.next(self.t, step);
             self.inbox.clear();
             let mut vals = [0.0; 8];
-            for f in tx {
+            for &f in tx.frames() {
                 if f.id() == self.cmd.id {
                     self.cmd
                         .decode(&f, &mut vals[..2])
@@ -253,6 +271,7 @@ impl Rig {
                     self.on_report(vals);
                 }
             }
+            self.tx = tx;
         }
         let s = self.t.as_secs_f64();
         let i_a = self.plant.probe(probe::MOTOR_CURRENT_A).abs();

@@ -7,7 +7,9 @@
 use hilbench_controllers::elbow_fe::{ElbowFe, FeParams};
 use hilbench_controllers::elbow_hybrid::{ElbowHybrid, HybridParams};
 use hilbench_core::dbc::Dbc;
-use hilbench_core::{CanFrame, Controller, Frame, Plant, PlantEvent, SimTime, TimedFrame};
+use hilbench_core::{Controller, Frame, Outbox, Plant, PlantEvent, SimTime, TimedFrame};
+use hilbench_engine::loop_period::LoopPeriod;
+use hilbench_engine::sched::WakeSchedule;
 use hilbench_plants::elbow::{Elbow, ElbowParams};
 
 fn dbc() -> Dbc {
@@ -61,9 +63,14 @@ fn run(
     let dt = plant.step_period();
     let end = SimTime::from_secs_f64(secs).expect("duration");
     let mut t = SimTime::ZERO;
-    let mut wake = SimTime::ZERO;
+    // The controller's wake-ups: at `period` plus each step's overrun, from time zero.
+    let mut wakes = WakeSchedule::new(
+        LoopPeriod::new(period, SimTime::ZERO, None, 1),
+        ctl.capabilities().own_clock,
+    );
+    let mut wake = wakes.first();
     let mut inbox: Vec<TimedFrame> = Vec::new();
-    let mut tx: Vec<CanFrame> = Vec::new();
+    let mut tx = Outbox::new();
     let mut values = [0.0; 16];
     let mut trace = Trace {
         t: vec![],
@@ -118,10 +125,10 @@ fn run(
             }
         }
         if t >= wake {
-            tx.clear();
-            ctl.step(t, &inbox, &mut tx).expect("controller step");
+            tx.begin(t);
+            let step = ctl.step(t, &inbox, &mut tx).expect("controller step");
             inbox.clear();
-            for f in &tx {
+            for f in tx.frames() {
                 let m = dbc.message_by_id(f.id()).expect("known id");
                 assert_eq!(m.sender, "DUT");
                 let mut out = vec![0.0; m.signals.len()];
@@ -138,7 +145,7 @@ fn run(
                     }
                 }
             }
-            wake = t + period + ctl.overrun();
+            wake = wakes.next(t, step);
         }
         t += dt;
         k += 1;

@@ -31,7 +31,7 @@
 use super::elbow_hybrid::{check, parse_table, Io, Jog, Readings, ReportValues, MUSCLES};
 use crate::DutError;
 use hilbench_core::dbc::Dbc;
-use hilbench_core::{CanFrame, Controller, ControllerError, DutInfo, SimTime, TimedFrame};
+use hilbench_core::{Controller, ControllerError, DutInfo, Outbox, SimTime, Step, TimedFrame};
 use serde::Deserialize;
 
 const BRACHIALIS: usize = 1;
@@ -228,7 +228,6 @@ pub struct ElbowFe {
     io: Io,
     readings: Readings,
     done: u32,
-    overrun: SimTime,
     last_error: f64,
 }
 
@@ -241,7 +240,6 @@ impl ElbowFe {
             io: Io::new(dbc, "elbow F/E")?,
             readings: Readings::default(),
             done: 0,
-            overrun: SimTime::ZERO,
             last_error: 0.0,
         })
     }
@@ -265,10 +263,10 @@ impl Controller for ElbowFe {
         &mut self,
         now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         self.io.read(rx, &mut self.readings);
-        self.overrun = SimTime::ZERO;
+        let mut overrun = SimTime::ZERO;
         let r = self.readings;
         if self.done >= self.law.params.samples {
             self.law.jogs = [Jog::STOP; MUSCLES.len()];
@@ -278,7 +276,7 @@ impl Controller for ElbowFe {
             self.law.iterate(fe, br, t, fe_ref);
             self.done += 1;
             self.last_error = fe - fe_ref;
-            self.overrun = SimTime::from_secs_f64(self.law.params.extra_s).unwrap_or(SimTime::ZERO);
+            overrun = SimTime::from_secs_f64(self.law.params.extra_s).unwrap_or(SimTime::ZERO);
         }
         let report = ReportValues {
             branch: self.law.branch,
@@ -286,11 +284,8 @@ impl Controller for ElbowFe {
             biceps_ref: 0.0,
             pt_ref: 0.0,
         };
-        self.io.write(now, &self.law.jogs, report, tx)
-    }
-
-    fn overrun(&self) -> SimTime {
-        self.overrun
+        self.io.write(now, &self.law.jogs, report, tx)?;
+        Ok(Step { overrun })
     }
 }
 

@@ -17,7 +17,7 @@
 #![forbid(unsafe_code)]
 
 use hilbench_core::dbc::{Dbc, MessageDef};
-use hilbench_core::{CanFrame, ControllerError, SimTime};
+use hilbench_core::{ControllerError, Outbox, SimTime};
 
 pub mod cpm_filters;
 pub mod cpm_motion;
@@ -128,7 +128,7 @@ impl Heartbeat {
     pub(crate) fn send_due(
         &mut self,
         now: SimTime,
-        tx: &mut Vec<CanFrame>,
+        tx: &mut Outbox,
     ) -> Result<(), ControllerError> {
         if now < self.next {
             return Ok(());

@@ -22,7 +22,9 @@
 use super::{message, signal, Heartbeat};
 use crate::DutError;
 use hilbench_core::dbc::{Dbc, MessageDef};
-use hilbench_core::{CanFrame, Controller, ControllerError, DutInfo, Frame, SimTime, TimedFrame};
+use hilbench_core::{
+    Controller, ControllerError, DutInfo, Frame, Outbox, SimTime, Step, TimedFrame,
+};
 use serde::Deserialize;
 
 /// One gain set (`[[dut.gains]]`).
@@ -251,8 +253,8 @@ impl Controller for ServoPi {
         &mut self,
         now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         let w = &self.wiring;
         for f in rx {
             let id = f.frame.id();
@@ -280,7 +282,7 @@ impl Controller for ServoPi {
         if let Some(hb) = &mut self.heartbeat {
             hb.send_due(now, tx)?;
         }
-        Ok(())
+        Ok(Step::ON_TIME)
     }
 }
 

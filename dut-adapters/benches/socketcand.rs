@@ -4,7 +4,7 @@
 //! `cargo bench -p hilbench-dut --bench socketcand`
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use hilbench_core::{CanFrame, Controller, SimTime, TimedFrame};
+use hilbench_core::{CanFrame, Controller, Outbox, SimTime, TimedFrame};
 use hilbench_dut::external::socketcand::{format_send, parse_frame, Chunk, Framer};
 use hilbench_dut::external::{
     ack_frame, ack_tick, Mode, ServerConfig, SocketcandServer, SyncIds, FLAG_TRIAL_OVER,
@@ -87,7 +87,7 @@ fn bench(c: &mut Criterion) {
                 frame: CanFrame::standard(0x100, &[0xAA; 8]).expect("frame"),
             })
             .collect();
-        let mut tx = Vec::with_capacity(n);
+        let mut tx = Outbox::new();
         let mut now = SimTime::ZERO;
         // Frames each way per tick: rx and the sync out, the answer and the ack back.
         g.throughput(Throughput::Elements(2 * n as u64 + 2));

@@ -9,7 +9,7 @@
 use hilbench_controllers::servo_pi::{Gains, Params, ServoPi};
 use hilbench_core::dbc::Dbc;
 use hilbench_core::scenario::{DbcSource, Scenario};
-use hilbench_core::{CanFrame, Controller, ControllerError, SimTime, TimedFrame};
+use hilbench_core::{CanFrame, Controller, ControllerError, Outbox, SimTime, TimedFrame};
 use hilbench_dut::external::cabi::{params_string, CabiDut, CabiError};
 use hilbench_dut::external::cabi_host::{CabiChild, CabiChildError};
 use hilbench_engine::run::{run_scenario, CaseSpec, Rig, RunOutput};
@@ -243,7 +243,7 @@ fn the_c_controller_sends_the_same_frames_as_servo_pi() {
                 .wrapping_add(1_442_695_040_888_963_407);
             (state >> 33) as u32
         };
-        let (mut ta, mut tb) = (Vec::new(), Vec::new());
+        let (mut ta, mut tb) = (Outbox::new(), Outbox::new());
         for k in 0..20_000u64 {
             let counts = (next() % 1024) as u16;
             let setpoint = ((next() % 40_000) as i32 - 20_000) as i16; // -200..200 deg
@@ -278,11 +278,11 @@ fn frame(id: u16, data: &[u8], t_ms: u64) -> TimedFrame {
 #[test]
 fn the_c_controller_packs_servo_dbc_by_hand() {
     let mut dut = CabiDut::load(&servo_lib(), "kp=2 ki=0", 1).expect("loads");
-    let mut tx = Vec::new();
+    let mut tx = Outbox::new();
     // Nothing received yet: the null, -7.2 → raw -720 = 0xFD30, and the first heartbeat.
     dut.step(SimTime::ZERO, &[], &mut tx).expect("step");
     let bytes: Vec<(u32, Vec<u8>)> = tx
-        .iter()
+        .frames()
         .map(|f| (f.raw_id(), f.bytes().to_vec()))
         .collect();
     assert_eq!(bytes, [(0x20, vec![0x30, 0xfd]), (0x701, vec![0])]);
@@ -296,7 +296,7 @@ fn the_c_controller_packs_servo_dbc_by_hand() {
     dut.step(SimTime::from_millis(5), &rx, &mut tx)
         .expect("step");
     let bytes: Vec<(u32, Vec<u8>)> = tx
-        .iter()
+        .frames()
         .map(|f| (f.raw_id(), f.bytes().to_vec()))
         .collect();
     assert_eq!(bytes, [(0x20, vec![0x38, 0x04])]);
@@ -335,7 +335,7 @@ fn bad_params_fail_init_with_the_library_text() {
 fn a_step_error_code_ends_the_trial_as_a_crash() {
     let lib = build_c("faulty_step", "faulty.c", &["FAULT_STEP_ERROR"]);
     let mut dut = CabiDut::load(&lib, "", 1).expect("loads");
-    let mut tx = Vec::new();
+    let mut tx = Outbox::new();
     for k in 0..2 {
         dut.step(SimTime::from_millis(k), &[], &mut tx)
             .expect("first two steps");
@@ -368,7 +368,7 @@ fn invalid_output_is_a_protocol_error() {
     ] {
         let lib = build_c(name, "faulty.c", &[define]);
         let mut dut = CabiDut::load(&lib, "", 1).expect("loads");
-        let mut tx = Vec::new();
+        let mut tx = Outbox::new();
         match dut.step(SimTime::ZERO, &[], &mut tx) {
             Err(ControllerError::Protocol(m)) => assert!(m.contains(why), "{define}: {m}"),
             other => panic!("{define}: {other:?}"),
@@ -418,7 +418,7 @@ fn every_context_is_shut_down_once() {
     {
         let _a = CabiDut::load(&lib, &params, 1).expect("loads");
         let mut b = CabiDut::load(&lib, &params, 2).expect("loads");
-        let mut tx = Vec::new();
+        let mut tx = Outbox::new();
         while b.step(SimTime::ZERO, &[], &mut tx).is_ok() {}
         let text = std::fs::read_to_string(&log).expect("log");
         assert_eq!(text, "init\ninit\n", "nothing shut down while alive");
@@ -471,7 +471,7 @@ fn child(lib: &Path, params: &str) -> Result<CabiChild, CabiChildError> {
 
 /// Steps until the controller fails (at most 10 steps), returning the error.
 fn step_until_error(dut: &mut dyn Controller) -> ControllerError {
-    let mut tx = Vec::new();
+    let mut tx = Outbox::new();
     for k in 0..10 {
         if let Err(e) = dut.step(SimTime::from_millis(k), &[], &mut tx) {
             return e;
@@ -572,7 +572,7 @@ fn errors_from_the_child_are_the_in_process_errors() {
     let none = build_c("faulty_none", "faulty.c", &["FAULT_NONE"]);
     let mut a = child(&printf, "").expect("starts");
     let mut b = CabiDut::load(&none, "", 1).expect("loads");
-    let (mut ta, mut tb) = (Vec::new(), Vec::new());
+    let (mut ta, mut tb) = (Outbox::new(), Outbox::new());
     for k in 0..50 {
         a.step(SimTime::from_millis(k), &[], &mut ta)
             .expect("printing child");

@@ -105,7 +105,9 @@ use crate::{message, signal, Heartbeat};
 
 use crate::DutError;
 use hilbench_core::dbc::{Dbc, MessageDef};
-use hilbench_core::{CanFrame, Controller, ControllerError, DutInfo, Frame, SimTime, TimedFrame};
+use hilbench_core::{
+    Controller, ControllerError, DutInfo, Frame, Outbox, SimTime, Step, TimedFrame,
+};
 use serde::Deserialize;
 
 pub use crate::cpm_filters::{PotFilter, PotFilterKind};
@@ -697,7 +699,7 @@ impl CpmMotion {
         }
     }
 
-    fn encode(&mut self, now: SimTime, tx: &mut Vec<CanFrame>) -> Result<(), ControllerError> {
+    fn encode(&mut self, now: SimTime, tx: &mut Outbox) -> Result<(), ControllerError> {
         let w = &self.wiring;
         let n = w.command.signals.len();
         self.scratch[..n].iter_mut().for_each(|v| *v = 0.0);
@@ -775,8 +777,8 @@ impl Controller for CpmMotion {
         &mut self,
         now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         self.decode(rx);
         let ts = self.params.pid_period_s;
         let samples = match self.last_wake {
@@ -801,7 +803,8 @@ impl Controller for CpmMotion {
                 self.sample(t_end - k as f64 * ts, x);
             }
         }
-        self.encode(now, tx)
+        self.encode(now, tx)?;
+        Ok(Step::ON_TIME)
     }
 }
 

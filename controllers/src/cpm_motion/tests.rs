@@ -92,13 +92,13 @@ fn report_after_a_jump(jump: f64) -> (f64, f64, f64, f64) {
         t,
         frame: fb.encode(&[counts, 0.0, 0.0]).expect("feedback encodes"),
     };
-    let mut tx = Vec::new();
+    let mut tx = Outbox::new();
     c.step(SimTime::ZERO, &[at(SimTime::ZERO, 0.0)], &mut tx)
         .expect("step");
     tx.clear();
     let t = SimTime::from_millis(10);
     c.step(t, &[at(t, -jump)], &mut tx).expect("step");
-    let f = tx.iter().find(|f| f.id() == rep.id).expect("a report");
+    let f = tx.frames().find(|f| f.id() == rep.id).expect("a report");
     let mut v = vec![0.0; rep.signals.len()];
     rep.decode(f, &mut v).expect("report decodes");
     let get = |name: &str| v[rep.signal_index(name).expect(name)];

@@ -206,7 +206,7 @@ impl Io {
     pub(crate) fn write_reference(
         &mut self,
         reference: [f64; 2],
-        tx: &mut Vec<CanFrame>,
+        tx: &mut Outbox,
     ) -> Result<(), ControllerError> {
         let Some((m, fe, ps)) = &self.reference_report else {
             return Ok(());
@@ -232,7 +232,7 @@ impl Io {
         now: SimTime,
         jogs: &[Jog; 4],
         report: ReportValues,
-        tx: &mut Vec<CanFrame>,
+        tx: &mut Outbox,
     ) -> Result<(), ControllerError> {
         let enc = |m: &MessageDef, values: &[f64]| {
             m.encode(values)

@@ -59,7 +59,9 @@
 use crate::DutError;
 use crate::{message, signal, Heartbeat};
 use hilbench_core::dbc::{Dbc, MessageDef};
-use hilbench_core::{CanFrame, Controller, ControllerError, DutInfo, Frame, SimTime, TimedFrame};
+use hilbench_core::{
+    Controller, ControllerError, DutInfo, Frame, Outbox, SimTime, Step, TimedFrame,
+};
 use serde::Deserialize;
 
 /// Axis order of the DBC signals and of Appendix A: X biceps, Y brachialis, Z pronator teres,
@@ -293,7 +295,6 @@ pub struct ElbowHybrid {
     readings: Readings,
     /// Iterations done (SV0 − 1).
     done: u32,
-    overrun: SimTime,
     last_error: f64,
     /// The references `[fe, ps]` of the last iteration.
     last_reference: Option<[f64; 2]>,
@@ -308,7 +309,6 @@ impl ElbowHybrid {
             io: Io::new(dbc, "elbow hybrid")?,
             readings: Readings::default(),
             done: 0,
-            overrun: SimTime::ZERO,
             last_error: 0.0,
             last_reference: None,
         })
@@ -361,10 +361,10 @@ impl Controller for ElbowHybrid {
         &mut self,
         now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         self.io.read(rx, &mut self.readings);
-        self.overrun = SimTime::ZERO;
+        let mut overrun = SimTime::ZERO;
         if self.done >= self.law.params.samples {
             self.law.stop();
         } else if let Some((angle, load, reference)) = self.inputs() {
@@ -378,7 +378,7 @@ impl Controller for ElbowHybrid {
             } else {
                 p.branch23_extra_s
             };
-            self.overrun = SimTime::from_secs_f64(p.dwell_s + extra).unwrap_or(SimTime::ZERO);
+            overrun = SimTime::from_secs_f64(p.dwell_s + extra).unwrap_or(SimTime::ZERO);
         }
         let report = ReportValues {
             branch: self.law.branch,
@@ -387,14 +387,10 @@ impl Controller for ElbowHybrid {
             pt_ref: self.law.refs[1],
         };
         self.io.write(now, &self.law.jogs, report, tx)?;
-        match self.last_reference {
-            Some(r) => self.io.write_reference(r, tx),
-            None => Ok(()),
+        if let Some(r) = self.last_reference {
+            self.io.write_reference(r, tx)?;
         }
-    }
-
-    fn overrun(&self) -> SimTime {
-        self.overrun
+        Ok(Step { overrun })
     }
 }
 

@@ -168,15 +168,16 @@ fn step_reporting(c: &mut ElbowHybrid, dbc: &Dbc, k: u64, setpoint: [f64; 2]) ->
         frame("ElbowLoads", &[1.0, 5.0, 1.0, 8.0]),
         frame("ElbowSetpoint", &setpoint),
     ];
-    let mut tx = Vec::new();
+    let mut tx = Outbox::new();
     c.step(SimTime::from_millis(67 * k), &rx, &mut tx)
         .expect("steps");
     let m = dbc.message("ElbowDutReference").expect("in the DBC");
-    tx.iter().find(|f| f.id() == m.id).map(|f| {
+    let reported = tx.frames().find(|f| f.id() == m.id).map(|f| {
         let mut out = [0.0; 2];
         m.decode(f, &mut out).expect("decodes");
         out
-    })
+    });
+    reported
 }
 
 #[test]
@@ -184,11 +185,11 @@ fn the_reference_tracked_is_the_generators_or_the_bus_and_is_reported() {
     let dbc = Dbc::parse(include_str!("../../../scenarios/elbow/elbow.dbc")).expect("dbc");
     // From the bus: reported as received, from the first iteration on.
     let mut bus = ElbowHybrid::new(&dbc, &HybridParams::default()).expect("controller");
-    let mut none_yet = Vec::new();
+    let mut none_yet = Outbox::new();
     bus.step(SimTime::ZERO, &[], &mut none_yet).expect("steps");
     let m = dbc.message("ElbowDutReference").expect("in the DBC");
     assert!(
-        none_yet.iter().all(|f| f.id() != m.id),
+        none_yet.frames().all(|f| f.id() != m.id),
         "no iteration, no reference"
     );
     assert_eq!(

@@ -25,7 +25,8 @@
 
 use hilbench_core::can::id_from_raw;
 use hilbench_core::{
-    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, SimTime, TimedFrame,
+    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, Outbox, SimTime, Step,
+    TimedFrame,
 };
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::path::{Path, PathBuf};
@@ -351,8 +352,8 @@ impl Controller for CabiDut {
         &mut self,
         now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         self.rx.clear();
         self.rx.extend(rx.iter().map(HbFrame::from_timed));
         // Fresh slots each step, so a frame the library leaves half-written fails validation
@@ -408,7 +409,7 @@ impl Controller for CabiDut {
             })?;
             tx.push(frame);
         }
-        Ok(())
+        Ok(Step::ON_TIME)
     }
 
     fn capabilities(&self) -> Capabilities {

@@ -32,7 +32,8 @@ use super::cabi::CabiDut;
 use super::socketcand::{hex_bytes, parse_id};
 use super::stdio::StdioDut;
 use hilbench_core::{
-    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, Id, SimTime, TimedFrame,
+    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, Id, Outbox, SimTime, Step,
+    TimedFrame,
 };
 use std::ffi::OsString;
 use std::fmt::Write as _;
@@ -153,7 +154,7 @@ pub fn serve<R: BufRead, W: Write>(
         return 0; // the harness is gone
     }
     let mut rx: Vec<TimedFrame> = Vec::new();
-    let mut tx: Vec<CanFrame> = Vec::new();
+    let mut tx = Outbox::new();
     let mut reply = String::new();
     loop {
         let Some(line) = next(&mut input) else {
@@ -187,7 +188,7 @@ pub fn serve<R: BufRead, W: Write>(
                 None => return fail(EXIT_HARNESS, &format!("bad frame line `{line}`")),
             }
         }
-        tx.clear();
+        tx.begin(now);
         if let Err(e) = dut.step(now, &rx, &mut tx) {
             return match e {
                 ControllerError::Protocol(m) => fail(EXIT_PROTOCOL, &m),
@@ -196,7 +197,7 @@ pub fn serve<R: BufRead, W: Write>(
             };
         }
         reply.clear();
-        for f in &tx {
+        for f in tx.frames() {
             reply.push_str("frame ");
             write_id_data(&mut reply, f);
             reply.push('\n');
@@ -383,8 +384,8 @@ impl Controller for CabiChild {
         &mut self,
         now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         self.inner.step(now, rx, tx).map_err(|e| match marked(&e) {
             Some((EXIT_CRASHED, why)) => ControllerError::Crashed(why),
             Some((EXIT_PROTOCOL, why)) => ControllerError::Protocol(why),

@@ -53,6 +53,8 @@ use hilbench_core::{CanFrame, ControllerError, Frame, Id, SimTime, StandardId};
 /// What each adapter honours: the one source its [`Controller::capabilities`] returns and the
 /// CLI checks before anything runs (an adapter is built per trial, after the checks; these are
 /// compiled with or without the adapters' features, so the CLI can refuse a mode in any build).
+/// Whether it runs on its own clock depends on the mode it is built in, so these leave
+/// `own_clock` at `None` and the adapter's `capabilities` fills it in.
 ///
 /// [`Controller::capabilities`]: hilbench_core::Controller::capabilities
 pub mod capabilities {
@@ -64,6 +66,7 @@ pub mod capabilities {
         lockstep: true,
         realtime: false,
         bus_faults: true,
+        own_clock: None,
     };
     /// A C library loaded in process (`cabi-inproc:`): stepped as an in-process controller.
     pub const CABI_IN_PROCESS: Capabilities = Capabilities::ALL;
@@ -78,12 +81,14 @@ pub mod capabilities {
         lockstep: true,
         realtime: true,
         bus_faults: false,
+        own_clock: None,
     };
     /// AVR firmware on simavr: stepped on its own cycle count in virtual time only.
     pub const AVR: Capabilities = Capabilities {
         lockstep: true,
         realtime: false,
         bus_faults: true,
+        own_clock: None,
     };
 }
 

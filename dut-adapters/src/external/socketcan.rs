@@ -27,7 +27,8 @@ use super::{
     ack_frame, ack_tick, received_ack_tick, sync_frame, SyncIds, FLAG_FIRST_TICK, FLAG_TRIAL_OVER,
 };
 use hilbench_core::{
-    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, SimTime, TimedFrame,
+    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, Outbox, SimTime, Step,
+    TimedFrame,
 };
 use socketcan::{EmbeddedFrame, Socket, SocketOptions};
 use std::collections::VecDeque;
@@ -212,9 +213,6 @@ pub struct SocketCanDut {
     /// Frames the kernel queue refused, retried first at the next step.
     pending: VecDeque<CanFrame>,
     stats: SocketCanStats,
-    /// How long before the last step each frame it read had reached the socket (the kernel's
-    /// `SO_TIMESTAMPNS` arrival stamp; zero when the kernel gave none).
-    tx_ages: Vec<SimTime>,
     mode: Mode,
     sync: SyncIds,
     trial: u32,
@@ -244,7 +242,6 @@ impl SocketCanDut {
             echo: EchoFilter::default(),
             pending: VecDeque::new(),
             stats: SocketCanStats::default(),
-            tx_ages: Vec::new(),
             mode,
             sync: SyncIds::default(),
             trial: 0,
@@ -286,7 +283,7 @@ impl SocketCanDut {
         &mut self,
         timeout: Duration,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
+        tx: &mut Outbox,
     ) -> Result<(), ControllerError> {
         let k = self.tick;
         let deadline = Instant::now() + timeout;
@@ -355,15 +352,17 @@ impl Controller for SocketCanDut {
         }
     }
 
+    /// In real time each frame read is stamped with the time the kernel received it
+    /// (`SO_TIMESTAMPNS`; the step's time when the kernel gave none), before the poll.
     fn step(
         &mut self,
-        _now: SimTime,
+        now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         if let Mode::Lockstep { timeout } = self.mode {
-            self.tx_ages.clear();
-            return self.lockstep(timeout, rx, tx);
+            self.lockstep(timeout, rx, tx)?;
+            return Ok(Step::ON_TIME);
         }
         self.pending.extend(rx.iter().map(|f| f.frame));
         while let Some(f) = self.pending.front().copied() {
@@ -388,18 +387,16 @@ impl Controller for SocketCanDut {
             )));
         }
         let called = std::time::SystemTime::now();
-        self.tx_ages.clear();
         loop {
             match self.sock.read_frame_with_timestamps() {
                 Ok((f, stamps)) => match from_socketcan(&f) {
                     Some(frame) if self.echo.accept(&frame) => {
                         self.stats.read += 1;
-                        tx.push(frame);
                         let age = stamps
                             .socket
                             .and_then(|t| called.duration_since(t).ok())
                             .unwrap_or_default();
-                        self.tx_ages.push(SimTime::from_duration(age));
+                        tx.push_sent(frame, now.saturating_sub(SimTime::from_duration(age)));
                     }
                     Some(_) => {}
                     None => self.stats.error_frames += 1,
@@ -408,22 +405,19 @@ impl Controller for SocketCanDut {
                 Err(e) => return Err(self.io_error("read", &e)),
             }
         }
-        Ok(())
+        Ok(Step::ON_TIME)
     }
 
+    /// In real time the node runs on its own clock, polled every
+    /// [`REALTIME_POLL`](super::REALTIME_POLL).
     fn capabilities(&self) -> Capabilities {
-        super::capabilities::SOCKETCAN
-    }
-
-    fn poll_period(&self) -> Option<SimTime> {
-        match self.mode {
-            Mode::RealTime => Some(super::REALTIME_POLL),
-            Mode::Lockstep { .. } => None,
+        Capabilities {
+            own_clock: match self.mode {
+                Mode::RealTime => Some(super::REALTIME_POLL),
+                Mode::Lockstep { .. } => None,
+            },
+            ..super::capabilities::SOCKETCAN
         }
-    }
-
-    fn tx_age(&self, k: usize) -> SimTime {
-        self.tx_ages.get(k).copied().unwrap_or(SimTime::ZERO)
     }
 }
 
@@ -493,7 +487,7 @@ async fn run_async(
     let end = start + duration;
     let mut next = start;
     let mut inbox: Vec<TimedFrame> = Vec::new();
-    let mut outbox: Vec<CanFrame> = Vec::new();
+    let mut outbox = Outbox::new();
     let mut echo = EchoFilter::default();
     let mut stats = RunnerStats::default();
     let since_start = |t: Instant| SimTime::from_nanos((t - start).as_nanos() as u64);
@@ -504,13 +498,16 @@ async fn run_async(
                 let woke = Instant::now();
                 let late = woke - next;
                 stats.max_lateness_s = stats.max_lateness_s.max(late.as_secs_f64());
-                outbox.clear();
-                ctrl.step(since_start(woke), &inbox, &mut outbox)
+                let t = since_start(woke);
+                outbox.begin(t);
+                // The controller's overrun is its own business here: the runner is on the
+                // wall clock.
+                ctrl.step(t, &inbox, &mut outbox)
                     .map_err(|source| SocketCanError::Controller { iface: iface.into(), source })?;
                 stats.steps += 1;
                 stats.frames_in += inbox.len() as u64;
                 inbox.clear();
-                for f in &outbox {
+                for f in outbox.frames() {
                     sock.write_frame(to_socketcan(f)).await.map_err(io_err("write"))?;
                     echo.sent(f);
                     stats.frames_out += 1;
@@ -569,7 +566,7 @@ pub fn run_controller_on_socketcan_lockstep(
     sock.set_read_timeout(idle)
         .map_err(io_err("set the read timeout"))?;
     let mut inbox: Vec<TimedFrame> = Vec::new();
-    let mut outbox: Vec<CanFrame> = Vec::new();
+    let mut outbox = Outbox::new();
     let mut echo = EchoFilter::default();
     let mut stats = RunnerStats::default();
     let mut now = SimTime::ZERO;
@@ -602,7 +599,7 @@ pub fn run_controller_on_socketcan_lockstep(
         }
         now = SimTime::from_duration(phase)
             + SimTime::from_duration(period).saturating_mul(u64::from(k));
-        outbox.clear();
+        outbox.begin(now);
         ctrl.step(now, &inbox, &mut outbox)
             .map_err(|source| SocketCanError::Controller {
                 iface: iface.into(),
@@ -612,7 +609,7 @@ pub fn run_controller_on_socketcan_lockstep(
         stats.frames_in += inbox.len() as u64;
         inbox.clear();
         for out in outbox
-            .iter()
+            .frames()
             .chain(std::iter::once(&ack_frame(sync.ack, k)))
         {
             sock.write_frame_insist(&to_socketcan(out))

@@ -21,7 +21,8 @@
 use super::socketcand::{hex_bytes, parse_id, truncate};
 use super::{MAX_FRAMES_PER_STEP, STOP_POLL};
 use hilbench_core::{
-    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, Id, SimTime, TimedFrame,
+    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, Id, Outbox, SimTime, Step,
+    TimedFrame,
 };
 use std::collections::VecDeque;
 use std::fmt::Write as _;
@@ -422,7 +423,7 @@ impl StdioDut {
     }
 
     /// Parses one line of the child's answer to tick `k`: `true` on `done k`.
-    fn answer(&self, line: &str, k: u32, tx: &mut Vec<CanFrame>) -> Result<bool, ControllerError> {
+    fn answer(&self, line: &str, k: u32, tx: &mut Outbox) -> Result<bool, ControllerError> {
         match parse_answer(line, k) {
             Ok(Answer::Blank) => Ok(false),
             Ok(Answer::Frame(f)) => {
@@ -494,8 +495,8 @@ impl Controller for StdioDut {
         &mut self,
         now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         let k = self.tick;
         let mut out = String::with_capacity(32 + 40 * rx.len());
         let _ = writeln!(out, "tick {k} {}", now.as_nanos());
@@ -535,7 +536,7 @@ impl Controller for StdioDut {
             }
         }
         self.tick = self.tick.wrapping_add(1);
-        Ok(())
+        Ok(Step::ON_TIME)
     }
 
     fn capabilities(&self) -> Capabilities {

@@ -4,7 +4,7 @@
 use crate::util::{python, repo, server, servo_dbc, servo_step};
 use hilbench_controllers::servo_pi::{Gains, Params, ServoPi};
 use hilbench_core::result::EndReason;
-use hilbench_core::{CanFrame, Controller, ExtendedId, SimTime, TimedFrame};
+use hilbench_core::{CanFrame, Controller, ExtendedId, Outbox, SimTime, TimedFrame};
 use hilbench_dut::external::{Mode, SyncIds};
 use hilbench_engine::metrics::step::{step_metrics, StepSpec};
 use hilbench_plants::servo::probe;
@@ -64,7 +64,7 @@ fn python_can_connects_sends_and_receives() {
             frame: CanFrame::new(ext, &[0xFF]).unwrap(),
         },
     ];
-    let mut tx = Vec::new();
+    let mut tx = Outbox::new();
     dut.step(SimTime::from_millis(1_001), &rx, &mut tx).unwrap();
     assert_eq!(
         tx,

@@ -2,7 +2,7 @@
 //! ticks, and every kind of bad client.
 
 use crate::util::{server, Client};
-use hilbench_core::{CanFrame, Controller, ControllerError, SimTime, TimedFrame};
+use hilbench_core::{CanFrame, Controller, ControllerError, Outbox, SimTime, TimedFrame};
 use hilbench_dut::external::socketcand::{format_send, parse_frame};
 use hilbench_dut::external::{ack_frame, ack_tick, Mode, SyncIds, FLAG_TRIAL_OVER};
 use std::io::Read;
@@ -102,7 +102,7 @@ fn lockstep_ticks_carry_frames_and_collect_commands_in_order() {
     let mut dut = srv.controller(lockstep(5_000), 3, SyncIds::default());
     assert_eq!(dut.info().transport, "socketcand (lockstep)");
     assert!(dut.info().name.starts_with("socketcand client 127.0.0.1:"));
-    let mut tx = Vec::new();
+    let mut tx = Outbox::new();
     let rx = [
         timed(150, frame(0x100, &[1, 2])),
         timed(300, frame(0x110, &[])),
@@ -135,7 +135,7 @@ fn lockstep_without_an_answer_is_timed_out() {
     let _silent = Client::raw(srv.local_addr());
     srv.wait_for_dut(LONG).unwrap();
     let mut dut = srv.controller(lockstep(200), 2, SyncIds::default());
-    let err = dut.step(SimTime::from_millis(1), &[], &mut Vec::new());
+    let err = dut.step(SimTime::from_millis(1), &[], &mut Outbox::new());
     match err {
         Err(ControllerError::TimedOut(m)) => {
             assert_eq!(m, "no DutSyncAck for tick 0 of trial 2 within 200 ms")
@@ -151,7 +151,7 @@ fn a_disconnected_dut_is_crashed_and_a_new_client_takes_its_place() {
     srv.wait_for_dut(LONG).unwrap();
     drop(c);
     let mut dut = srv.controller(lockstep(2_000), 0, SyncIds::default());
-    match dut.step(SimTime::from_millis(1), &[], &mut Vec::new()) {
+    match dut.step(SimTime::from_millis(1), &[], &mut Outbox::new()) {
         Err(ControllerError::Crashed(m)) => assert_eq!(m, "socketcand client disconnected"),
         other => panic!("{other:?}"),
     }
@@ -159,7 +159,7 @@ fn a_disconnected_dut_is_crashed_and_a_new_client_takes_its_place() {
     let _next = responder(srv.local_addr(), |_| vec![]);
     srv.wait_for_dut(LONG).unwrap();
     let mut dut = srv.controller(lockstep(2_000), 1, SyncIds::default());
-    dut.step(SimTime::from_millis(1), &[], &mut Vec::new())
+    dut.step(SimTime::from_millis(1), &[], &mut Outbox::new())
         .unwrap();
 }
 
@@ -208,7 +208,7 @@ fn malformed_lines_get_error_replies_and_the_server_stays_up() {
     assert!(srv.stats().errors_sent >= 15, "{:?}", srv.stats());
     // The DUT's bad lines also end the run, naming the line.
     let mut dut = srv.controller(lockstep(2_000), 0, SyncIds::default());
-    match dut.step(SimTime::from_millis(1), &[], &mut Vec::new()) {
+    match dut.step(SimTime::from_millis(1), &[], &mut Outbox::new()) {
         Err(ControllerError::Protocol(m)) => {
             assert!(m.contains("0x800") && m.contains("< send 800 0  >"), "{m}")
         }
@@ -251,7 +251,7 @@ fn a_hundred_clients_at_once_are_bounded() {
     assert_eq!((hi, refused), (15, 85));
     assert_eq!(srv.stats().refused, 85);
     let mut dut = srv.controller(lockstep(5_000), 0, SyncIds::default());
-    let mut tx = Vec::new();
+    let mut tx = Outbox::new();
     for k in 0..10u64 {
         tx.clear();
         dut.step(SimTime::from_millis(1 + 5 * k), &[], &mut tx)
@@ -284,13 +284,13 @@ fn a_silent_client_is_dropped_after_the_handshake_timeout() {
     let _dut = responder(srv.local_addr(), |_| vec![]);
     srv.wait_for_dut(LONG).unwrap();
     let mut dut = srv.controller(lockstep(5_000), 0, SyncIds::default());
-    dut.step(SimTime::from_millis(1), &[], &mut Vec::new())
+    dut.step(SimTime::from_millis(1), &[], &mut Outbox::new())
         .unwrap();
     let e = silent.next(LONG).unwrap();
     assert!(e.starts_with("< error handshake timeout"), "{e}");
     assert!(silent.closed_within(LONG));
     assert_eq!(srv.stats().handshake_timeouts, 1);
-    dut.step(SimTime::from_millis(6), &[], &mut Vec::new())
+    dut.step(SimTime::from_millis(6), &[], &mut Outbox::new())
         .unwrap();
 }
 
@@ -309,7 +309,7 @@ fn observers_see_both_directions_and_are_read_only() {
     }
     let mut dut = srv.controller(lockstep(5_000), 0, SyncIds::default());
     let rx = [timed(200, frame(0x100, &[9, 9]))];
-    dut.step(SimTime::from_millis(1), &rx, &mut Vec::new())
+    dut.step(SimTime::from_millis(1), &rx, &mut Outbox::new())
         .unwrap();
     let got: Vec<String> = (0..4).map(|_| obs.next(LONG).unwrap()).collect();
     assert_eq!(
@@ -324,7 +324,7 @@ fn observers_see_both_directions_and_are_read_only() {
     obs.send("< send 020 1 5 >");
     let e = obs.next(LONG).unwrap();
     assert!(e.starts_with("< error read-only observer"), "{e}");
-    let mut tx = Vec::new();
+    let mut tx = Outbox::new();
     dut.step(SimTime::from_millis(6), &[], &mut tx).unwrap();
     assert_eq!(
         tx,
@@ -340,7 +340,7 @@ fn a_bad_id_from_the_dut_is_a_protocol_error() {
     let _c = responder(srv.local_addr(), |_| vec!["< send 20000000 0  >".into()]);
     srv.wait_for_dut(LONG).unwrap();
     let mut dut = srv.controller(lockstep(5_000), 0, SyncIds::default());
-    match dut.step(SimTime::from_millis(1), &[], &mut Vec::new()) {
+    match dut.step(SimTime::from_millis(1), &[], &mut Outbox::new()) {
         Err(ControllerError::Protocol(m)) => assert!(m.contains("0x20000000"), "{m}"),
         other => panic!("{other:?}"),
     }
@@ -354,7 +354,7 @@ fn realtime_steps_do_not_wait() {
     srv.wait_for_dut(LONG).unwrap();
     let mut dut = srv.controller(Mode::Realtime, 0, SyncIds::default());
     assert_eq!(dut.info().transport, "socketcand (real time)");
-    let mut tx = Vec::new();
+    let mut tx = Outbox::new();
     dut.step(SimTime::ZERO, &[timed(0, frame(0x100, &[1]))], &mut tx)
         .unwrap();
     assert!(tx.is_empty());
@@ -388,7 +388,7 @@ fn a_slow_observer_loses_frames_instead_of_stalling_the_plant() {
     let rx: Vec<TimedFrame> = (0..1000)
         .map(|i| timed(i, frame(0x100, &[0xAA; 8])))
         .collect();
-    let mut tx = Vec::new();
+    let mut tx = Outbox::new();
     // Far more than the socket buffers hold: 500 k frames of ~40 bytes.
     for _ in 0..500 {
         dut.step(SimTime::ZERO, &rx, &mut tx).unwrap();

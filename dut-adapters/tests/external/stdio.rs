@@ -4,7 +4,9 @@
 use crate::util::{python, repo, servo_dbc, servo_step};
 use hilbench_controllers::servo_pi::{Gains, Params, ServoPi};
 use hilbench_core::result::EndReason;
-use hilbench_core::{CanFrame, Controller, ControllerError, ExtendedId, SimTime, TimedFrame};
+use hilbench_core::{
+    CanFrame, Controller, ControllerError, ExtendedId, Outbox, SimTime, TimedFrame,
+};
 use hilbench_dut::external::StdioDut;
 use hilbench_plants::servo::probe;
 use std::time::Duration;
@@ -16,8 +18,9 @@ fn sh(script: &str) -> Vec<String> {
 const T: Duration = Duration::from_secs(10);
 
 fn step0(dut: &mut StdioDut) -> Result<Vec<CanFrame>, ControllerError> {
-    let mut tx = Vec::new();
-    dut.step(SimTime::from_millis(1), &[], &mut tx).map(|()| tx)
+    let mut tx = Outbox::new();
+    dut.step(SimTime::from_millis(1), &[], &mut tx)
+        .map(|_| tx.frames().copied().collect())
 }
 
 /// The lines the harness writes, and the child's answer parsed exactly.
@@ -56,7 +59,7 @@ fn the_line_protocol_round_trips() {
             frame: CanFrame::new(ExtendedId::new(0x0123_4567).unwrap(), &[]).unwrap(),
         },
     ];
-    let mut tx = Vec::new();
+    let mut tx = Outbox::new();
     dut.step(SimTime::from_millis(1), &rx, &mut tx).unwrap();
     assert_eq!(
         tx,

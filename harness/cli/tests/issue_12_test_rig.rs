@@ -8,11 +8,13 @@ use hilbench_cli::compose::{compose, compose_in, ComposeError};
 use hilbench_cli::rigs::cases::{case_of, keep, missing};
 use hilbench_cli::rigs::{Files, Registry, RigKind, RigSetup, RigSpec};
 use hilbench_cli::search::{Knobs, PlantBaseline, Search, SearchOptions, SearchOutcome, Space};
-use hilbench_core::can::{CanFrame, TimedFrame};
+use hilbench_core::can::TimedFrame;
 use hilbench_core::dbc::{Dbc, MessageDef};
 use hilbench_core::plot::{PlotLine, PlotSpec, RigPlots, Style, Window};
 use hilbench_core::scenario::Scenario;
-use hilbench_core::{Controller, ControllerError, DutInfo, Frame, Plant, SignalSpec, SimTime};
+use hilbench_core::{
+    Controller, ControllerError, DutInfo, Frame, Outbox, Plant, SignalSpec, SimTime, Step,
+};
 use hilbench_engine::CaseSpec;
 use hilbench_plants::ParamError;
 use std::sync::atomic::AtomicBool;
@@ -181,8 +183,8 @@ impl Controller for LagP {
         &mut self,
         _now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         let [cmd, fb, sp] = &self.msgs;
         let mut v = [0.0];
         for f in rx {
@@ -199,7 +201,7 @@ impl Controller for LagP {
                     .map_err(|e| ControllerError::Protocol(e.to_string()))?,
             );
         }
-        Ok(())
+        Ok(Step::ON_TIME)
     }
 }
 

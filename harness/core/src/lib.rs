@@ -35,6 +35,6 @@ pub mod suggest;
 pub mod time;
 
 pub use can::{CanFrame, ExtendedId, Frame, Id, StandardId, TimedFrame};
-pub use controller::{Capabilities, Controller, ControllerError, DutInfo};
+pub use controller::{Capabilities, Controller, ControllerError, DutInfo, Outbox, Step};
 pub use plant::{Actuation, Plant, PlantEvent, SignalSpec};
 pub use time::SimTime;

@@ -58,6 +58,11 @@ impl LoopPeriod {
         self
     }
 
+    /// The nominal period.
+    pub fn period(&self) -> SimTime {
+        self.period
+    }
+
     /// Pushes this and every later wake-up out by `extra`: a sequential loop whose last pass
     /// took a slower code path (000 Figure 46) starts its next pass that much later.
     pub fn delay(&mut self, extra: SimTime) {

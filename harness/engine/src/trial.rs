@@ -26,7 +26,8 @@ use hilbench_core::reference::Reference;
 use hilbench_core::result::{BusSummary, EndReason, Latency, RealtimeStats};
 use hilbench_core::scenario::{Jitter, PassVariation};
 use hilbench_core::{
-    Actuation, CanFrame, Controller, ControllerError, Frame, Plant, PlantEvent, SimTime, TimedFrame,
+    Actuation, CanFrame, Controller, ControllerError, Frame, Outbox, Plant, PlantEvent, SimTime,
+    TimedFrame,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -257,7 +258,7 @@ where
     // A controller on its own clock is polled instead of woken on the loop period: one across
     // a link in real time, or an emulated MCU whose clock is the virtual one (the adapters
     // return `None` in the modes where the loop period applies).
-    let poll = dut.poll_period().filter(|p| *p > SimTime::ZERO);
+    let poll = dut.capabilities().poll_period();
     cal.set(
         slot_dut,
         match poll {
@@ -324,7 +325,7 @@ where
     let widest = dbc.widest_message();
     let mut values = vec![0.0; widest];
     let mut inbox: Vec<TimedFrame> = Vec::new();
-    let mut outbox: Vec<CanFrame> = Vec::new();
+    let mut outbox = Outbox::new();
     let mut batch: Vec<(NodeId, CanFrame)> = Vec::new();
     let mut summary = BusSummary::default();
     let mut events = Vec::new();
@@ -500,49 +501,47 @@ where
             }
             s if s == slot_dut => {
                 wakeups += 1;
-                outbox.clear();
+                outbox.begin(now);
                 let result = dut.step(now, &inbox, &mut outbox);
                 inbox.clear();
                 dut.drain_events(&mut events);
-                if let Err(e) = result {
-                    let t_s = now.as_secs_f64();
-                    end = match e {
-                        // A signal came while the harness waited on the controller, or the
-                        // controller died of the terminal's Ctrl-C with the harness: the user
-                        // stopped the trial, the controller did not fail it.
-                        _ if stop.load(Ordering::Relaxed) => EndReason::Interrupted,
-                        ControllerError::Interrupted(_) => EndReason::Interrupted,
-                        ControllerError::Flood(message) => {
-                            EndReason::ControllerFlood { message, t_s }
-                        }
-                        ControllerError::Exited {
-                            status,
-                            stderr_tail,
-                        } => EndReason::DutExited {
-                            status,
-                            stderr_tail,
-                            t_s,
-                        },
-                        ControllerError::TimedOut(message) => {
-                            EndReason::DutTimedOut { message, t_s }
-                        }
-                        e => EndReason::ControllerFailed {
-                            message: e.to_string(),
-                        },
-                    };
-                    // The controller is gone: the actuators go to their safe state, as the
-                    // watchdog would put them.
-                    plant.safe_stop(now);
-                    break;
-                }
-                batch.extend(outbox.iter().map(|f| (NODE_DUT, *f)));
+                let step = match result {
+                    Ok(step) => step,
+                    Err(e) => {
+                        let t_s = now.as_secs_f64();
+                        end = match e {
+                            // A signal came while the harness waited on the controller, or the
+                            // controller died of the terminal's Ctrl-C with the harness: the user
+                            // stopped the trial, the controller did not fail it.
+                            _ if stop.load(Ordering::Relaxed) => EndReason::Interrupted,
+                            ControllerError::Interrupted(_) => EndReason::Interrupted,
+                            ControllerError::Flood(message) => {
+                                EndReason::ControllerFlood { message, t_s }
+                            }
+                            ControllerError::Exited {
+                                status,
+                                stderr_tail,
+                            } => EndReason::DutExited {
+                                status,
+                                stderr_tail,
+                                t_s,
+                            },
+                            ControllerError::TimedOut(message) => {
+                                EndReason::DutTimedOut { message, t_s }
+                            }
+                            e => EndReason::ControllerFailed {
+                                message: e.to_string(),
+                            },
+                        };
+                        // The controller is gone: the actuators go to their safe state, as the
+                        // watchdog would put them.
+                        plant.safe_stop(now);
+                        break;
+                    }
+                };
+                batch.extend(outbox.sent().iter().map(|(f, _)| (NODE_DUT, *f)));
                 let before = in_transit.len();
-                in_transit.extend(
-                    outbox
-                        .iter()
-                        .enumerate()
-                        .map(|(k, f)| (f.raw_id(), now.saturating_sub(dut.tx_age(k)))),
-                );
+                in_transit.extend(outbox.sent().iter().map(|(f, sent)| (f.raw_id(), *sent)));
                 if !submit(&mut bus, &mut cal, now, &mut batch, &mut summary)? {
                     in_transit.truncate(before);
                 }
@@ -550,7 +549,7 @@ where
                     Some(p) => cal.set(slot_dut, now + p),
                     None => {
                         // A slow code path pushes the next wake-ups out (000 Figure 46).
-                        loop_period.delay(dut.overrun());
+                        loop_period.delay(step.overrun);
                         cal.set(slot_dut, loop_period.next_wake());
                     }
                 }

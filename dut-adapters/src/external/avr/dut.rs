@@ -8,8 +8,8 @@ use super::sim::{Edge, Sim, Stop};
 use super::{cycles_at, millivolts, time_of_cycle, UartLog, AVR_POLL, UART_EVENT_LINES};
 use hilbench_core::dbc::{Dbc, MessageDef};
 use hilbench_core::{
-    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, PlantEvent, SimTime,
-    TimedFrame,
+    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, Outbox, PlantEvent,
+    SimTime, Step, TimedFrame,
 };
 use std::path::{Path, PathBuf};
 
@@ -113,7 +113,6 @@ pub struct AvrDut {
     edges: Vec<Edge>,
     uart_bytes: Vec<u8>,
     scratch: Vec<f64>,
-    tx_ages: Vec<SimTime>,
     failed: Option<String>,
 }
 
@@ -278,7 +277,6 @@ impl AvrDut {
             edges: Vec::new(),
             uart_bytes: Vec::new(),
             scratch: vec![0.0; width],
-            tx_ages: Vec::new(),
             failed: None,
         })
     }
@@ -375,7 +373,7 @@ impl AvrDut {
         &mut self,
         target: u64,
         now: SimTime,
-        tx: &mut Vec<CanFrame>,
+        tx: &mut Outbox,
     ) -> Result<(), ControllerError> {
         let stop = self.sim.run_until(target);
         self.uart_bytes.clear();
@@ -419,14 +417,12 @@ impl AvrDut {
                             p.width_us, command.signals[*signal].name
                         ))
                     })?;
-                    tx.push(frame);
-                    let at = time_of_cycle(p.fall_cycle, self.cfg.f_cpu_hz);
-                    self.tx_ages.push(now.saturating_sub(at));
+                    tx.push_sent(frame, time_of_cycle(p.fall_cycle, self.cfg.f_cpu_hz));
                 }
                 Err(f) => return Err(self.pulse_error(f)),
             }
         }
-        self.take_can(now, tx)?;
+        self.take_can(tx)?;
         match stop {
             Stop::Reached => Ok(()),
             Stop::Done => Err(ControllerError::Crashed(format!(
@@ -467,7 +463,7 @@ impl AvrDut {
         &mut self,
         e: Edge,
         now: SimTime,
-        tx: &mut Vec<CanFrame>,
+        tx: &mut Outbox,
     ) -> Result<(), ControllerError> {
         let Some(d) = self.digital_out.get_mut(e.pin as usize - 1) else {
             return Ok(());
@@ -484,9 +480,7 @@ impl AvrDut {
                 message.signals[d.signal].name, values[d.signal]
             ))
         })?;
-        tx.push(frame);
-        let at = time_of_cycle(e.cycle, self.cfg.f_cpu_hz);
-        self.tx_ages.push(now.saturating_sub(at));
+        tx.push_sent(frame, time_of_cycle(e.cycle, self.cfg.f_cpu_hz));
         Ok(())
     }
 
@@ -539,7 +533,7 @@ impl AvrDut {
 
     /// Moves the frames the MCP2515 put on the bus into `tx`, each stamped with the time its
     /// transmission started; ends the trial when the controller is error-passive or bus-off.
-    fn take_can(&mut self, now: SimTime, tx: &mut Vec<CanFrame>) -> Result<(), ControllerError> {
+    fn take_can(&mut self, tx: &mut Outbox) -> Result<(), ControllerError> {
         if self.sim.mcp2515_poisoned() {
             let s = self.state();
             return Err(ControllerError::Crashed(format!(
@@ -552,8 +546,7 @@ impl AvrDut {
         m.take_sent(&mut self.sent);
         let flags = m.read_register(reg::EFLG);
         for s in self.sent.drain(..) {
-            tx.push(s.frame);
-            self.tx_ages.push(now.saturating_sub(s.t));
+            tx.push_sent(s.frame, s.t);
             self.frames_sent += 1;
             self.last_sent = self.last_sent.max(s.t);
         }
@@ -659,12 +652,11 @@ impl Controller for AvrDut {
         &mut self,
         now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         if let Some(reason) = &self.failed {
             return Err(ControllerError::Crashed(reason.clone()));
         }
-        self.tx_ages.clear();
         let f_cpu = self.cfg.f_cpu_hz;
         let result = (|| {
             for f in rx {
@@ -709,30 +701,26 @@ impl Controller for AvrDut {
         if let Err(e) = &result {
             self.failed = Some(e.to_string());
         }
-        result
+        result.map(|()| Step::ON_TIME)
     }
 
     /// Lockstep only: simavr runs at its own pace, so the MCU cannot be paced by the wall
     /// clock. Bus faults: the firmware's commands (its pulses as measured, or its MCP2515's
     /// frames) and the frames it receives cross the simulated bus, so `drop`, `corrupt`,
     /// `delay` and `duplicate` reach it as on a wire; a `bus_off` of node DUT drops its frames
-    /// on the bus, but the emulated MCP2515's TEC and EFLG do not show it.
+    /// on the bus, but the emulated MCP2515's TEC and EFLG do not show it. The MCU runs on its
+    /// own clock (its cycle count): the engine collects its frames every [`AVR_POLL`].
     fn capabilities(&self) -> Capabilities {
-        crate::external::capabilities::AVR
-    }
-
-    fn poll_period(&self) -> Option<SimTime> {
-        Some(AVR_POLL)
+        Capabilities {
+            own_clock: Some(AVR_POLL),
+            ..crate::external::capabilities::AVR
+        }
     }
 
     /// The MCP2515's failed attempts: a controller at another bit rate than the bus's puts
     /// error frames on the wire and never a frame.
     fn error_frames(&self) -> u64 {
         self.sim.mcp2515_ref().map_or(0, Mcp2515::error_frames)
-    }
-
-    fn tx_age(&self, k: usize) -> SimTime {
-        self.tx_ages.get(k).copied().unwrap_or(SimTime::ZERO)
     }
 
     /// The UART's lines, as events of kind `uart` (the first [`UART_EVENT_LINES`] of the
@@ -796,16 +784,16 @@ mod tests {
     }
 
     /// The drive_enable of each frame sent, with the time of the edge it came from.
-    fn enables(dut: &AvrDut, dbc: &Dbc, now: SimTime, tx: &[CanFrame]) -> Vec<(f64, SimTime)> {
+    fn enables(dbc: &Dbc, tx: &Outbox) -> Vec<(f64, SimTime)> {
         let m = dbc.message("CpmCommand").expect("CpmCommand");
         let i = m.signal_index("drive_enable").expect("drive_enable");
-        tx.iter()
-            .enumerate()
-            .map(|(k, f)| {
+        tx.sent()
+            .iter()
+            .map(|(f, sent)| {
                 assert_eq!(f.id(), m.id);
                 let mut v = vec![0.0; m.signals.len()];
                 m.decode(f, &mut v).expect("decode");
-                (v[i], now.saturating_sub(dut.tx_age(k)))
+                (v[i], *sent)
             })
             .collect()
     }
@@ -817,22 +805,23 @@ mod tests {
         };
         let dbc = Dbc::parse(CPM_DBC).expect("dbc");
         let mut dut = AvrDut::load(&fw, &config(""), &dbc, 500_000).expect("load");
-        let mut tx = Vec::new();
+        let mut tx = Outbox::new();
         let us = SimTime::from_micros;
         // At reset the switch input is low: the firmware enables the drive within microseconds.
+        tx.begin(us(1000));
         dut.step(us(1000), &[], &mut tx).expect("step");
-        let got = enables(&dut, &dbc, us(1000), &tx);
+        let got = enables(&dbc, &tx);
         assert_eq!(got.len(), 1, "{got:?}");
         assert_eq!(got[0].0, 1.0);
         assert!(got[0].1 < us(20), "enabled at {:?}", got[0].1);
         // The switch closes (limit_fwd = 1 off the wire at 1.5 ms): the drive is disabled a few
         // loop iterations later, stamped with the pin's edge.
         for (t, limit, want) in [(1500, 1.0, 0.0), (2500, 0.0, 1.0), (3500, 1.0, 0.0)] {
-            tx.clear();
             let now = us(t + 500);
+            tx.begin(now);
             dut.step(now, &[feedback(&dbc, limit, us(t))], &mut tx)
                 .expect("step");
-            let got = enables(&dut, &dbc, now, &tx);
+            let got = enables(&dbc, &tx);
             assert_eq!(got.len(), 1, "at {t} µs: {got:?}");
             assert_eq!(got[0].0, want, "at {t} µs");
             let lag = got[0].1.saturating_sub(us(t));
@@ -843,7 +832,7 @@ mod tests {
             );
         }
         // The same level again changes nothing: no frame.
-        tx.clear();
+        tx.begin(us(5000));
         dut.step(us(5000), &[feedback(&dbc, 1.0, us(4500))], &mut tx)
             .expect("step");
         assert!(tx.is_empty(), "{tx:?}");
@@ -860,11 +849,12 @@ mod tests {
         let mut cfg = config("");
         cfg.digital_in[0].active_low = true;
         let mut dut = AvrDut::load(&fw, &cfg, &dbc, 500_000).expect("load");
-        let mut tx = Vec::new();
+        let mut tx = Outbox::new();
         let us = SimTime::from_micros;
+        tx.begin(us(1000));
         dut.step(us(1000), &[feedback(&dbc, 0.0, us(500))], &mut tx)
             .expect("step");
-        let got = enables(&dut, &dbc, us(1000), &tx);
+        let got = enables(&dbc, &tx);
         // Enabled at reset (the pin starts low), then disabled when the frame drives it high.
         assert_eq!(
             got.iter().map(|g| g.0).collect::<Vec<_>>(),

@@ -9,12 +9,12 @@
 //!   the same code). The value is applied at the cycle the frame came off the wire.
 //! - **a servo output** (`[dut.avr.pwm]`): the pin's edges, stamped with the CPU cycle, give
 //!   each pulse's width; at each falling edge the adapter sends the DBC's command signal
-//!   `(width − center_us) / us_per_unit`, stamped (through [`Controller::tx_age`]) with the
-//!   time of that edge, which is when a servo acts on a pulse. A pulse outside
+//!   `(width − center_us) / us_per_unit`, its send stamp (in the
+//!   [`Outbox`](hilbench_core::Outbox)) the time of that edge, which is when a servo acts on a pulse. A pulse outside
 //!   `min_us..=max_us`, or no edge for `max_gap_s`, ends the trial.
 //! - **a CAN controller** (`[dut.avr.mcp2515]`): an [`mcp2515::Mcp2515`] on the MCU's SPI bus,
 //!   selected by its CS pin, driving its INT pin. Each frame it transmits goes to the bus
-//!   stamped (through [`Controller::tx_age`]) with the time its transmission started; each
+//!   stamped (in the [`Outbox`](hilbench_core::Outbox)) with the time its transmission started; each
 //!   frame from the bus reaches it at the cycle it came off the wire. A controller that sends
 //!   nothing for `max_gap_s`, or goes error-passive (a bit rate other than the bus's), ends the
 //!   trial with its state.
@@ -23,9 +23,9 @@
 //!   the cycle its frame came off the wire (a limit switch or a Hall sensor the plant reports);
 //!   low until the first frame.
 //! - **digital outputs** (`[[dut.avr.digital_out]]`): each change of an output pin's level
-//!   sends its DBC message with the signal at `high` or `low`, stamped (through
-//!   [`Controller::tx_age`]) with the time of the edge, as the pulse's command is (a direction
-//!   bit or an enable). The message must not be the pulse's.
+//!   sends its DBC message with the signal at `high` or `low`, stamped (in the
+//!   [`Outbox`](hilbench_core::Outbox)) with the time of the edge, as the pulse's command is (a
+//!   direction bit or an enable). The message must not be the pulse's.
 //! - **the UART**'s output is kept as lines, each cut at [`UART_LINE_BYTES`]: the trial's
 //!   first [`UART_EVENT_LINES`] become events of kind `uart` (in the trial's result and on the
 //!   recording's `/<case>/trial<k>/events` channel), stamped with the time the harness took
@@ -34,7 +34,8 @@
 //!
 //! Lockstep: each [`Controller::step`] at `now` runs the MCU until its cycle count reaches
 //! `now × f_cpu`, so a run is as deterministic as an in-process one. The engine polls the
-//! adapter every [`AVR_POLL`] (its [`Controller::poll_period`]): the firmware's own loop
+//! adapter every [`AVR_POLL`] (its
+//! [`Capabilities::own_clock`](hilbench_core::Capabilities::own_clock)): the firmware's own loop
 //! period is its business, not the scenario's.
 //!
 //! Failures end the trial with the MCU's state (PC, cycle, last UART lines): a firmware that

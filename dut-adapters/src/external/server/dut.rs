@@ -16,8 +16,6 @@ pub struct SocketcandDut {
     pub(super) last_now: SimTime,
     pub(super) to_dut: Vec<Out>,
     pub(super) from_dut: Vec<Out>,
-    /// Real time: how long before the last step each of its frames was read off the socket.
-    pub(super) tx_ages: Vec<SimTime>,
 }
 
 fn no_dut() -> ControllerError {
@@ -42,7 +40,7 @@ impl SocketcandDut {
         timeout: Duration,
         now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
+        tx: &mut Outbox,
     ) -> Result<(), ControllerError> {
         let shared = Arc::clone(&self.shared);
         let mut guard = lock(&shared.dut);
@@ -133,8 +131,11 @@ impl SocketcandDut {
         self.tick = self.tick.wrapping_add(1);
         self.from_dut.clear();
         let stamp = Stamp::from_sim(now);
-        self.from_dut
-            .extend(tx[start..].iter().map(|f| Out::Frame(*f, stamp)));
+        self.from_dut.extend(
+            tx.sent()[start..]
+                .iter()
+                .map(|(f, _)| Out::Frame(*f, stamp)),
+        );
         self.from_dut.push(Out::Frame(
             crate::external::ack_frame(self.sync.ack, k),
             Stamp::from_sim(now),
@@ -143,10 +144,13 @@ impl SocketcandDut {
         Ok(())
     }
 
+    /// Real time: each frame is stamped with the time it was read off the socket, before the
+    /// step that collects it.
     fn realtime(
         &mut self,
+        now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
+        tx: &mut Outbox,
     ) -> Result<(), ControllerError> {
         let shared = Arc::clone(&self.shared);
         let mut guard = lock(&shared.dut);
@@ -166,14 +170,11 @@ impl SocketcandDut {
         }
         let start = tx.len();
         let called = Instant::now();
-        self.tx_ages.clear();
         loop {
             match link.events.try_recv() {
                 Ok(DutEvent::Frame(f, read)) => {
-                    tx.push(f);
-                    self.tx_ages.push(SimTime::from_duration(
-                        called.saturating_duration_since(read),
-                    ));
+                    let age = SimTime::from_duration(called.saturating_duration_since(read));
+                    tx.push_sent(f, now.saturating_sub(age));
                 }
                 Ok(DutEvent::Bad(m)) => return Err(ControllerError::Protocol(m)),
                 Err(TryRecvError::Empty) => break,
@@ -187,8 +188,11 @@ impl SocketcandDut {
         self.tick = self.tick.wrapping_add(1);
         shared.broadcast(&self.to_dut);
         self.from_dut.clear();
-        self.from_dut
-            .extend(tx[start..].iter().map(|f| Out::Frame(*f, stamp)));
+        self.from_dut.extend(
+            tx.sent()[start..]
+                .iter()
+                .map(|(f, _)| Out::Frame(*f, stamp)),
+        );
         shared.broadcast(&self.from_dut);
         Ok(())
     }
@@ -215,27 +219,25 @@ impl Controller for SocketcandDut {
         &mut self,
         now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         self.last_now = now;
         match self.mode {
-            Mode::Lockstep { timeout } => self.lockstep(timeout, now, rx, tx),
-            Mode::Realtime => self.realtime(rx, tx),
+            Mode::Lockstep { timeout } => self.lockstep(timeout, now, rx, tx)?,
+            Mode::Realtime => self.realtime(now, rx, tx)?,
         }
+        Ok(Step::ON_TIME)
     }
 
+    /// In real time the client runs on its own clock, polled every
+    /// [`REALTIME_POLL`](crate::external::REALTIME_POLL).
     fn capabilities(&self) -> Capabilities {
-        crate::external::capabilities::SOCKETCAND
-    }
-
-    fn tx_age(&self, k: usize) -> SimTime {
-        self.tx_ages.get(k).copied().unwrap_or(SimTime::ZERO)
-    }
-
-    fn poll_period(&self) -> Option<SimTime> {
-        match self.mode {
-            Mode::Lockstep { .. } => None,
-            Mode::Realtime => Some(crate::external::REALTIME_POLL),
+        Capabilities {
+            own_clock: match self.mode {
+                Mode::Lockstep { .. } => None,
+                Mode::Realtime => Some(crate::external::REALTIME_POLL),
+            },
+            ..crate::external::capabilities::SOCKETCAND
         }
     }
 }

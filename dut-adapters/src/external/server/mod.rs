@@ -27,7 +27,8 @@ use super::{
     STOP_POLL,
 };
 use hilbench_core::{
-    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, SimTime, TimedFrame,
+    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, Outbox, SimTime, Step,
+    TimedFrame,
 };
 use std::collections::VecDeque;
 use std::io::{self, Read, Write};
@@ -281,7 +282,6 @@ impl SocketcandServer {
             last_now: SimTime::ZERO,
             to_dut: Vec::new(),
             from_dut: Vec::new(),
-            tx_ages: Vec::new(),
         }
     }
 

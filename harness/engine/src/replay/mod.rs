@@ -35,7 +35,9 @@ use crate::record::mcap::{CAN_SCHEMA_NAME, EVENT_SCHEMA_NAME, METADATA_NAME, RES
 use ::mcap::records::Record;
 use hilbench_core::dbc::Dbc;
 use hilbench_core::result::EndReason;
-use hilbench_core::{CanFrame, Controller, ControllerError, Frame, Id, SimTime, TimedFrame};
+use hilbench_core::{
+    CanFrame, Controller, ControllerError, Frame, Id, Outbox, SimTime, TimedFrame,
+};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
@@ -806,7 +808,7 @@ pub fn replay_trial<C: Controller + ?Sized>(
     // The wake-ups, as the trial loop does them.
     let mut next = 0;
     let mut inbox: Vec<TimedFrame> = Vec::new();
-    let mut tx: Vec<CanFrame> = Vec::new();
+    let mut tx = Outbox::new();
     let mut wakeups = 0u64;
     loop {
         let now = loop_period.next_wake();
@@ -820,14 +822,15 @@ pub fn replay_trial<C: Controller + ?Sized>(
         }
         inbox.clear();
         inbox.extend_from_slice(&rig[from..next]);
-        tx.clear();
-        dut.step(now, &inbox, &mut tx)
+        tx.begin(now);
+        let step = dut
+            .step(now, &inbox, &mut tx)
             .map_err(|source| ReplayError::Controller { t: now, source })?;
-        for f in &tx {
+        for f in tx.frames() {
             stream(&mut streams, f.id()).replayed.push((now, *f));
         }
         // A slow code path pushes the next wake-ups out, as in the trial loop (000 Figure 46).
-        loop_period.delay(dut.overrun());
+        loop_period.delay(step.overrun);
     }
 
     // DBC order first, ids the DBC does not know after (in order of first appearance).

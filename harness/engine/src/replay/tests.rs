@@ -3,7 +3,7 @@
 use super::*;
 use crate::record::{McapSink, RecordSink};
 use hilbench_core::dbc::Dbc;
-use hilbench_core::{ControllerError, DutInfo};
+use hilbench_core::{ControllerError, DutInfo, Outbox, Step};
 use std::io::Cursor;
 
 const DBC: &str = r#"
@@ -76,8 +76,8 @@ impl Controller for Echo {
         &mut self,
         now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         self.wakes.push((now, rx.iter().map(|f| f.t).collect()));
         let m = self.dbc.message("Fb").expect("Fb");
         let mut v = [0.0];
@@ -97,7 +97,7 @@ impl Controller for Echo {
                 tx.push(f);
             }
         }
-        Ok(())
+        Ok(Step::ON_TIME)
     }
 }
 
@@ -310,12 +310,12 @@ fn an_undecodable_replayed_frame_diverges() {
             &mut self,
             _: SimTime,
             rx: &[TimedFrame],
-            tx: &mut Vec<CanFrame>,
-        ) -> Result<(), ControllerError> {
+            tx: &mut Outbox,
+        ) -> Result<Step, ControllerError> {
             if !rx.is_empty() {
                 tx.push(CanFrame::standard(32, &[0]).expect("frame"));
             }
-            Ok(())
+            Ok(Step::ON_TIME)
         }
     }
     let frames = recording();
