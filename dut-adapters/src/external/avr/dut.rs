@@ -369,12 +369,7 @@ impl AvrDut {
     }
 
     /// Runs the MCU to cycle `target`, turning every completed pulse into a command in `tx`.
-    fn run_to(
-        &mut self,
-        target: u64,
-        now: SimTime,
-        tx: &mut Outbox,
-    ) -> Result<(), ControllerError> {
+    fn run_to(&mut self, target: u64, tx: &mut Outbox) -> Result<(), ControllerError> {
         let stop = self.sim.run_until(target);
         self.uart_bytes.clear();
         let lost = self.sim.take_uart(&mut self.uart_bytes);
@@ -396,7 +391,7 @@ impl AvrDut {
             let e = self.edges[k];
             k += 1;
             if e.pin != 0 {
-                self.digital_edge(e, now, tx)?;
+                self.digital_edge(e, tx)?;
                 continue;
             }
             let (Some(decoder), Some(pwm), Some((command, signal))) =
@@ -459,12 +454,7 @@ impl AvrDut {
 
     /// An edge of digital output `e.pin`: a change of level sends its message, stamped with
     /// the edge's time.
-    fn digital_edge(
-        &mut self,
-        e: Edge,
-        now: SimTime,
-        tx: &mut Outbox,
-    ) -> Result<(), ControllerError> {
+    fn digital_edge(&mut self, e: Edge, tx: &mut Outbox) -> Result<(), ControllerError> {
         let Some(d) = self.digital_out.get_mut(e.pin as usize - 1) else {
             return Ok(());
         };
@@ -661,7 +651,7 @@ impl Controller for AvrDut {
         let result = (|| {
             for f in rx {
                 // Each input changes at the cycle its frame came off the wire.
-                self.run_to(cycles_at(f.t.min(now), f_cpu), now, tx)?;
+                self.run_to(cycles_at(f.t.min(now), f_cpu), tx)?;
                 let id = f.frame.id();
                 for k in 0..self.inputs.len() {
                     let input = &self.inputs[k];
@@ -691,7 +681,7 @@ impl Controller for AvrDut {
                     self.sim.sync_mcp2515();
                 }
             }
-            self.run_to(cycles_at(now, f_cpu), now, tx)?;
+            self.run_to(cycles_at(now, f_cpu), tx)?;
             if let Some(d) = &self.decoder {
                 let cycle = self.sim.cycle();
                 d.check_gap(cycle).map_err(|f| self.pulse_error(f))?;
