@@ -442,3 +442,68 @@ fn command_to_motion_latency_through_the_servo_chain_in_closed_form() {
         "{framed:?}"
     );
 }
+
+/// Re-stamps every frame of `inner` as sent `early` before its wake-up, as a polled adapter
+/// stamps a frame that reached the harness before the poll.
+struct SentEarly<C> {
+    inner: C,
+    early: SimTime,
+    own: Outbox,
+}
+
+impl<C: Controller> Controller for SentEarly<C> {
+    fn info(&self) -> DutInfo {
+        self.inner.info()
+    }
+    fn step(
+        &mut self,
+        now: SimTime,
+        rx: &[TimedFrame],
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
+        self.own.begin(now);
+        let step = self.inner.step(now, rx, &mut self.own)?;
+        for &(f, sent) in self.own.sent() {
+            tx.push_sent(f, sent.saturating_sub(self.early));
+        }
+        Ok(step)
+    }
+}
+
+/// The command latency runs from each frame's send stamp in the outbox, not from the wake-up:
+/// the same trial with every frame stamped 300 µs earlier reports latencies 300 µs longer, and
+/// nothing else changes.
+#[test]
+fn command_latency_is_measured_from_the_outboxs_send_stamp() {
+    let trial = |early: SimTime| {
+        let (dbc, mut plant, bindings, cfg) = one_second_servo();
+        let pi = hilbench_controllers::servo_pi::ServoPi::new(
+            &dbc,
+            hilbench_controllers::servo_pi::Gains { kp: 2.0, ki: 0.5 },
+            hilbench_controllers::servo_pi::Params::default(),
+        )
+        .expect("controller");
+        let mut dut = SentEarly {
+            inner: pi,
+            early,
+            own: Outbox::new(),
+        };
+        constant_trial(&mut plant, &mut dut, &dbc, &bindings, &cfg, 30.0)
+    };
+    let on_time = trial(SimTime::ZERO);
+    let early = trial(SimTime::from_micros(300));
+    let (a, b) = (
+        on_time.bus.command_latency.expect("commands timed"),
+        early.bus.command_latency.expect("commands timed"),
+    );
+    assert_eq!(a.n, b.n);
+    assert!(a.n > 100, "{} commands", a.n);
+    for (x, y) in [
+        (a.p50_us, b.p50_us),
+        (a.p95_us, b.p95_us),
+        (a.max_us, b.max_us),
+    ] {
+        assert!((y - x - 300.0).abs() < 1e-6, "{x} µs → {y} µs");
+    }
+    assert_eq!(on_time.trace.probes, early.trace.probes, "the same motion");
+}
