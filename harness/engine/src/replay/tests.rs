@@ -1,10 +1,15 @@
 //! Unit tests of the replay: hand-built frame lists and recordings written by McapSink.
 
 use super::*;
+use crate::loop_period::LoopPeriod;
 use crate::record::{McapSink, RecordSink};
 use hilbench_core::dbc::Dbc;
-use hilbench_core::{ControllerError, DutInfo, Outbox, Step};
+use hilbench_core::result::EndReason;
+use hilbench_core::{
+    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Outbox, SimTime, Step, TimedFrame,
+};
 use std::io::Cursor;
+use std::path::Path;
 
 const DBC: &str = r#"
 VERSION ""
@@ -47,6 +52,12 @@ struct Echo {
     skip: Option<usize>,
     double: Option<usize>,
     wakes: Vec<(SimTime, Vec<SimTime>)>,
+    /// Its poll period when it runs on its own clock.
+    own_clock: Option<SimTime>,
+    /// How long before each wake-up it stamps its frames as sent.
+    early: SimTime,
+    /// The overrun every step reports.
+    overrun: SimTime,
 }
 
 impl Echo {
@@ -59,6 +70,9 @@ impl Echo {
             skip: None,
             double: None,
             wakes: Vec::new(),
+            own_clock: None,
+            early: SimTime::ZERO,
+            overrun: SimTime::ZERO,
         }
     }
 }
@@ -90,14 +104,24 @@ impl Controller for Echo {
         self.wake += 1;
         if let Some(c) = self.counts {
             let f = cmd(&self.dbc, self.gain * c);
+            let sent = now.saturating_sub(self.early);
             if self.skip != Some(k) {
-                tx.push(f);
+                tx.push_sent(f, sent);
             }
             if self.double == Some(k) {
-                tx.push(f);
+                tx.push_sent(f, sent);
             }
         }
-        Ok(Step::ON_TIME)
+        Ok(Step {
+            overrun: self.overrun,
+        })
+    }
+
+    fn capabilities(&self) -> Capabilities {
+        Capabilities {
+            own_clock: self.own_clock,
+            ..Capabilities::ALL
+        }
     }
 }
 
@@ -502,4 +526,68 @@ fn corrupted_recordings_are_errors_not_crashes() {
     assert_eq!(read + refused, 300);
     // Not vacuous: most mutants hit a checksum, a length or a magic and are refused.
     assert!(refused > 150, "{refused} refused, {read} read");
+}
+
+/// A controller on its own clock is replayed on its poll period from time zero, as the trial
+/// loop polls it: the loop period and its overruns do not apply, and each poll's inbox holds the
+/// frames completed since the previous poll.
+#[test]
+fn a_polled_controller_is_replayed_on_its_own_clock() {
+    let frames = recording();
+    let mut dut = Echo::new(0.1);
+    dut.own_clock = Some(ms(2));
+    dut.overrun = ms(1);
+    let r = replay_trial(&frames, &mut dut, &dbc(), schedule(), ms(50), 500_000, None)
+        .expect("replays");
+    assert_eq!(r.wakeups, 26, "polls at 0, 2, …, 50 ms");
+    let times: Vec<SimTime> = dut.wakes.iter().map(|w| w.0).collect();
+    assert_eq!(times, (0..=25).map(|k| ms(2 * k)).collect::<Vec<_>>());
+    // The feedback of 5k + 0.2 ms reaches the first poll at or after it.
+    for (t, inbox) in &dut.wakes {
+        for &fb in inbox {
+            assert!(
+                fb <= *t && *t - fb < ms(2),
+                "frame of {fb} at the poll of {t}"
+            );
+        }
+    }
+    let delivered: usize = dut.wakes.iter().map(|w| w.1.len()).sum();
+    assert_eq!(delivered, 10);
+    // On the loop period instead, the overruns of 1 ms push every wake-up out.
+    let mut looped = Echo::new(0.1);
+    looped.overrun = ms(1);
+    let r = replay_trial(
+        &frames,
+        &mut looped,
+        &dbc(),
+        schedule(),
+        ms(50),
+        500_000,
+        None,
+    )
+    .expect("replays");
+    let times: Vec<SimTime> = looped.wakes.iter().map(|w| w.0).collect();
+    assert_eq!(times, (0..9).map(|k| ms(1 + 6 * k)).collect::<Vec<_>>());
+    assert_eq!(r.wakeups, 9);
+}
+
+/// What is in flight at the recording's end is judged from each replayed frame's send stamp,
+/// not from the poll that collected it: frames of the last polls could still be on the wire,
+/// but not if they were sent 10 ms earlier.
+#[test]
+fn the_in_flight_check_uses_the_send_stamps() {
+    let frames = recording();
+    let run = |early: SimTime| {
+        let mut dut = Echo::new(0.1);
+        dut.own_clock = Some(ms(1));
+        dut.early = early;
+        replay_trial(&frames, &mut dut, &dbc(), schedule(), ms(50), 500_000, None).expect("replays")
+    };
+    let (on_time, early) = (run(SimTime::ZERO), run(ms(10)));
+    assert!(on_time.in_flight >= 1, "{on_time:?}");
+    assert_eq!(early.in_flight, 0, "{early:?}");
+    assert_eq!(
+        on_time.in_flight + on_time.extra,
+        early.in_flight + early.extra
+    );
 }

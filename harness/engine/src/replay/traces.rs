@@ -244,7 +244,9 @@ pub fn parse_traces(bytes: &[u8], path: &Path) -> Result<RecordedRun, ReplayErro
                     values[at] = v;
                 }
             }
-            Record::Metadata(m) if m.name == super::METADATA_NAME => metadata = m.metadata,
+            Record::Metadata(m) if m.name == crate::record::mcap::METADATA_NAME => {
+                metadata = m.metadata
+            }
             _ => {}
         }
     }
