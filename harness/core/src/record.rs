@@ -13,19 +13,17 @@
 //! ## Call order
 //!
 //! ```text
-//! begin_trial(case, 0)  frame/values/event …  result(trial result)
-//! begin_trial(case, 1)  frame/values/event …  result(trial result)
-//! …                                           result(run result)   finish()
+//! begin_trial(case, 0)  frame/values/event …  trial_result(t, json)
+//! begin_trial(case, 1)  frame/values/event …  trial_result(t, json)
+//! …                                           run_result(json)   finish()
 //! ```
 //!
 //! Within a trial, calls come in non-decreasing virtual time; virtual time restarts with each
 //! trial, so trials overlap in time and are told apart by their `(case, trial)` label.
 //!
-//! **Which `result` is which.** The first [`RecordSink::result`] after a
-//! [`RecordSink::begin_trial`] is that trial's result. Any other call — a second one in the same
-//! trial, or one before any trial — is the whole run's result. A caller whose trial ends without
-//! a graded result (the controller failed) and who still writes a run result should write a trial
-//! result first (for example `{"error": "…"}`), or the run's result is taken for the trial's.
+//! **Results.** [`RecordSink::trial_result`] is the result of the trial begun last, at most one
+//! per trial; [`RecordSink::run_result`] is the whole run's, written once after the last trial.
+//! A trial may have no result (the run stopped before grading it).
 //!
 //! **Non-finite numbers.** JSON has no NaN or infinity: sinks that write JSON record a
 //! non-finite value as `null` (and their schemas say `"type": ["number", "null"]`).
@@ -45,7 +43,8 @@
 //!     }
 //!     fn values(&mut self, _: SimTime, _: &str, _: &[&str], _: &[f64]) -> Result<(), RecordError> { Ok(()) }
 //!     fn event(&mut self, _: SimTime, _: &str, _: &str) -> Result<(), RecordError> { Ok(()) }
-//!     fn result(&mut self, _: SimTime, _: &str) -> Result<(), RecordError> { Ok(()) }
+//!     fn trial_result(&mut self, _: SimTime, _: &str) -> Result<(), RecordError> { Ok(()) }
+//!     fn run_result(&mut self, _: &str) -> Result<(), RecordError> { Ok(()) }
 //!     fn finish(&mut self) -> Result<(), RecordError> { Ok(()) }
 //! }
 //!
@@ -77,8 +76,8 @@ pub enum RecordError {
 /// trial. `finish` must be called exactly once on every way a run ends (pass, graded failure,
 /// controller failure, Ctrl-C); after it, nothing else is called.
 ///
-/// See the [module documentation](self) for the call order, which `result` call is the trial's
-/// and which the run's, and how non-finite numbers are written.
+/// See the [module documentation](self) for the call order and how non-finite numbers are
+/// written.
 pub trait RecordSink {
     /// A new trial begins; everything until the next call belongs to it. `case` is a label like
     /// `"Kp=2 Ki=0.5"`, `trial` the trial's index within its case (0-based in the engine).
@@ -103,10 +102,14 @@ pub trait RecordSink {
     /// `detail` for a person.
     fn event(&mut self, t: SimTime, kind: &str, detail: &str) -> Result<(), RecordError>;
 
-    /// The trial's or run's graded result as JSON text (an object), written once per trial and
-    /// once at the end with the whole `RunResult`: the first call after `begin_trial` is the
-    /// trial's, any other the run's.
-    fn result(&mut self, t: SimTime, json: &str) -> Result<(), RecordError>;
+    /// The graded result of the trial begun last, as JSON text (an object), at `t` (its end):
+    /// at most once per trial.
+    fn trial_result(&mut self, t: SimTime, json: &str) -> Result<(), RecordError>;
+
+    /// The whole run's result (the `RunResult`) as JSON text (an object), once, after the last
+    /// trial and before `finish`. It belongs to no trial and to no time within one (sinks that
+    /// stamp it write time zero).
+    fn run_result(&mut self, json: &str) -> Result<(), RecordError>;
 
     /// Flush and close the file(s) so outside tools can read them.
     fn finish(&mut self) -> Result<(), RecordError>;
@@ -138,7 +141,10 @@ impl RecordSink for () {
     fn event(&mut self, _t: SimTime, _kind: &str, _detail: &str) -> Result<(), RecordError> {
         Ok(())
     }
-    fn result(&mut self, _t: SimTime, _json: &str) -> Result<(), RecordError> {
+    fn trial_result(&mut self, _t: SimTime, _json: &str) -> Result<(), RecordError> {
+        Ok(())
+    }
+    fn run_result(&mut self, _json: &str) -> Result<(), RecordError> {
         Ok(())
     }
     fn finish(&mut self) -> Result<(), RecordError> {
@@ -179,8 +185,11 @@ impl<A: RecordSink, B: RecordSink> RecordSink for (A, B) {
     fn event(&mut self, t: SimTime, kind: &str, detail: &str) -> Result<(), RecordError> {
         both(self.0.event(t, kind, detail), self.1.event(t, kind, detail))
     }
-    fn result(&mut self, t: SimTime, json: &str) -> Result<(), RecordError> {
-        both(self.0.result(t, json), self.1.result(t, json))
+    fn trial_result(&mut self, t: SimTime, json: &str) -> Result<(), RecordError> {
+        both(self.0.trial_result(t, json), self.1.trial_result(t, json))
+    }
+    fn run_result(&mut self, json: &str) -> Result<(), RecordError> {
+        both(self.0.run_result(json), self.1.run_result(json))
     }
     fn finish(&mut self) -> Result<(), RecordError> {
         both(self.0.finish(), self.1.finish())
@@ -216,8 +225,11 @@ impl<S: RecordSink> RecordSink for Option<S> {
     fn event(&mut self, t: SimTime, kind: &str, detail: &str) -> Result<(), RecordError> {
         self.as_mut().map_or(Ok(()), |s| s.event(t, kind, detail))
     }
-    fn result(&mut self, t: SimTime, json: &str) -> Result<(), RecordError> {
-        self.as_mut().map_or(Ok(()), |s| s.result(t, json))
+    fn trial_result(&mut self, t: SimTime, json: &str) -> Result<(), RecordError> {
+        self.as_mut().map_or(Ok(()), |s| s.trial_result(t, json))
+    }
+    fn run_result(&mut self, json: &str) -> Result<(), RecordError> {
+        self.as_mut().map_or(Ok(()), |s| s.run_result(json))
     }
     fn finish(&mut self) -> Result<(), RecordError> {
         self.as_mut().map_or(Ok(()), |s| s.finish())
@@ -248,8 +260,11 @@ macro_rules! forward {
             fn event(&mut self, t: SimTime, kind: &str, detail: &str) -> Result<(), RecordError> {
                 (**self).event(t, kind, detail)
             }
-            fn result(&mut self, t: SimTime, json: &str) -> Result<(), RecordError> {
-                (**self).result(t, json)
+            fn trial_result(&mut self, t: SimTime, json: &str) -> Result<(), RecordError> {
+                (**self).trial_result(t, json)
+            }
+            fn run_result(&mut self, json: &str) -> Result<(), RecordError> {
+                (**self).run_result(json)
             }
             fn finish(&mut self) -> Result<(), RecordError> {
                 (**self).finish()
@@ -316,8 +331,14 @@ mod tests {
         fn event(&mut self, t: SimTime, kind: &str, detail: &str) -> Result<(), RecordError> {
             self.note("event", format!("event {} {kind} {detail}", t.as_nanos()))
         }
-        fn result(&mut self, t: SimTime, json: &str) -> Result<(), RecordError> {
-            self.note("result", format!("result {} {json}", t.as_nanos()))
+        fn trial_result(&mut self, t: SimTime, json: &str) -> Result<(), RecordError> {
+            self.note(
+                "trial_result",
+                format!("trial result {} {json}", t.as_nanos()),
+            )
+        }
+        fn run_result(&mut self, json: &str) -> Result<(), RecordError> {
+            self.note("run_result", format!("run result {json}"))
         }
         fn finish(&mut self) -> Result<(), RecordError> {
             self.note("finish", "finish".to_string())
@@ -332,17 +353,19 @@ mod tests {
             sink.frame(t, "PLANT", &f),
             sink.values(t, "truth", &["angle_deg"], &[f64::NAN]),
             sink.event(t, "end", "done"),
-            sink.result(t, "{}"),
+            sink.trial_result(t, "{}"),
+            sink.run_result("{\"cases\":1}"),
             sink.finish(),
         ]
     }
 
-    const EXPECTED: [&str; 6] = [
+    const EXPECTED: [&str; 7] = [
         "begin Kp=2 0",
         "frame 5000000 PLANT 100",
         "values 5000000 truth [\"angle_deg\"] [NaN]",
         "event 5000000 end done",
-        "result 5000000 {}",
+        "trial result 5000000 {}",
+        "run result {\"cases\":1}",
         "finish",
     ];
 
@@ -380,6 +403,7 @@ mod tests {
                 "",
                 "recording: event failed",
                 "",
+                "",
                 // Both fail: the first sink's error wins.
                 "recording: finish failed",
             ]
@@ -394,9 +418,10 @@ mod tests {
         assert!(drive(&mut some).iter().all(Result::is_ok));
         assert_eq!(some.map(|l| l.lines).unwrap_or_default(), EXPECTED);
 
-        let mut boxed: Box<dyn RecordSink> = Box::new(Log::failing(&["result"]));
+        let mut boxed: Box<dyn RecordSink> = Box::new(Log::failing(&["run_result"]));
         let results = drive(&mut boxed);
-        assert!(results[4].is_err(), "the boxed sink's error comes through");
+        assert!(results[5].is_err(), "the boxed sink's error comes through");
+        assert!(results[4].is_ok(), "a trial result is not a run result");
     }
 
     #[test]

@@ -302,7 +302,7 @@ fn record_trial(sink: &mut impl RecordSink, dbc: &Dbc, case: &str, trial: u32) {
     sink.event(end, "end_stop", "shaft at the 270\u{b0} stop")
         .expect("event");
     sink.event(end, "end", "duration reached").expect("event");
-    sink.result(
+    sink.trial_result(
         end,
         &format!(r#"{{"case":"{case}","trial":{trial},"passed":true,"metrics":{{"rise_time_s":0.125,"overshoot_pct":null}}}}"#),
     )
@@ -314,8 +314,6 @@ fn record_trial(sink: &mut impl RecordSink, dbc: &Dbc, case: &str, trial: u32) {
 struct Capture {
     format: RecordFormat,
     prefix: String,
-    /// Whether the trial has had its result (a later one is the run's).
-    trial_result: bool,
     lines: Vec<(String, String)>,
 }
 
@@ -324,7 +322,6 @@ impl Capture {
         Capture {
             format,
             prefix: String::new(),
-            trial_result: false,
             lines: Vec::new(),
         }
     }
@@ -386,7 +383,6 @@ fn canonical(v: &serde_json::Value) -> String {
 impl RecordSink for Capture {
     fn begin_trial(&mut self, case: &str, trial: u32) -> Result<(), RecordError> {
         self.prefix = format!("/{}/trial{trial}", sanitize(case));
-        self.trial_result = false;
         Ok(())
     }
 
@@ -435,15 +431,18 @@ impl RecordSink for Capture {
         Ok(())
     }
 
-    fn result(&mut self, _t: SimTime, json: &str) -> Result<(), RecordError> {
+    fn trial_result(&mut self, _t: SimTime, json: &str) -> Result<(), RecordError> {
         let v: serde_json::Value = serde_json::from_str(json).expect("a result is JSON");
-        let topic = if self.trial_result || self.prefix.is_empty() {
-            "/run/result".to_string()
-        } else {
-            format!("{}/result", self.prefix)
-        };
-        self.trial_result = true;
-        self.push(topic, format!("json={}", canonical(&v)));
+        self.push(
+            format!("{}/result", self.prefix),
+            format!("json={}", canonical(&v)),
+        );
+        Ok(())
+    }
+
+    fn run_result(&mut self, json: &str) -> Result<(), RecordError> {
+        let v: serde_json::Value = serde_json::from_str(json).expect("a result is JSON");
+        self.push("/run/result".to_string(), format!("json={}", canonical(&v)));
         Ok(())
     }
 
@@ -499,11 +498,8 @@ fn python_reads(python: &str, format: RecordFormat) {
         for (case, trial) in trials {
             record_trial(&mut sink, &dbc, case, trial);
         }
-        sink.result(
-            SimTime::from_millis(5 * STEPS),
-            r#"{"scenario":"servo-step","passed":true,"cases":[]}"#,
-        )
-        .expect("run result");
+        sink.run_result(r#"{"scenario":"servo-step","passed":true,"cases":[]}"#)
+            .expect("run result");
         sink.finish().expect("finish mcap");
     }
 

@@ -196,7 +196,11 @@ impl<W: Write> RecordSink for CandumpSink<W> {
         self.check_open()
     }
 
-    fn result(&mut self, _t: SimTime, _json: &str) -> Result<(), RecordError> {
+    fn trial_result(&mut self, _t: SimTime, _json: &str) -> Result<(), RecordError> {
+        self.check_open()
+    }
+
+    fn run_result(&mut self, _json: &str) -> Result<(), RecordError> {
         self.check_open()
     }
 
@@ -312,8 +316,9 @@ mod tests {
                 .expect("values are ignored");
             s.event(SimTime::from_millis(6), "end", "done")
                 .expect("events are ignored");
-            s.result(SimTime::from_millis(6), "{}")
+            s.trial_result(SimTime::from_millis(6), "{}")
                 .expect("results are ignored");
+            s.run_result("{}").expect("results are ignored");
         });
         assert_eq!(log, "(0000000000.005000) can0 100#0102\n");
     }

@@ -519,6 +519,15 @@ fn no_trial(what: &str) -> RecordError {
     format_error(format!("{what} before any trial began"))
 }
 
+/// A result must be a JSON object.
+fn check_result(json: &str) -> Result<(), RecordError> {
+    match serde_json::from_str::<Value>(json) {
+        Ok(Value::Object(_)) => Ok(()),
+        Ok(_) => Err(format_error("a result must be a JSON object")),
+        Err(e) => Err(format_error(format!("a result is not JSON: {e}"))),
+    }
+}
+
 /// Checks a new values channel's name and value names.
 fn check_values_channel(channel: &str, names: &[&str]) -> Result<(), RecordError> {
     if channel.is_empty() || sanitize(channel) != channel {
@@ -794,41 +803,49 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
         Ok(())
     }
 
-    fn result(&mut self, t: SimTime, json: &str) -> Result<(), RecordError> {
+    /// On the trial's `<prefix>/result` channel; a second result for one trial is refused.
+    fn trial_result(&mut self, t: SimTime, json: &str) -> Result<(), RecordError> {
         let w = Self::open_writer(&mut self.writer)?;
-        match serde_json::from_str::<Value>(json) {
-            Ok(Value::Object(_)) => {}
-            Ok(_) => return Err(format_error("a result must be a JSON object")),
-            Err(e) => return Err(format_error(format!("a result is not JSON: {e}"))),
+        check_result(json)?;
+        let trial = self
+            .trial
+            .as_mut()
+            .ok_or_else(|| no_trial("a trial result"))?;
+        if trial.result.is_some() {
+            return Err(format_error(format!(
+                "{}: a second trial result (one per trial)",
+                trial.prefix
+            )));
         }
-        match self.trial.as_mut() {
-            Some(trial) if trial.result.is_none() => {
-                let meta = trial_metadata(trial);
-                let topic = format!("{}/result", trial.prefix);
-                let mut chan = channel(
-                    w,
-                    &mut trial.result,
-                    self.result_schema,
-                    &topic,
-                    JSON,
-                    &meta,
-                )?;
-                put(w, &mut chan, t, json.as_bytes())?;
-                trial.result = Some(chan);
-            }
-            _ => {
-                let mut chan = channel(
-                    w,
-                    &mut self.run_result,
-                    self.result_schema,
-                    RUN_RESULT_TOPIC,
-                    JSON,
-                    &BTreeMap::new(),
-                )?;
-                put(w, &mut chan, t, json.as_bytes())?;
-                self.run_result = Some(chan);
-            }
-        }
+        let meta = trial_metadata(trial);
+        let topic = format!("{}/result", trial.prefix);
+        let mut chan = channel(
+            w,
+            &mut trial.result,
+            self.result_schema,
+            &topic,
+            JSON,
+            &meta,
+        )?;
+        put(w, &mut chan, t, json.as_bytes())?;
+        trial.result = Some(chan);
+        Ok(())
+    }
+
+    /// On [`RUN_RESULT_TOPIC`], at time zero.
+    fn run_result(&mut self, json: &str) -> Result<(), RecordError> {
+        let w = Self::open_writer(&mut self.writer)?;
+        check_result(json)?;
+        let mut chan = channel(
+            w,
+            &mut self.run_result,
+            self.result_schema,
+            RUN_RESULT_TOPIC,
+            JSON,
+            &BTreeMap::new(),
+        )?;
+        put(w, &mut chan, SimTime::ZERO, json.as_bytes())?;
+        self.run_result = Some(chan);
         Ok(())
     }
 
@@ -906,10 +923,10 @@ mod tests {
             sink.frame(ms(5), "DUT", &ext_frame).expect("frame");
             sink.frame(ms(6), "HARNESS", &remote).expect("frame");
             sink.event(ms(7), "end", "trial \"done\"").expect("event");
-            sink.result(ms(8), r#"{"passed":true}"#)
+            sink.trial_result(ms(8), r#"{"passed":true}"#)
                 .expect("trial result");
         }
-        sink.result(ms(8), r#"{"cases":2}"#).expect("run result");
+        sink.run_result(r#"{"cases":2}"#).expect("run result");
     }
 
     #[derive(Debug, Default)]
@@ -1180,7 +1197,7 @@ mod tests {
         assert_eq!(
             topics[RUN_RESULT_TOPIC].messages[0].3,
             json!({"cases": 2}),
-            "the second result of the last trial is the run's"
+            "the run's result is on its own channel"
         );
         assert!(topics[RUN_RESULT_TOPIC].metadata.is_empty());
 
@@ -1315,14 +1332,14 @@ mod tests {
                 refused(sink.values(ms(2), "a/b", &["x"], &[1.0])),
                 "bad channel name"
             );
-            assert!(refused(sink.result(ms(3), "not json")));
-            assert!(refused(sink.result(ms(3), "[1, 2]")), "not an object");
+            assert!(refused(sink.trial_result(ms(3), "not json")));
+            assert!(refused(sink.run_result("[1, 2]")), "not an object");
             sink.frame(ms(4), "PLANT", &f).expect("frame");
             sink.finish().expect("finish");
             sink.finish().expect("a second finish does nothing");
             assert!(refused(sink.frame(ms(5), "PLANT", &f)), "after finish");
             assert!(refused(sink.begin_trial("b", 0)), "after finish");
-            assert!(refused(sink.result(ms(5), "{}")), "after finish");
+            assert!(refused(sink.run_result("{}")), "after finish");
         }
         let topics = read_back(file.get_ref());
         let counts: Vec<(&str, usize)> = topics

@@ -373,9 +373,9 @@ fn a_recording_reads_back() {
             sink.frame(ms(3), "HARNESS", &fb(&d, 3.0)).expect("frame");
             sink.values(ms(3), "truth", &["x"], &[1.0]).expect("values");
             let result = format!(r#"{{"seed":{},"end":{{"kind":"finished"}}}}"#, 40 + k);
-            sink.result(ms(10), &result).expect("result");
+            sink.trial_result(ms(10), &result).expect("result");
         }
-        sink.result(SimTime::ZERO, "{}").expect("run result");
+        sink.run_result("{}").expect("run result");
         sink.finish().expect("finish");
     }
     let rec = parse_recording(file.get_ref(), Path::new("r.mcap")).expect("reads");
@@ -456,10 +456,10 @@ fn small_recording() -> Vec<u8> {
                     .expect("frame");
                 sink.frame(ms(n), "DUT", &cmd(&d, 1.0)).expect("frame");
             }
-            sink.result(ms(60), r#"{"seed":1,"end":{"kind":"finished"}}"#)
+            sink.trial_result(ms(60), r#"{"seed":1,"end":{"kind":"finished"}}"#)
                 .expect("result");
         }
-        sink.result(SimTime::ZERO, "{}").expect("run result");
+        sink.run_result("{}").expect("run result");
         sink.finish().expect("finish");
     }
     file.into_inner()

@@ -185,7 +185,7 @@ fn record<R: RecordSink + ?Sized>(
             RecordError::Format(e.to_string()),
         )
     })?;
-    rec.result(at, &json)
+    rec.trial_result(at, &json)
         .map_err(|e| record_error(inputs.sc, label, t.trial, e))
 }
 

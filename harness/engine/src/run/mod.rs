@@ -26,7 +26,7 @@ use hilbench_core::record::{RecordError, RecordSink};
 use hilbench_core::result::{Metric, RunResult};
 use hilbench_core::rng::trial_seed;
 use hilbench_core::scenario::Scenario;
-use hilbench_core::{Controller, DutInfo, Plant, SimTime};
+use hilbench_core::{Controller, DutInfo, Plant};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 
@@ -305,7 +305,7 @@ impl<'a> Run<'a> {
         };
         let json = serde_json::to_string(&result)
             .map_err(|e| setup::record_error(sc, "run", 0, RecordError::Format(e.to_string())))?;
-        rec.result(SimTime::ZERO, &json)
+        rec.run_result(&json)
             .map_err(|e| setup::record_error(sc, "run", 0, e))?;
         let columns = TraceColumns {
             probes: probe_names.clone(),
