@@ -35,8 +35,8 @@
 //! Setting one direction bit clears the other (section 3.1.3), so each iteration's bits are the
 //! axis's state after the code's `Set`s.
 //!
-//! **Timing.** The engine wakes the controller at the scenario's loop period; [`Controller::overrun`]
-//! adds the `DWL 0.02` pause and the taken branch's extra cost (Figure 46: the loop length
+//! **Timing.** The engine wakes the controller at the scenario's loop period; each step's
+//! overrun ([`Step::overrun`](hilbench_core::Step::overrun)) adds the `DWL 0.02` pause and the taken branch's extra cost (Figure 46: the loop length
 //! depends on the code path), so one iteration lasts `loop_period_s + dwell_s + branch cost`.
 //! With a 0.04 s loop period and the default costs an iteration lasts 66.7 ms, the length at
 //! which the code's reference denominator of 150 samples makes the 10 s period of section 4.3
