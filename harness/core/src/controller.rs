@@ -250,3 +250,47 @@ pub trait Controller {
     /// (its result and recording). A controller bounds how many it reports. Default none.
     fn drain_events(&mut self, _out: &mut Vec<PlantEvent>) {}
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_outbox_stamps_frames_at_the_wake_up_or_earlier_never_later() {
+        let f = |id| CanFrame::standard(id, &[1]).expect("frame");
+        let ms = SimTime::from_millis;
+        let mut tx = Outbox::new();
+        tx.begin(ms(10));
+        tx.push(f(0x20));
+        tx.push_sent(f(0x21), ms(7));
+        tx.push_sent(f(0x22), ms(12)); // later than the wake-up: counts as the wake-up
+        tx.extend([f(0x23)]);
+        assert_eq!(
+            tx.sent(),
+            [
+                (f(0x20), ms(10)),
+                (f(0x21), ms(7)),
+                (f(0x22), ms(10)),
+                (f(0x23), ms(10))
+            ]
+        );
+        assert_eq!(tx, vec![f(0x20), f(0x21), f(0x22), f(0x23)]);
+        assert_eq!((tx.len(), tx[1].raw_id()), (4, 0x21));
+        tx.truncate(1);
+        assert_eq!(tx, vec![f(0x20)]);
+        tx.begin(ms(15));
+        assert!(tx.is_empty());
+        assert_eq!(tx.now(), ms(15));
+        assert_eq!(Capabilities::ALL.poll_period(), None);
+        let polled = Capabilities {
+            own_clock: Some(ms(1)),
+            ..Capabilities::ALL
+        };
+        assert_eq!(polled.poll_period(), Some(ms(1)));
+        let zero = Capabilities {
+            own_clock: Some(SimTime::ZERO),
+            ..Capabilities::ALL
+        };
+        assert_eq!(zero.poll_period(), None, "a zero period is no own clock");
+    }
+}
