@@ -4,7 +4,9 @@
 use crate::util::{load_text, repo, run};
 use hilbench_core::dbc::Dbc;
 use hilbench_core::reference::Reference;
-use hilbench_core::{CanFrame, Controller, ControllerError, DutInfo, Plant, SimTime, TimedFrame};
+use hilbench_core::{
+    CanFrame, Controller, ControllerError, DutInfo, Outbox, Plant, SimTime, Step, TimedFrame,
+};
 use hilbench_engine::binding::bind;
 use hilbench_engine::trial::{run_trial, Pacing, TrialConfig};
 use hilbench_plants::servo::{probe, Servo, ServoParams};
@@ -139,8 +141,8 @@ impl Controller for Scripted {
         &mut self,
         now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         let hb_in = self
             .dbc
             .message("HarnessHeartbeat")
@@ -152,7 +154,7 @@ impl Controller for Scripted {
             }
         }
         if now > self.until {
-            return Ok(());
+            return Ok(Step::ON_TIME);
         }
         let cmd = self
             .dbc
@@ -176,7 +178,7 @@ impl Controller for Scripted {
                     .map_err(|e| ControllerError::Protocol(e.to_string()))?,
             );
         }
-        Ok(())
+        Ok(Step::ON_TIME)
     }
 }
 
@@ -259,8 +261,8 @@ impl Controller for Junk {
         &mut self,
         _now: SimTime,
         _rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         tx.push(
             CanFrame::standard(0x7FF, &[1, 2, 3])
                 .ok_or_else(|| ControllerError::Protocol("id".into()))?,
@@ -270,7 +272,7 @@ impl Controller for Junk {
             CanFrame::standard(0x20, &[0x7F])
                 .ok_or_else(|| ControllerError::Protocol("id".into()))?,
         );
-        Ok(())
+        Ok(Step::ON_TIME)
     }
 }
 
@@ -300,12 +302,12 @@ impl Controller for Crashes {
         &mut self,
         now: SimTime,
         _rx: &[TimedFrame],
-        _tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        _tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         if now > SimTime::from_millis(100) {
             Err(ControllerError::Crashed("segfault in step()".into()))
         } else {
-            Ok(())
+            Ok(Step::ON_TIME)
         }
     }
 }
@@ -440,4 +442,69 @@ fn command_to_motion_latency_through_the_servo_chain_in_closed_form() {
         (9_000.0, 19_000.0, 19_000.0, 19_000.0),
         "{framed:?}"
     );
+}
+
+/// Re-stamps every frame of `inner` as sent `early` before its wake-up, as a polled adapter
+/// stamps a frame that reached the harness before the poll.
+struct SentEarly<C> {
+    inner: C,
+    early: SimTime,
+    own: Outbox,
+}
+
+impl<C: Controller> Controller for SentEarly<C> {
+    fn info(&self) -> DutInfo {
+        self.inner.info()
+    }
+    fn step(
+        &mut self,
+        now: SimTime,
+        rx: &[TimedFrame],
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
+        self.own.begin(now);
+        let step = self.inner.step(now, rx, &mut self.own)?;
+        for &(f, sent) in self.own.sent() {
+            tx.push_sent(f, sent.saturating_sub(self.early));
+        }
+        Ok(step)
+    }
+}
+
+/// The command latency runs from each frame's send stamp in the outbox, not from the wake-up:
+/// the same trial with every frame stamped 300 µs earlier reports latencies 300 µs longer, and
+/// nothing else changes.
+#[test]
+fn command_latency_is_measured_from_the_outboxs_send_stamp() {
+    let trial = |early: SimTime| {
+        let (dbc, mut plant, bindings, cfg) = one_second_servo();
+        let pi = hilbench_controllers::servo_pi::ServoPi::new(
+            &dbc,
+            hilbench_controllers::servo_pi::Gains { kp: 2.0, ki: 0.5 },
+            hilbench_controllers::servo_pi::Params::default(),
+        )
+        .expect("controller");
+        let mut dut = SentEarly {
+            inner: pi,
+            early,
+            own: Outbox::new(),
+        };
+        constant_trial(&mut plant, &mut dut, &dbc, &bindings, &cfg, 30.0)
+    };
+    let on_time = trial(SimTime::ZERO);
+    let early = trial(SimTime::from_micros(300));
+    let (a, b) = (
+        on_time.bus.command_latency.expect("commands timed"),
+        early.bus.command_latency.expect("commands timed"),
+    );
+    assert_eq!(a.n, b.n);
+    assert!(a.n > 100, "{} commands", a.n);
+    for (x, y) in [
+        (a.p50_us, b.p50_us),
+        (a.p95_us, b.p95_us),
+        (a.max_us, b.max_us),
+    ] {
+        assert!((y - x - 300.0).abs() < 1e-6, "{x} µs → {y} µs");
+    }
+    assert_eq!(on_time.trace.probes, early.trace.probes, "the same motion");
 }

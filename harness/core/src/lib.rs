@@ -37,6 +37,6 @@ pub mod suggest;
 pub mod time;
 
 pub use can::{CanFrame, ExtendedId, Frame, Id, StandardId, TimedFrame};
-pub use controller::{Capabilities, Controller, ControllerError, DutInfo};
+pub use controller::{Capabilities, Controller, ControllerError, DutInfo, Outbox, Step};
 pub use plant::{Actuation, Plant, PlantEvent, PlantSpec, SignalSpec};
 pub use time::SimTime;

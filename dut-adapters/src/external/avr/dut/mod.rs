@@ -8,8 +8,8 @@ use super::sim::{Edge, Sim, Stop};
 use super::{cycles_at, millivolts, time_of_cycle, UartLog, AVR_POLL, UART_EVENT_LINES};
 use hilbench_core::dbc::{Dbc, MessageDef};
 use hilbench_core::{
-    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, PlantEvent, SimTime,
-    TimedFrame,
+    CanFrame, Capabilities, Controller, ControllerError, DutInfo, Frame, Outbox, PlantEvent,
+    SimTime, Step, TimedFrame,
 };
 use std::path::{Path, PathBuf};
 
@@ -113,7 +113,6 @@ pub struct AvrDut {
     edges: Vec<Edge>,
     uart_bytes: Vec<u8>,
     scratch: Vec<f64>,
-    tx_ages: Vec<SimTime>,
     failed: Option<String>,
 }
 
@@ -278,7 +277,6 @@ impl AvrDut {
             edges: Vec::new(),
             uart_bytes: Vec::new(),
             scratch: vec![0.0; width],
-            tx_ages: Vec::new(),
             failed: None,
         })
     }
@@ -371,12 +369,7 @@ impl AvrDut {
     }
 
     /// Runs the MCU to cycle `target`, turning every completed pulse into a command in `tx`.
-    fn run_to(
-        &mut self,
-        target: u64,
-        now: SimTime,
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+    fn run_to(&mut self, target: u64, tx: &mut Outbox) -> Result<(), ControllerError> {
         let stop = self.sim.run_until(target);
         self.uart_bytes.clear();
         let lost = self.sim.take_uart(&mut self.uart_bytes);
@@ -398,7 +391,7 @@ impl AvrDut {
             let e = self.edges[k];
             k += 1;
             if e.pin != 0 {
-                self.digital_edge(e, now, tx)?;
+                self.digital_edge(e, tx)?;
                 continue;
             }
             let (Some(decoder), Some(pwm), Some((command, signal))) =
@@ -419,14 +412,12 @@ impl AvrDut {
                             p.width_us, command.signals[*signal].name
                         ))
                     })?;
-                    tx.push(frame);
-                    let at = time_of_cycle(p.fall_cycle, self.cfg.f_cpu_hz);
-                    self.tx_ages.push(now.saturating_sub(at));
+                    tx.push_sent(frame, time_of_cycle(p.fall_cycle, self.cfg.f_cpu_hz));
                 }
                 Err(f) => return Err(self.pulse_error(f)),
             }
         }
-        self.take_can(now, tx)?;
+        self.take_can(tx)?;
         match stop {
             Stop::Reached => Ok(()),
             Stop::Done => Err(ControllerError::Crashed(format!(
@@ -463,12 +454,7 @@ impl AvrDut {
 
     /// An edge of digital output `e.pin`: a change of level sends its message, stamped with
     /// the edge's time.
-    fn digital_edge(
-        &mut self,
-        e: Edge,
-        now: SimTime,
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+    fn digital_edge(&mut self, e: Edge, tx: &mut Outbox) -> Result<(), ControllerError> {
         let Some(d) = self.digital_out.get_mut(e.pin as usize - 1) else {
             return Ok(());
         };
@@ -484,9 +470,7 @@ impl AvrDut {
                 message.signals[d.signal].name, values[d.signal]
             ))
         })?;
-        tx.push(frame);
-        let at = time_of_cycle(e.cycle, self.cfg.f_cpu_hz);
-        self.tx_ages.push(now.saturating_sub(at));
+        tx.push_sent(frame, time_of_cycle(e.cycle, self.cfg.f_cpu_hz));
         Ok(())
     }
 
@@ -539,7 +523,7 @@ impl AvrDut {
 
     /// Moves the frames the MCP2515 put on the bus into `tx`, each stamped with the time its
     /// transmission started; ends the trial when the controller is error-passive or bus-off.
-    fn take_can(&mut self, now: SimTime, tx: &mut Vec<CanFrame>) -> Result<(), ControllerError> {
+    fn take_can(&mut self, tx: &mut Outbox) -> Result<(), ControllerError> {
         if self.sim.mcp2515_poisoned() {
             let s = self.state();
             return Err(ControllerError::Crashed(format!(
@@ -552,8 +536,7 @@ impl AvrDut {
         m.take_sent(&mut self.sent);
         let flags = m.read_register(reg::EFLG);
         for s in self.sent.drain(..) {
-            tx.push(s.frame);
-            self.tx_ages.push(now.saturating_sub(s.t));
+            tx.push_sent(s.frame, s.t);
             self.frames_sent += 1;
             self.last_sent = self.last_sent.max(s.t);
         }
@@ -659,17 +642,16 @@ impl Controller for AvrDut {
         &mut self,
         now: SimTime,
         rx: &[TimedFrame],
-        tx: &mut Vec<CanFrame>,
-    ) -> Result<(), ControllerError> {
+        tx: &mut Outbox,
+    ) -> Result<Step, ControllerError> {
         if let Some(reason) = &self.failed {
             return Err(ControllerError::Crashed(reason.clone()));
         }
-        self.tx_ages.clear();
         let f_cpu = self.cfg.f_cpu_hz;
         let result = (|| {
             for f in rx {
                 // Each input changes at the cycle its frame came off the wire.
-                self.run_to(cycles_at(f.t.min(now), f_cpu), now, tx)?;
+                self.run_to(cycles_at(f.t.min(now), f_cpu), tx)?;
                 let id = f.frame.id();
                 for k in 0..self.inputs.len() {
                     let input = &self.inputs[k];
@@ -699,7 +681,7 @@ impl Controller for AvrDut {
                     self.sim.sync_mcp2515();
                 }
             }
-            self.run_to(cycles_at(now, f_cpu), now, tx)?;
+            self.run_to(cycles_at(now, f_cpu), tx)?;
             if let Some(d) = &self.decoder {
                 let cycle = self.sim.cycle();
                 d.check_gap(cycle).map_err(|f| self.pulse_error(f))?;
@@ -709,30 +691,26 @@ impl Controller for AvrDut {
         if let Err(e) = &result {
             self.failed = Some(e.to_string());
         }
-        result
+        result.map(|()| Step::ON_TIME)
     }
 
     /// Lockstep only: simavr runs at its own pace, so the MCU cannot be paced by the wall
     /// clock. Bus faults: the firmware's commands (its pulses as measured, or its MCP2515's
     /// frames) and the frames it receives cross the simulated bus, so `drop`, `corrupt`,
     /// `delay` and `duplicate` reach it as on a wire; a `bus_off` of node DUT drops its frames
-    /// on the bus, but the emulated MCP2515's TEC and EFLG do not show it.
+    /// on the bus, but the emulated MCP2515's TEC and EFLG do not show it. The MCU runs on its
+    /// own clock (its cycle count): the engine collects its frames every [`AVR_POLL`].
     fn capabilities(&self) -> Capabilities {
-        crate::external::capabilities::AVR
-    }
-
-    fn poll_period(&self) -> Option<SimTime> {
-        Some(AVR_POLL)
+        Capabilities {
+            own_clock: Some(AVR_POLL),
+            ..crate::external::capabilities::AVR
+        }
     }
 
     /// The MCP2515's failed attempts: a controller at another bit rate than the bus's puts
     /// error frames on the wire and never a frame.
     fn error_frames(&self) -> u64 {
         self.sim.mcp2515_ref().map_or(0, Mcp2515::error_frames)
-    }
-
-    fn tx_age(&self, k: usize) -> SimTime {
-        self.tx_ages.get(k).copied().unwrap_or(SimTime::ZERO)
     }
 
     /// The UART's lines, as events of kind `uart` (the first [`UART_EVENT_LINES`] of the
@@ -743,141 +721,4 @@ impl Controller for AvrDut {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use std::process::Command;
-
-    const CPM_DBC: &str = include_str!("../../../../scenarios/cpm/cpm.dbc");
-
-    /// `firmware/probes/digital_mirror.c` for the ATmega2560, or `None` without avr-gcc.
-    fn mirror_firmware() -> Option<PathBuf> {
-        let dir = std::env::temp_dir().join(format!("hilbench-avr-digital-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).ok()?;
-        let out = dir.join("digital_mirror.elf");
-        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("firmware/probes/digital_mirror.c");
-        let ok = Command::new("avr-gcc")
-            .args([
-                "-mmcu=atmega2560",
-                "-DF_CPU=16000000UL",
-                "-Os",
-                "-Wall",
-                "-Werror",
-                "-o",
-            ])
-            .arg(&out)
-            .arg(&src)
-            .status()
-            .is_ok_and(|s| s.success());
-        if !ok {
-            eprintln!("skipped: avr-gcc is missing (apt-get install gcc-avr avr-libc)");
-            return None;
-        }
-        Some(out)
-    }
-
-    fn config(extra: &str) -> AvrConfig {
-        let text = format!(
-            "[[digital_in]]\npin = \"PD2\"\nsignal = \"CpmFeedback.limit_fwd\"\n\
-             [[digital_out]]\npin = \"PD3\"\nsignal = \"CpmCommand.drive_enable\"\n{extra}"
-        );
-        let table: toml::Table = toml::from_str(&text).expect("toml");
-        AvrConfig::from_table(Some(&table)).expect("config")
-    }
-
-    /// A CpmFeedback frame with the limit switch `limit`, off the wire at `t`.
-    fn feedback(dbc: &Dbc, limit: f64, t: SimTime) -> TimedFrame {
-        let m = dbc.message("CpmFeedback").expect("CpmFeedback");
-        let mut v = vec![0.0; m.signals.len()];
-        v[m.signal_index("limit_fwd").expect("limit_fwd")] = limit;
-        TimedFrame {
-            t,
-            frame: m.encode(&v).expect("encode"),
-        }
-    }
-
-    /// The drive_enable of each frame sent, with the time of the edge it came from.
-    fn enables(dut: &AvrDut, dbc: &Dbc, now: SimTime, tx: &[CanFrame]) -> Vec<(f64, SimTime)> {
-        let m = dbc.message("CpmCommand").expect("CpmCommand");
-        let i = m.signal_index("drive_enable").expect("drive_enable");
-        tx.iter()
-            .enumerate()
-            .map(|(k, f)| {
-                assert_eq!(f.id(), m.id);
-                let mut v = vec![0.0; m.signals.len()];
-                m.decode(f, &mut v).expect("decode");
-                (v[i], now.saturating_sub(dut.tx_age(k)))
-            })
-            .collect()
-    }
-
-    #[test]
-    fn a_limit_input_from_the_dbc_reaches_the_firmware_and_its_output_pin_the_bus() {
-        let Some(fw) = mirror_firmware() else {
-            return;
-        };
-        let dbc = Dbc::parse(CPM_DBC).expect("dbc");
-        let mut dut = AvrDut::load(&fw, &config(""), &dbc, 500_000).expect("load");
-        let mut tx = Vec::new();
-        let us = SimTime::from_micros;
-        // At reset the switch input is low: the firmware enables the drive within microseconds.
-        dut.step(us(1000), &[], &mut tx).expect("step");
-        let got = enables(&dut, &dbc, us(1000), &tx);
-        assert_eq!(got.len(), 1, "{got:?}");
-        assert_eq!(got[0].0, 1.0);
-        assert!(got[0].1 < us(20), "enabled at {:?}", got[0].1);
-        // The switch closes (limit_fwd = 1 off the wire at 1.5 ms): the drive is disabled a few
-        // loop iterations later, stamped with the pin's edge.
-        for (t, limit, want) in [(1500, 1.0, 0.0), (2500, 0.0, 1.0), (3500, 1.0, 0.0)] {
-            tx.clear();
-            let now = us(t + 500);
-            dut.step(now, &[feedback(&dbc, limit, us(t))], &mut tx)
-                .expect("step");
-            let got = enables(&dut, &dbc, now, &tx);
-            assert_eq!(got.len(), 1, "at {t} µs: {got:?}");
-            assert_eq!(got[0].0, want, "at {t} µs");
-            let lag = got[0].1.saturating_sub(us(t));
-            assert!(
-                got[0].1 >= us(t) && lag < us(5),
-                "at {t} µs: edge at {:?}",
-                got[0].1
-            );
-        }
-        // The same level again changes nothing: no frame.
-        tx.clear();
-        dut.step(us(5000), &[feedback(&dbc, 1.0, us(4500))], &mut tx)
-            .expect("step");
-        assert!(tx.is_empty(), "{tx:?}");
-        assert_eq!(dut.pulses(), 0);
-    }
-
-    #[test]
-    fn an_active_low_input_inverts_and_an_output_shares_no_message_with_the_pulse() {
-        let Some(fw) = mirror_firmware() else {
-            return;
-        };
-        let dbc = Dbc::parse(CPM_DBC).expect("dbc");
-        // Active low: limit_fwd = 0 drives the pin high, so the firmware disables the drive.
-        let mut cfg = config("");
-        cfg.digital_in[0].active_low = true;
-        let mut dut = AvrDut::load(&fw, &cfg, &dbc, 500_000).expect("load");
-        let mut tx = Vec::new();
-        let us = SimTime::from_micros;
-        dut.step(us(1000), &[feedback(&dbc, 0.0, us(500))], &mut tx)
-            .expect("step");
-        let got = enables(&dut, &dbc, us(1000), &tx);
-        // Enabled at reset (the pin starts low), then disabled when the frame drives it high.
-        assert_eq!(
-            got.iter().map(|g| g.0).collect::<Vec<_>>(),
-            [1.0, 0.0],
-            "{got:?}"
-        );
-        // A digital output in the pulse's message is refused, naming the field.
-        let pulse = "[pwm]\npin = \"PB5\"\nsignal = \"CpmCommand.drive_command_v\"\n";
-        let e = AvrDut::load(&fw, &config(pulse), &dbc, 500_000).expect_err("shared");
-        assert!(
-            e.to_string().contains("dut.avr.digital_out[0].signal")
-                && e.to_string().contains("message of their own"),
-            "{e}"
-        );
-    }
-}
+mod tests;
