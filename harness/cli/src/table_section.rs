@@ -84,8 +84,12 @@ pub fn parse(sc: &Scenario) -> Result<Option<TableSpec>, ScenarioError> {
     let published = match t.published {
         None => None,
         Some(rel) => {
-            let dir = Path::new(file).parent().unwrap_or(Path::new("."));
-            let path = dir.join(&rel);
+            // Where the scenario's other files resolve; an embedded scenario has no directory,
+            // and its relative path is taken from the working directory.
+            let path = match &sc.dir {
+                Some(dir) => dir.join(&rel),
+                None => Path::new(&rel).to_path_buf(),
+            };
             let text =
                 hilbench_core::files::read_text(&path).map_err(|source| ScenarioError::Read {
                     file: format!("{} (table.published in {file})", path.display()),

@@ -406,6 +406,32 @@ fn every_rig_replays_its_own_recording_identically() {
     }
 }
 
+/// A shipped scenario recorded from the repository and replayed from elsewhere: the files its
+/// attached text names (the calibration core reads, the `[table]`'s published figures the
+/// tables report reads) are found next to the scenario the run was given.
+#[test]
+fn a_shipped_table_scenario_replays_from_another_directory() {
+    let dir = scratch("shipped-table");
+    let mcap = dir.join("run.mcap");
+    let scenario = repo().join("scenarios/elbow/table8_fe_90.toml");
+    let out = hilbench(&[
+        "run",
+        "-q",
+        s(&scenario),
+        "--trials",
+        "1",
+        "--record",
+        s(&mcap),
+    ]);
+    assert!(
+        matches!(out.status.code(), Some(0 | 3)),
+        "run failed: {}",
+        text(&out.stderr)
+    );
+    let stdout = replay_expecting(&[s(&mcap)], 0);
+    assert!(stdout.trim_end().ends_with("identical"), "{stdout}");
+}
+
 #[test]
 fn a_changed_controller_parameter_diverges_on_the_elbow_and_the_cpm() {
     // The elbow's F/E gain doubled (Appendix A: 0.04), the CPM's reference move homing at

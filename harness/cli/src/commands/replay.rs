@@ -56,7 +56,10 @@ fn load_scenario(args: &ReplayArgs, rec: &Recording) -> anyhow::Result<Scenario>
     dirs.dedup();
     let mut first_error = None;
     for dir in &dirs {
-        match Scenario::from_toml(&att.text, &label, dir) {
+        // The files core reads, and the `[table]`'s published figures, which compose reads.
+        let loaded = Scenario::from_toml(&att.text, &label, dir)
+            .and_then(|sc| hilbench_cli::table_section::parse(&sc).map(|_| sc));
+        match loaded {
             Ok(sc) => return Ok(sc),
             // A file it names is not there: try the next directory.
             Err(e @ ScenarioError::Read { .. }) => {

@@ -145,6 +145,10 @@ pub struct Scenario {
     pub sections: std::collections::BTreeMap<String, toml::Table>,
     /// The file's text, kept for recordings and reproducers.
     pub source_text: String,
+    /// The directory the file's relative paths resolve against (its own, or the one its
+    /// loader gave), for the owners of [`Scenario::sections`] that name files; `None` for a
+    /// scenario whose files its loader serves ([`Scenario::from_toml_with`]: an embedded one).
+    pub dir: Option<PathBuf>,
 }
 
 impl Scenario {
@@ -172,7 +176,9 @@ impl Scenario {
             let text = read(&path);
             (path, text)
         };
-        Scenario::from_toml_with(&text, &file, &files)
+        let mut sc = Scenario::from_toml_with(&text, &file, &files)?;
+        sc.dir = Some(dir.to_path_buf());
+        Ok(sc)
     }
 
     /// Validates scenario text; `file` names it in errors and `dir` resolves relative paths.
@@ -183,7 +189,9 @@ impl Scenario {
             let text = crate::files::read_text(&path);
             (path, text)
         };
-        Scenario::from_toml_with(text, file, &read)
+        let mut sc = Scenario::from_toml_with(text, file, &read)?;
+        sc.dir = Some(dir.to_path_buf());
+        Ok(sc)
     }
 
     /// Validates scenario text, reading the files it names (DBC, trace, comparison) through
@@ -327,6 +335,7 @@ impl Scenario {
             harness_signals,
             sections,
             source_text: text.into(),
+            dir: None,
         })
     }
 
