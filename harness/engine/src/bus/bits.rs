@@ -142,8 +142,11 @@ fn packed_sof_to_crc(frame: &CanFrame) -> (u128, u32) {
 
 /// Bits from SOF through EOF for a classic data or remote frame, stuff bits included.
 ///
-/// See the module docs for the method; no allocation, about 20 table look-ups.
-#[inline]
+/// See the module docs for the method; no allocation, about 20 table look-ups. Always inlined:
+/// it is the bus's per-frame cost, and left to the inliner its call site in
+/// [`BitCountCache::get`] went out of line when the engine crate grew (the bus bench 30 %
+/// slower with no change to the bus).
+#[inline(always)]
 pub fn stuffed_bit_count(frame: &CanFrame) -> u32 {
     let (bits, len) = packed_sof_to_crc(frame);
     // `len` is 34 + 8k (standard) or 54 + 8k (extended): pad to a byte boundary with 0101...01.
