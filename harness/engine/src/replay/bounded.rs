@@ -63,6 +63,24 @@ pub(crate) struct BoundedRecords<'a> {
 }
 
 impl<'a> BoundedRecords<'a> {
+    /// The records of recording `bytes` (the file `path`), once it is known to be MCAP and its
+    /// chunks pass [`check_chunks`]: what every reader of a recording opens it with.
+    pub(crate) fn open(
+        bytes: &'a [u8],
+        path: &std::path::Path,
+    ) -> Result<Self, super::ReplayError> {
+        if !bytes.starts_with(::mcap::MAGIC) {
+            return Err(super::ReplayError::NotMcap {
+                path: path.to_path_buf(),
+            });
+        }
+        check_chunks(bytes).map_err(|detail| super::ReplayError::Malformed {
+            path: path.to_path_buf(),
+            detail,
+        })?;
+        Ok(Self::new(bytes))
+    }
+
     pub(crate) fn new(buf: &'a [u8]) -> Self {
         Self::with_options(
             buf,

@@ -36,7 +36,7 @@ mod bounded;
 mod compare;
 mod read;
 
-pub(crate) use bounded::{check_chunks, BoundedRecords};
+pub(crate) use bounded::BoundedRecords;
 pub use bounded::{MAX_DECOMPRESSED_BYTES, MAX_RECORD_BYTES};
 pub use compare::{replay_trial, Compared, Divergence, ReplayReport};
 pub use read::{

@@ -1,6 +1,6 @@
 //! Reading a recording: its scenario, its metadata and per trial its frames and its end.
 
-use super::bounded::{check_chunks, BoundedRecords};
+use super::bounded::BoundedRecords;
 use super::ReplayError;
 use crate::record::mcap::{CAN_SCHEMA_NAME, EVENT_SCHEMA_NAME, METADATA_NAME, RESULT_SCHEMA_NAME};
 use ::mcap::records::Record;
@@ -239,13 +239,7 @@ pub fn parse_recording(bytes: &[u8], path: &Path) -> Result<Recording, ReplayErr
         path: path.to_path_buf(),
         detail,
     };
-    if !bytes.starts_with(::mcap::MAGIC) {
-        return Err(ReplayError::NotMcap {
-            path: path.to_path_buf(),
-        });
-    }
-    check_chunks(bytes).map_err(malformed)?;
-    let reader = BoundedRecords::new(bytes);
+    let reader = BoundedRecords::open(bytes, path)?;
     let mut schemas: HashMap<u16, String> = HashMap::new();
     // Channel id → (kind, index into `order`).
     let mut channels: HashMap<u16, (Kind, Option<usize>)> = HashMap::new();

@@ -9,7 +9,7 @@
 //! decoded frames, one per DBC message) are not read. The columns come back named as the
 //! run's [`crate::trace::Trace::columns`] names them, in the order of the channels' schemas.
 
-use super::{check_chunks, BoundedRecords, ReplayError};
+use super::{BoundedRecords, ReplayError};
 use crate::record::mcap::RUN_RESULT_TOPIC;
 use ::mcap::records::Record;
 use hilbench_core::SimTime;
@@ -107,12 +107,7 @@ pub fn parse_traces(bytes: &[u8], path: &Path) -> Result<RecordedRun, ReplayErro
         path: path.to_path_buf(),
         detail,
     };
-    if !bytes.starts_with(::mcap::MAGIC) {
-        return Err(ReplayError::NotMcap {
-            path: path.to_path_buf(),
-        });
-    }
-    check_chunks(bytes).map_err(malformed)?;
+    let records = BoundedRecords::open(bytes, path)?;
     // Schema id → the value names of a values schema (`None`: another kind).
     let mut schemas: HashMap<u16, Option<Vec<String>>> = HashMap::new();
     let mut values: HashMap<u16, ValuesChannel> = HashMap::new();
@@ -122,7 +117,7 @@ pub fn parse_traces(bytes: &[u8], path: &Path) -> Result<RecordedRun, ReplayErro
     let mut accs: Vec<Acc> = Vec::new();
     let mut result_json = None;
     let mut metadata = BTreeMap::new();
-    for record in BoundedRecords::new(bytes) {
+    for record in records {
         let record = record.map_err(|e| malformed(format!("corrupt or truncated MCAP: {e}")))?;
         match record {
             Record::Schema { header, data } => {
