@@ -534,13 +534,8 @@ impl CpmMotion {
                 let (c, deg) = pvt.at(t - *start);
                 self.target = c;
                 self.commanded_deg = Some(deg);
-                let dir = pvt.direction();
-                if (dir > 0.0 && self.limit_fwd) || (dir < 0.0 && self.limit_rev) {
-                    self.trip(if dir > 0.0 {
-                        fault::LIMIT_FWD
-                    } else {
-                        fault::LIMIT_REV
-                    });
+                if let Some(code) = limit_hit(pvt.direction(), self.limit_fwd, self.limit_rev) {
+                    self.trip(code);
                 } else if t - *start >= pvt.duration() {
                     let (cycle, to_deg) = (*cycle, *to_deg);
                     self.phase = if self.params.motion == MotionMode::StaticSteps {
@@ -564,13 +559,8 @@ impl CpmMotion {
             Phase::Line { pvt, start, leg } => {
                 let (c, _) = pvt.at(t - *start);
                 self.target = c;
-                let dir = pvt.direction();
-                if (dir > 0.0 && self.limit_fwd) || (dir < 0.0 && self.limit_rev) {
-                    self.trip(if dir > 0.0 {
-                        fault::LIMIT_FWD
-                    } else {
-                        fault::LIMIT_REV
-                    });
+                if let Some(code) = limit_hit(pvt.direction(), self.limit_fwd, self.limit_rev) {
+                    self.trip(code);
                 } else if t - *start >= pvt.duration() {
                     let leg = *leg;
                     self.cycles_done = leg;
@@ -761,6 +751,18 @@ impl CpmMotion {
             hb.send_due(now, tx)?;
         }
         Ok(())
+    }
+}
+
+/// The fault code of the limit switch a contour moving in direction `dir` (its sign) runs into,
+/// when that switch is made (`fwd`, `rev`): the contour trips on it.
+fn limit_hit(dir: f64, fwd: bool, rev: bool) -> Option<u8> {
+    if dir > 0.0 && fwd {
+        Some(fault::LIMIT_FWD)
+    } else if dir < 0.0 && rev {
+        Some(fault::LIMIT_REV)
+    } else {
+        None
     }
 }
 
