@@ -232,7 +232,6 @@ const LAG_PLOTS: RigPlots = RigPlots {
 struct LagRig;
 
 static LAG_SPEC: RigSpec = RigSpec {
-    name: "lag",
     dbc_file: "(the test's LAG_DBC)",
     dbc_text: LAG_DBC,
     events: &[],

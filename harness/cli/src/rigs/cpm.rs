@@ -20,7 +20,6 @@ use hilbench_plants::ParamError;
 pub struct Cpm;
 
 const SPEC: RigSpec = RigSpec {
-    name: "cpm",
     dbc_file: "scenarios/cpm/cpm.dbc",
     dbc_text: include_str!("../../../../scenarios/cpm/cpm.dbc"),
     events: cpm::EVENTS,
@@ -232,6 +231,6 @@ impl RigSetup for Setup {
     }
 
     fn rig_name(&self) -> &'static str {
-        SPEC.name
+        SPEC.name()
     }
 }

@@ -20,7 +20,6 @@ use hilbench_plants::ParamError;
 pub struct Elbow;
 
 const SPEC: RigSpec = RigSpec {
-    name: "elbow",
     dbc_file: "scenarios/elbow/elbow.dbc",
     dbc_text: include_str!("../../../../scenarios/elbow/elbow.dbc"),
     events: elbow::EVENTS,
@@ -187,6 +186,6 @@ impl RigSetup for Setup {
     }
 
     fn rig_name(&self) -> &'static str {
-        SPEC.name
+        SPEC.name()
     }
 }

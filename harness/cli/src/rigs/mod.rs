@@ -38,8 +38,6 @@ pub use servo::{default_scenario, DEFAULT_SCENARIO, DEFAULT_SCENARIO_PATH};
 /// need before (or without) building a plant.
 #[derive(Clone, Copy, Debug)]
 pub struct RigSpec {
-    /// The scenario's `plant = "…"`.
-    pub name: &'static str,
     /// Where the shipped DBC lives in the repository, for messages
     /// (`scenarios/servo/servo.dbc`).
     pub dbc_file: &'static str,
@@ -53,6 +51,13 @@ pub struct RigSpec {
     /// The plant's kind (its signal tables, probes and graded probes), as every plant of the
     /// rig returns it from [`Plant::spec`]: the run binds the DBC to it before building one.
     pub plant: &'static PlantSpec,
+}
+
+impl RigSpec {
+    /// The scenario's `plant = "…"`: its plant kind's name.
+    pub fn name(&self) -> &'static str {
+        self.plant.name
+    }
 }
 
 /// A kind of rig: its static facts, how a scenario of it is set up, and what search varies.
@@ -209,12 +214,12 @@ impl Registry {
 
     /// The rig named `name`.
     pub fn find(&self, name: &str) -> Option<&'static dyn RigKind> {
-        self.rigs.iter().copied().find(|r| r.spec().name == name)
+        self.rigs.iter().copied().find(|r| r.spec().name() == name)
     }
 
     /// Every rig's name, in order.
     pub fn names(&self) -> impl Iterator<Item = &'static str> + '_ {
-        self.rigs.iter().map(|r| r.spec().name)
+        self.rigs.iter().map(|r| r.spec().name())
     }
 
     /// The plots of rig `name`'s HTML page; none for a rig this registry does not know.
@@ -250,13 +255,12 @@ mod tests {
     fn every_rigs_static_spec_is_what_its_plant_says() {
         for rig in BUILTIN {
             let spec = rig.spec();
-            let composed = crate::compose::compose(shipped(spec.name)).expect("composes");
-            assert_eq!(composed.rig().spec().name, spec.name);
+            let composed = crate::compose::compose(shipped(spec.name())).expect("composes");
+            assert_eq!(composed.rig().spec().name(), spec.name());
             let plant = composed.plant(0, 1).expect("a plant");
-            assert_eq!(plant.name(), spec.name);
-            assert_eq!(plant.spec(), spec.plant, "{}", spec.name);
-            assert_eq!(spec.plant.name, spec.name);
-            assert!(!spec.plant.probes.is_empty(), "{}", spec.name);
+            assert_eq!(plant.name(), spec.name());
+            assert_eq!(plant.spec(), spec.plant, "{}", spec.name());
+            assert!(!spec.plant.probes.is_empty(), "{}", spec.name());
         }
     }
 

@@ -51,7 +51,6 @@ pub fn default_scenario() -> Result<Scenario, ScenarioError> {
 pub struct Servo;
 
 const SPEC: RigSpec = RigSpec {
-    name: "servo",
     dbc_file: "scenarios/servo/servo.dbc",
     dbc_text: include_str!("../../../../scenarios/servo/servo.dbc"),
     events: servo::EVENTS,
@@ -183,6 +182,6 @@ impl RigSetup for Setup {
     }
 
     fn rig_name(&self) -> &'static str {
-        SPEC.name
+        SPEC.name()
     }
 }
