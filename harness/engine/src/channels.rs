@@ -285,9 +285,9 @@ impl ResolvedChannel {
     }
 
     /// The case-level precision over the trials' measurements, and its check.
-    pub fn precision(&self, measured: &[Vec<f64>]) -> (Metric, Option<Check>) {
+    pub fn precision(&self, measured: &[&[f64]]) -> (Metric, Option<Check>) {
         let name = &self.channel.name;
-        let n = measured.iter().map(Vec::len).min().unwrap_or(0);
+        let n = measured.iter().map(|m| m.len()).min().unwrap_or(0);
         let cols: Vec<&[f64]> = measured.iter().map(|m| &m[..n]).collect();
         let value = if cols.len() >= 2 {
             precision_across_trials(&cols).ok()
@@ -488,11 +488,11 @@ mod tests {
         assert_eq!(get("fe.mean_error"), Some(90.0));
         assert_eq!(get("fe.max_abs_error"), Some(91.0));
         // Two trials that differ by 2 everywhere: per-sample sample SD = sqrt(2).
-        let (p, check) = ch.precision(&[vec![0.0; 4], vec![2.0; 4]]);
+        let (p, check) = ch.precision(&[&[0.0; 4], &[2.0; 4]]);
         assert!((p.value.unwrap() - 2f64.sqrt()).abs() < 1e-12);
         assert!(!check.unwrap().passed);
         // One trial: no precision, and the check fails rather than passing vacuously.
-        let (p, check) = ch.precision(&[vec![0.0; 4]]);
+        let (p, check) = ch.precision(&[&[0.0; 4]]);
         assert_eq!(p.value, None);
         assert!(!check.unwrap().passed);
     }

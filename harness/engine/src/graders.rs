@@ -38,7 +38,8 @@ pub struct TrialPlan {
 /// The primary grade as a channel: the scenario's reference against the plant's graded probe.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PrimaryChannel {
-    /// The scenario's grading settings (band, windows, oscillation threshold, `[grading.pass]`).
+    /// The scenario's grading settings (band, windows, oscillation threshold, `[grading.pass]`;
+    /// without the tracking channels, which are channels of their own).
     pub grading: Grading,
     /// Probe index of the graded signal (the rig's sensor, or the truth).
     pub graded: usize,
@@ -159,10 +160,10 @@ impl GradedChannel {
                 (vec![Metric::new("bandwidth_3db_hz", bw)], checks)
             }
             GradedChannel::Tracking(c) => {
-                let measured: Vec<Vec<f64>> = data
+                let measured: Vec<&[f64]> = data
                     .iter()
                     .filter_map(|d| match d {
-                        CaseData::Measured(x) => Some(x.clone()),
+                        CaseData::Measured(x) => Some(x.as_slice()),
                         _ => None,
                     })
                     .collect();

@@ -12,7 +12,7 @@ use hilbench_core::dbc::{dbc_raw_id, Dbc};
 use hilbench_core::plant::signal_index;
 use hilbench_core::record::RecordError;
 use hilbench_core::reference::Reference;
-use hilbench_core::scenario::{GradedSignal, ReferencePlan, Scenario};
+use hilbench_core::scenario::{GradedSignal, Grading, ReferencePlan, Scenario};
 use hilbench_core::PlantSpec;
 
 /// The DBC bound to the plant kind's, the harness's and the reference's signals, and the
@@ -49,8 +49,19 @@ pub(super) fn bind_plant(
     let mut graded = Vec::with_capacity(channels.len() + 1);
     if sc.grading.primary {
         let (truth, measured) = graded_indices(sc, plant)?;
+        let g = &sc.grading;
         graded.push(GradedChannel::Primary(PrimaryChannel {
-            grading: sc.grading.clone(),
+            // Its own settings: the tracking channels follow it in the list, not inside it.
+            grading: Grading {
+                signal: g.signal,
+                band_frac: g.band_frac,
+                steady_window_s: g.steady_window_s,
+                stability_window_s: g.stability_window_s,
+                oscillation_threshold: g.oscillation_threshold,
+                pass: g.pass.clone(),
+                channels: Vec::new(),
+                primary: true,
+            },
             graded: measured,
             truth,
         }));
