@@ -43,6 +43,27 @@ spike_probability = 0.0
 
 const CASES: [&str; 2] = ["Kp=2 Ki=0.5", "Kp=1 Ki=0.2"];
 
+/// `hilbench run -q SCENARIO --trials 1 --record MCAP EXTRA…`: the run may fail its grading
+/// (exit 3), which is still a recording, but nothing else.
+fn run_recorded(scenario: &Path, mcap: &Path, extra: &[&str]) {
+    let mut args = vec![
+        "run",
+        "-q",
+        s(scenario),
+        "--trials",
+        "1",
+        "--record",
+        s(mcap),
+    ];
+    args.extend_from_slice(extra);
+    let out = hilbench(&args);
+    assert!(
+        matches!(out.status.code(), Some(0 | 3)),
+        "run failed: {}",
+        text(&out.stderr)
+    );
+}
+
 /// Records SCENARIO (one trial per gain set) as MCAP and candump; returns (scenario, mcap, log).
 fn record(name: &str) -> (PathBuf, PathBuf, PathBuf) {
     let dir = scratch(name);
@@ -50,23 +71,7 @@ fn record(name: &str) -> (PathBuf, PathBuf, PathBuf) {
     std::fs::write(&scenario, SCENARIO).expect("write scenario");
     let mcap = dir.join("run.mcap");
     let log = dir.join("run.log");
-    let out = hilbench(&[
-        "run",
-        "-q",
-        s(&scenario),
-        "--trials",
-        "1",
-        "--record",
-        s(&mcap),
-        "--candump",
-        s(&log),
-    ]);
-    // A graded failure (3) is still a recording.
-    assert!(
-        matches!(out.status.code(), Some(0 | 3)),
-        "run failed: {}",
-        text(&out.stderr)
-    );
+    run_recorded(&scenario, &mcap, &["--candump", s(&log)]);
     assert!(mcap.is_file() && log.is_file(), "recordings written");
     (scenario, mcap, log)
 }
@@ -366,14 +371,7 @@ fn record_text(name: &str, scenario: &str, extra: &[&str]) -> (PathBuf, PathBuf)
     let file = dir.join("scenario.toml");
     std::fs::write(&file, scenario).expect("write scenario");
     let mcap = dir.join("run.mcap");
-    let mut args = vec!["run", "-q", s(&file), "--trials", "1", "--record", s(&mcap)];
-    args.extend_from_slice(extra);
-    let out = hilbench(&args);
-    assert!(
-        matches!(out.status.code(), Some(0 | 3)),
-        "run failed: {}",
-        text(&out.stderr)
-    );
+    run_recorded(&file, &mcap, extra);
     (file, mcap)
 }
 
@@ -414,20 +412,7 @@ fn a_shipped_table_scenario_replays_from_another_directory() {
     let dir = scratch("shipped-table");
     let mcap = dir.join("run.mcap");
     let scenario = repo().join("scenarios/elbow/table8_fe_90.toml");
-    let out = hilbench(&[
-        "run",
-        "-q",
-        s(&scenario),
-        "--trials",
-        "1",
-        "--record",
-        s(&mcap),
-    ]);
-    assert!(
-        matches!(out.status.code(), Some(0 | 3)),
-        "run failed: {}",
-        text(&out.stderr)
-    );
+    run_recorded(&scenario, &mcap, &[]);
     let stdout = replay_expecting(&[s(&mcap)], 0);
     assert!(stdout.trim_end().ends_with("identical"), "{stdout}");
 }
