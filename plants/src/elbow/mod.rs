@@ -743,12 +743,18 @@ impl Plant for Elbow {
 
     #[inline]
     fn drain_events(&mut self, out: &mut Vec<PlantEvent>) {
-        out.append(&mut self.events);
+        // Most calls find none: `append` of an empty vector is not free.
+        if !self.events.is_empty() {
+            out.append(&mut self.events);
+        }
     }
 
     #[inline]
     fn drain_actuations(&mut self, out: &mut Vec<Actuation>) {
-        out.append(&mut self.actuations);
+        // Most calls find none: `append` of an empty vector is not free.
+        if !self.actuations.is_empty() {
+            out.append(&mut self.actuations);
+        }
     }
 }
 
