@@ -22,12 +22,17 @@ where
     pub(super) fn on_bus(&mut self, now: SimTime) -> Result<bool, TrialError> {
         self.bus.advance(now, &mut self.delivered);
         schedule_bus(&self.bus, &mut self.slots);
-        let mut delivered = std::mem::take(&mut self.delivered);
-        let result = delivered
-            .drain(..)
-            .try_for_each(|done| self.on_delivered(now, done));
-        self.delivered = delivered;
-        result.map(|()| true)
+        // By index: the handler needs `self` whole, and a frame is a copy.
+        let mut i = 0;
+        while let Some(&done) = self.delivered.get(i) {
+            i += 1;
+            if let Err(e) = self.on_delivered(now, done) {
+                self.delivered.clear();
+                return Err(e);
+            }
+        }
+        self.delivered.clear();
+        Ok(true)
     }
 
     #[inline]

@@ -340,10 +340,17 @@ where
     /// Physics up to the last step boundary at or before `now`.
     #[inline]
     fn step_plant_to(&mut self, now: SimTime) {
-        while self.next_step <= now {
-            self.plant.step(self.next_step);
-            self.next_step += self.dt;
+        // In locals: through `self`, each step's time would go back to memory around the call.
+        let (mut next, dt) = (self.next_step, self.dt);
+        if next > now {
+            return;
         }
+        let plant = &mut *self.plant;
+        while next <= now {
+            plant.step(next);
+            next += dt;
+        }
+        self.next_step = next;
     }
 
     /// The trial's figures, once it has ended; its events go to the recording.
