@@ -38,6 +38,11 @@ pub struct Row {
     pub max_error: Option<f64>,
     /// Avg Lag, s (moving references only).
     pub avg_lag_s: Option<f64>,
+    /// For a published row, its table's precision: the most decimals any figure of the file
+    /// is printed with ([`hilbench_core::files::decimals`]). 000 Appendix B's is two, so its
+    /// figures are known to ±0.005; table-wide, because the thesis drops trailing zeros (its
+    /// Table 2 prints 0.00 as `0` and 0.10 as `0.1`). `None` for the model's rows.
+    pub decimals: Option<u32>,
 }
 
 /// The CSV header, the same as `000_appendix_b.csv`'s.
@@ -74,6 +79,7 @@ pub fn row(
         } else {
             None
         },
+        decimals: None,
     }
 }
 
@@ -147,7 +153,14 @@ pub fn parse_csv(text: &str) -> Result<Vec<Row>, String> {
             avg_precision: num(&f[6], line, "avg_precision")?,
             max_error: num(&f[7], line, "max_error")?,
             avg_lag_s: num(&f[8], line, "avg_lag_s")?,
+            decimals: (4..9)
+                .filter_map(|i| hilbench_core::files::decimals(&f[i]))
+                .max(),
         });
+    }
+    let table_decimals = rows.iter().filter_map(|r| r.decimals).max();
+    for r in &mut rows {
+        r.decimals = table_decimals;
     }
     Ok(rows)
 }
@@ -220,13 +233,13 @@ pub fn markdown(
                     let thesis = published
                         .iter()
                         .find(|p| p.table == t && p.variable == v && same_value(&p.value, &c.value))
-                        .and_then(get);
+                        .and_then(|p| get(p).map(|x| (x, p.decimals)));
                     let model = get(c).map_or("—".to_string(), |x| format!("{x:.2}"));
                     match thesis {
-                        Some(x) => {
-                            // The thesis prints one figure per cell, no SD: near is within a
-                            // factor of 2 (crate::score).
-                            let v = Verdict::of(get(c), x, None);
+                        Some((x, decimals)) => {
+                            // The thesis prints one figure per cell, no SD: equal at its
+                            // printed precision is within, a factor of 2 near (crate::score).
+                            let v = Verdict::of(get(c), x, None, decimals);
                             verdicts.push(v);
                             let mark = match v {
                                 Verdict::Within => "✓",
@@ -255,8 +268,9 @@ pub fn markdown(
     if !published.is_empty() {
         let _ = writeln!(
             s,
-            "Each cell: this model (published figure in {source}) and its verdict: ✓ equal, ~ \
-             near (within a factor of 2: the thesis gives no SD), ✗ off. Errors and lags in the \
+            "Each cell: this model (published figure in {source}) and its verdict: ✓ equal at the \
+             published figure's precision, ~ near (within a factor of 2: the thesis gives no SD), \
+             ✗ off. Errors and lags in the \
              variable's unit (deg, lb) and seconds."
         );
     }
@@ -310,10 +324,16 @@ mod tests {
             avg_precision: Some(1.5),
             max_error: Some(2.0),
             avg_lag_s: None,
+            decimals: None,
         };
         let text = csv(std::slice::from_ref(&r));
         assert!(text.contains("\"held angle, pronated\""), "{text}");
-        assert_eq!(parse_csv(&text).expect("parses back"), vec![r]);
+        // Read back, it is a published table, printed to two decimals as `csv` writes it.
+        let printed = Row {
+            decimals: Some(2),
+            ..r
+        };
+        assert_eq!(parse_csv(&text).expect("parses back"), vec![printed]);
         assert!(parse_csv(&format!("{HEADER}\n   \n"))
             .expect("blank line")
             .is_empty());
@@ -381,6 +401,7 @@ mod tests {
             avg_precision: None,
             max_error: Some(3.0),
             avg_lag_s: Some(0.4),
+            decimals: None,
         }];
         let md = markdown(&rows, &published, "000 Appendix B", &[]);
         // Each published cell carries its verdict: 0.10 is within a factor of 2 of 0.07 (near;
@@ -389,6 +410,45 @@ mod tests {
         assert!(md.contains("| Avg Precision | — (0.76) ✗ |"), "{md}");
         assert!(md.contains("| Avg Lag (s) | 0.40 (0.50) ~ |"), "{md}");
         assert!(md.contains("**Table 3: 0 within, 4 near, 1 off**"), "{md}");
+    }
+
+    #[test]
+    fn a_model_figure_that_prints_as_the_published_one_is_within() {
+        // The table is printed to two decimals (1.07), trailing zeros dropped as the thesis
+        // does: `0` is 0.00, any mean error under 0.005 in size. The model's -0.004 is that
+        // figure (✓), its 0.006 prints as 0.01 (✗: 0.00 has no factor of 2); 4.5 is 4.50, so
+        // 4.504 is it and 4.46 is near.
+        let published =
+            parse_csv(&format!("{HEADER}\n3,fe,triceps_load_lb,8,0,1.07,0,4.5,\n")).unwrap();
+        assert_eq!(published[0].decimals, Some(2));
+        let model = |avg_error, error_sd, avg_precision, max_error| Row {
+            table: "3".into(),
+            variable: "fe".into(),
+            condition: "triceps_load_lb".into(),
+            value: "8".into(),
+            avg_error: Some(avg_error),
+            error_sd: Some(error_sd),
+            avg_precision: Some(avg_precision),
+            max_error: Some(max_error),
+            avg_lag_s: None,
+            decimals: None,
+        };
+        let md = markdown(
+            &[model(-0.004, 1.074, 0.006, 4.504)],
+            &published,
+            "000",
+            &[],
+        );
+        assert!(md.contains("| Avg Error | -0.00 (0.00) ✓ |"), "{md}");
+        assert!(md.contains("| Error SD | 1.07 (1.07) ✓ |"), "{md}");
+        assert!(md.contains("| Avg Precision | 0.01 (0.00) ✗ |"), "{md}");
+        assert!(md.contains("| Max Error | 4.50 (4.50) ✓ |"), "{md}");
+        assert!(md.contains("**Table 3: 3 within, 0 near, 1 off**"), "{md}");
+        let md = markdown(&[model(-0.03, 1.08, 0.0, 4.46)], &published, "000", &[]);
+        assert!(md.contains("| Avg Error | -0.03 (0.00) ✗ |"), "{md}");
+        assert!(md.contains("| Error SD | 1.08 (1.07) ~ |"), "{md}");
+        assert!(md.contains("| Max Error | 4.46 (4.50) ~ |"), "{md}");
+        assert!(md.contains("**Table 3: 1 within, 2 near, 1 off**"), "{md}");
     }
 
     #[test]

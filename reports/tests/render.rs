@@ -119,6 +119,7 @@ fn run() -> RunResult {
                 metric: "overshoot_pct".into(),
                 mean: 3.722,
                 sd: Some(0.771),
+                mean_decimals: Some(3),
             }],
         }),
         interrupted: false,

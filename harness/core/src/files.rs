@@ -131,9 +131,38 @@ pub fn csv_error(e: &csv::Error) -> String {
     }
 }
 
+/// How many decimals a number is printed with in `text` (`"0.07"` → 2, `"12"` → 0, `"-1.50"`
+/// → 2): a published figure is known to that precision and no better. `None` for a number in
+/// exponent form (`"1.5e-3"`), whose last digit's place is not its text's, and for text that is
+/// not a plain decimal.
+pub fn decimals(text: &str) -> Option<u32> {
+    let t = text.trim();
+    let t = t.strip_prefix(['-', '+']).unwrap_or(t);
+    let (int, frac) = t.split_once('.').unwrap_or((t, ""));
+    let digits = |s: &str| s.bytes().all(|b| b.is_ascii_digit());
+    if int.is_empty() && frac.is_empty() || !digits(int) || !digits(frac) {
+        return None;
+    }
+    u32::try_from(frac.len()).ok()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn decimals_are_counted_from_the_text() {
+        assert_eq!(decimals("0.07"), Some(2));
+        assert_eq!(decimals(" -1.50 "), Some(2));
+        assert_eq!(decimals("12"), Some(0));
+        assert_eq!(decimals("+3."), Some(0));
+        assert_eq!(decimals(".5"), Some(1));
+        assert_eq!(decimals("1.5e-3"), None);
+        assert_eq!(decimals("1,5"), None);
+        assert_eq!(decimals(""), None);
+        assert_eq!(decimals("-"), None);
+        assert_eq!(decimals("0x10"), None);
+    }
 
     fn scratch(name: &str) -> std::path::PathBuf {
         let dir =

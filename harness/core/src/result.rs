@@ -476,6 +476,14 @@ pub struct ComparisonRow {
     pub mean: f64,
     /// Published SD, when given.
     pub sd: Option<f64>,
+    /// The published table's precision: the most decimals any of its means is printed with
+    /// ([`crate::files::decimals`]; 3 for 003 Table 8). A figure is known to that precision,
+    /// so a model's figure that rounds to it is the same figure. Table-wide, because tables
+    /// exported from a spreadsheet drop trailing zeros (000 Appendix B prints 0.00 as `0` and
+    /// 0.10 as `0.1`), so one figure's own text can understate it. `None` when no mean is a
+    /// plain decimal.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_decimals: Option<u32>,
 }
 
 impl Comparison {
@@ -520,7 +528,12 @@ impl Comparison {
                 metric: f.get(m).unwrap_or_default().to_string(),
                 mean: num(m + 1)?,
                 sd,
+                mean_decimals: f.get(m + 1).and_then(crate::files::decimals),
             });
+        }
+        let table_decimals = rows.iter().filter_map(|r| r.mean_decimals).max();
+        for r in &mut rows {
+            r.mean_decimals = table_decimals;
         }
         Ok(Comparison {
             label: label.into(),
@@ -631,6 +644,29 @@ mod tests {
         assert_eq!(c.rows[0].mean, 1.5);
         assert_eq!(c.rows[0].sd, None);
         assert_eq!(c.rows[0].params[0].value, Some(2.0));
+    }
+
+    #[test]
+    fn comparison_csv_keeps_the_table_wide_printed_precision() {
+        // A spreadsheet's `0` beside `1.07` is 0.00: every row gets the table's two decimals.
+        let c = Comparison::parse_csv(
+            "t",
+            "kp,metric,mean,sd
+1,a,0,
+2,a,1.07,0.5
+3,a,1e-3,
+",
+        )
+        .expect("parses");
+        assert!(c.rows.iter().all(|r| r.mean_decimals == Some(2)), "{c:?}");
+        let c = Comparison::parse_csv(
+            "t",
+            "kp,metric,mean
+1,a,1e-3
+",
+        )
+        .expect("parses");
+        assert_eq!(c.rows[0].mean_decimals, None);
     }
 
     #[test]

@@ -180,7 +180,7 @@ pub fn section(sc: &Scenario, compare: &Comparison, result: &RunResult) -> anyho
             metric: row.metric.clone(),
             model,
             published: (row.mean, row.sd),
-            verdict: Verdict::of(model.0, row.mean, row.sd),
+            verdict: Verdict::of(model.0, row.mean, row.sd, row.mean_decimals),
             role: roles.role(&row.params, &row.metric, row.mean),
         });
     }
@@ -258,8 +258,9 @@ pub fn markdown(sections: &[Section]) -> String {
     if !sections.is_empty() {
         let _ = writeln!(
             out,
-            "Verdicts: within the published SD; near: within 2 SD, or within a factor of 2 where \
-             no SD (or an SD of 0) is published; off: neither.\n"
+            "Verdicts: within the published SD, or, where no SD (or an SD of 0) is published, \
+             the same figure at the table's printed precision; near: within 2 SD, or within a \
+             factor of 2 where no SD is published; off: neither.\n"
         );
     }
     out

@@ -53,6 +53,8 @@ pub struct Cell {
     pub published: f64,
     /// Published SD.
     pub sd: Option<f64>,
+    /// The decimals the published mean is printed with, when known.
+    pub decimals: Option<u32>,
     /// The model's mean over its trials (`None`: it could not be computed).
     pub model: Option<f64>,
     /// The model's SD over its trials.
@@ -317,6 +319,7 @@ fn cells(
                 metric: row.metric.clone(),
                 published: row.mean,
                 sd: row.sd,
+                decimals: row.mean_decimals,
                 model: None,
                 model_sd: None,
                 scale: 1.0,
@@ -367,6 +370,7 @@ fn cells(
             metric: row.metric.clone(),
             published: row.mean,
             sd: row.sd,
+            decimals: row.mean_decimals,
             model: s.0.filter(|x| x.is_finite()),
             model_sd: s.1,
             scale,

@@ -33,11 +33,9 @@ pub fn verdict_counts(o: &Outcome) -> Option<[usize; 3]> {
     let Outcome::Summary(cells) = o else {
         return None;
     };
-    Some(Verdict::tally(
-        cells
-            .iter()
-            .map(|c| Verdict::of(c.model, c.published, c.sd)),
-    ))
+    Some(Verdict::tally(cells.iter().map(|c| {
+        Verdict::of(c.model, c.published, c.sd, c.decimals)
+    })))
 }
 
 fn set_lines(out: &mut String, table: &str, sets: &[SetReport]) {
@@ -162,7 +160,8 @@ pub fn calibration_file(
         out,
         "\n# The data fitted on (scenario, file) and held out, with each one's cost (sum of squared\n\
          # residuals in units of the data's spread) and, for summary tables, how many published\n\
-         # cells the fitted model is within one SD of, within 2 SD (or a factor of 2), or off."
+         # cells the fitted model is within one SD of (with no SD: the same figure at the table's\n\
+         # printed precision), within 2 SD (or a factor of 2), or off."
     );
     set_lines(&mut out, "fitted_on", &report.fit);
     set_lines(&mut out, "validated_on", &report.validate);
@@ -223,7 +222,7 @@ fn set_report(out: &mut String, role: &str, s: &SetReport, verbose: bool) {
                         publ,
                         fmt(cb.model),
                         fmt(ca.model),
-                        Verdict::of(ca.model, ca.published, ca.sd).as_str()
+                        Verdict::of(ca.model, ca.published, ca.sd, ca.decimals).as_str()
                     );
                 }
             }
@@ -344,7 +343,7 @@ pub fn html_page(spec: &FitSpec, report: &FitReport) -> String {
                         published: (ca.published, ca.sd),
                         before: cb.model,
                         after: ca.model,
-                        verdict: Verdict::of(ca.model, ca.published, ca.sd).as_str(),
+                        verdict: Verdict::of(ca.model, ca.published, ca.sd, ca.decimals).as_str(),
                     });
                 }
             }
