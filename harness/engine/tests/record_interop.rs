@@ -10,7 +10,10 @@
 //!    and checks every message against its schema, checks the attachment is the scenario file and
 //!    prints counts per topic, which we compare; it also dumps every decoded message, which must
 //!    be exactly what was recorded (every value to the bit, NaN a NaN in protobuf and `null` in
-//!    JSON).
+//!    JSON). It reads through the summary's chunk indexes (the indexed path) and checks that
+//!    the statistics count every message and that a front-to-back read (chunk CRCs checked)
+//!    gives the same messages.
+//! 3. `mcap_many_chunks_read_with_python_mcap`: the same for a recording of several chunks.
 //!
 //! Needs `python3` with the packages in `tests/requirements.txt` (`pip install -r
 //! tests/requirements.txt` from the workspace root); each test fails without them unless
@@ -258,15 +261,18 @@ const REFERENCE: [&str; 1] = ["setpoint_deg"];
 
 /// Steps per trial.
 const STEPS: u64 = 20;
+/// Steps per trial of the long recording, whose three trials (about 2 MB of records) fill
+/// more than one 1 MiB chunk.
+const LONG_STEPS: u64 = 2000;
 
 /// One trial's records at 5 ms steps: per step the three servo frames, truth, sensors,
-/// commands and reference; an extended and a remote frame; an end-stop event and the end event;
-/// the trial's result.
-fn record_trial(sink: &mut impl RecordSink, dbc: &Dbc, case: &str, trial: u32) {
+/// commands and reference (the angle ramping over 20 steps, again and again); an extended and
+/// a remote frame; an end-stop event and the end event; the trial's result.
+fn record_trial(sink: &mut impl RecordSink, dbc: &Dbc, case: &str, trial: u32, steps: u64) {
     sink.begin_trial(case, trial).expect("begin trial");
-    for i in 0..STEPS {
+    for i in 0..steps {
         let t = SimTime::from_millis(5 * i);
-        let angle = 4.5 * i as f64;
+        let angle = 4.5 * (i % 20) as f64;
         let counts = (angle / 280.0 * 1023.0).round();
         let command = (90.0 - angle).clamp(-90.0, 90.0);
         let setpoint = 90.0;
@@ -288,7 +294,7 @@ fn record_trial(sink: &mut impl RecordSink, dbc: &Dbc, case: &str, trial: u32) {
         sink.frame(t_dut, "DUT", &encode(dbc, "ServoCommand", command))
             .expect("frame");
     }
-    let end = SimTime::from_millis(5 * STEPS);
+    let end = SimTime::from_millis(5 * steps);
     let ext = ExtendedId::new(0x1abc_def0).expect("29-bit id");
     sink.frame(end, "HARNESS", &CanFrame::new(ext, &[0xff]).expect("frame"))
         .expect("frame");
@@ -461,12 +467,28 @@ fn mcap_recording_reads_with_python_mcap() {
         return;
     }
     for format in [RecordFormat::Protobuf, RecordFormat::Json] {
-        python_reads(&python, format);
+        let chunks = python_reads(&python, format, STEPS);
+        assert_eq!(chunks, 1, "{format:?}");
     }
 }
 
-/// Records the interop run in `format` and has `read_mcap.py` read it back.
-fn python_reads(python: &str, format: RecordFormat) {
+/// A recording of several chunks, read through its chunk indexes by python `mcap`.
+#[test]
+fn mcap_many_chunks_read_with_python_mcap() {
+    let test = "mcap_many_chunks_read_with_python_mcap";
+    let Some(python) = python_with("mcap.reader", "mcap", test) else {
+        return;
+    };
+    if python_with("mcap_protobuf.decoder", "mcap-protobuf-support", test).is_none() {
+        return;
+    }
+    let chunks = python_reads(&python, RecordFormat::Protobuf, LONG_STEPS);
+    assert!(chunks >= 2, "{chunks} chunks");
+}
+
+/// Records the interop run in `format` with `steps` steps per trial and has `read_mcap.py`
+/// read it back; the number of chunks it reports.
+fn python_reads(python: &str, format: RecordFormat, steps: u64) -> u64 {
     let dbc = servo_dbc();
     let scenario_path = workspace()
         .join("scenarios")
@@ -475,7 +497,7 @@ fn python_reads(python: &str, format: RecordFormat) {
     let scenario = std::fs::read_to_string(&scenario_path).expect("read step.toml");
 
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
-    let name = format.name();
+    let name = format!("{}_{steps}", format.name());
     let path = dir.join(format!("record_interop_{name}.mcap"));
     let dump = dir.join(format!("record_interop_{name}.txt"));
     let version = env!("CARGO_PKG_VERSION");
@@ -496,7 +518,7 @@ fn python_reads(python: &str, format: RecordFormat) {
         let mut sink = (mcap, &mut capture);
         let trials = [("Kp=2 Ki=0.5", 0), ("Kp=2 Ki=0.5", 1), ("Kp=1.5 Ki=0.5", 0)];
         for (case, trial) in trials {
-            record_trial(&mut sink, &dbc, case, trial);
+            record_trial(&mut sink, &dbc, case, trial, steps);
         }
         sink.run_result(r#"{"scenario":"servo-step","passed":true,"cases":[]}"#)
             .expect("run result");
@@ -527,7 +549,7 @@ fn python_reads(python: &str, format: RecordFormat) {
     let want = capture.dump();
     assert_eq!(
         want.len(),
-        3 * (7 * STEPS as usize + 5) + 1,
+        3 * (7 * steps as usize + 5) + 1,
         "every call captured"
     );
     for (k, (got, want)) in dumped.lines().zip(&want).enumerate() {
@@ -539,7 +561,7 @@ fn python_reads(python: &str, format: RecordFormat) {
         "{name}: messages dumped"
     );
 
-    let steps = STEPS as usize;
+    let steps = steps as usize;
     let mut want = vec![
         format!("HEADER profile='' library='hilbench {version}'"),
         "ATTACHMENT step.toml application/toml matches".to_string(),
@@ -566,6 +588,14 @@ fn python_reads(python: &str, format: RecordFormat) {
         "CHECKED {total} messages on {} topics",
         topics.len()
     ));
-    let got: Vec<&str> = stdout.lines().collect();
+    let mut got: Vec<&str> = stdout.lines().collect();
+    // The last line: `SUMMARY n messages in k chunks; …`.
+    let indexed = got.pop().unwrap_or_default();
+    let chunks = indexed
+        .strip_prefix(&format!("SUMMARY {total} messages in "))
+        .and_then(|rest| rest.strip_suffix(" chunks; the indexed reads match the stream"))
+        .and_then(|k| k.parse::<u64>().ok())
+        .unwrap_or_else(|| panic!("read_mcap.py's last line ({name}): {indexed:?}"));
     assert_eq!(got, want, "read_mcap.py summary ({name})");
+    chunks
 }

@@ -16,7 +16,11 @@ Checks, failing with a message and exit status 1 on the first problem:
 - `t_ns`, when present, equals the message's log time; publish time equals log time; sequence
   numbers count from 0 per channel;
 - there is exactly one attachment, whose bytes are SCENARIO.toml's, with media type
-  application/toml and SCENARIO.toml's file name.
+  application/toml and SCENARIO.toml's file name;
+- the file has a summary, so the messages above were read through its chunk indexes (the
+  indexed path, as Foxglove reads); its statistics count every message, per channel too, and
+  every chunk; a front-to-back read without the summary (chunk CRCs checked) gives the same
+  messages in the same order, and a read in log time order gives them all, in log time order.
 
 With DUMP.txt, writes every message decoded, one line per message in file order, for the Rust
 test to compare with what it recorded: `topic sequence name=value …`, the fields in schema order
@@ -31,6 +35,7 @@ Prints, for the Rust test to compare:
     METADATA hilbench key=value key=value ...
     TOPIC /topic count          (one line per topic, sorted)
     CHECKED n messages on m topics
+    SUMMARY n messages in k chunks; the indexed reads match the stream
 """
 
 import json
@@ -38,7 +43,7 @@ import os
 import struct
 import sys
 
-from mcap.reader import make_reader
+from mcap.reader import NonSeekingReader, SeekingReader, make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 
@@ -144,6 +149,11 @@ def main():
 
     with open(path, "rb") as f:
         reader = make_reader(f)
+        if not isinstance(reader, SeekingReader):
+            fail(f"make_reader gave a {type(reader).__name__}, not a SeekingReader")
+        summary = reader.get_summary()
+        if summary is None:
+            fail("no summary section")
         header = reader.get_header()
         print(f"HEADER profile={header.profile!r} library={header.library!r}")
 
@@ -152,8 +162,12 @@ def main():
         next_seq = {}
         protobuf = DecoderFactory()
         decoders = {}
+        per_channel = {}
+        indexed = []
         for schema, channel, message in reader.iter_messages(log_time_order=False):
             topic = channel.topic
+            per_channel[channel.id] = per_channel.get(channel.id, 0) + 1
+            indexed.append((topic, message.sequence, message.log_time, bytes(message.data)))
             if channel.message_encoding == "protobuf":
                 if schema is None or schema.encoding != "protobuf":
                     fail(f"{topic}: protobuf messages without a protobuf schema")
@@ -223,11 +237,42 @@ def main():
             pairs = " ".join(f"{k}={v}" for k, v in sorted(meta.metadata.items()))
             print(f"METADATA {meta.name} {pairs}")
 
+        by_time = [
+            (channel.topic, message.sequence, message.log_time, bytes(message.data))
+            for _, channel, message in reader.iter_messages(log_time_order=True)
+        ]
+
+    stats = summary.statistics
+    if stats is None:
+        fail("no statistics in the summary")
+    if stats.message_count != len(indexed):
+        fail(f"statistics count {stats.message_count} messages, read {len(indexed)}")
+    if dict(stats.channel_message_counts) != per_channel:
+        fail(f"statistics per channel {dict(stats.channel_message_counts)} != {per_channel}")
+    if stats.chunk_count != len(summary.chunk_indexes) or stats.chunk_count == 0:
+        fail(f"statistics count {stats.chunk_count} chunks, {len(summary.chunk_indexes)} indexed")
+    times = [m[2] for m in by_time]
+    if times != sorted(times) or sorted(by_time) != sorted(indexed):
+        fail("reading in log time order does not give every message in log time order")
+    with open(path, "rb") as f:
+        stream = [
+            (channel.topic, message.sequence, message.log_time, bytes(message.data))
+            for _, channel, message in NonSeekingReader(f, validate_crcs=True).iter_messages(
+                log_time_order=False
+            )
+        ]
+    if stream != indexed:
+        fail("the indexed read differs from the front-to-back read")
+
     if dump:
         dump.close()
     for topic in sorted(counts):
         print(f"TOPIC {topic} {counts[topic]}")
     print(f"CHECKED {sum(counts.values())} messages on {len(counts)} topics")
+    print(
+        f"SUMMARY {stats.message_count} messages in {stats.chunk_count} chunks; "
+        "the indexed reads match the stream"
+    )
 
 
 if __name__ == "__main__":

@@ -1,9 +1,25 @@
 //! A run recorded as MCAP, for Foxglove and the `mcap` tools.
 //!
-//! The file has the header profile `""` and library `"hilbench <version>"`, zstd-compressed
-//! chunks (level 1; single-threaded compression, so one run's file is byte for byte the same on
-//! every machine), the scenario file as an attachment (`application/toml`, log and create time
-//! 0), and one metadata record named `"hilbench"` holding the pairs given to [`McapSink::new`].
+//! ## The file
+//!
+//! The magic and a header (profile `""`, library `"hilbench <version>"`); then, outside chunks,
+//! the scenario file as an attachment (`application/toml`, log and create time 0, with its CRC)
+//! and one metadata record named `"hilbench"` holding the pairs given to [`McapSink::new`];
+//! then zstd chunks (level 1, about 1 MiB of records each) holding the messages, each channel's
+//! record in the chunk where the channel is first used (its schema's there too, the first time),
+//! each chunk followed by one message index per channel in it; the data end record with the
+//! data section's CRC. The summary section repeats every schema and channel, and holds the
+//! statistics, the chunk indexes (with their message index offsets), the attachment and
+//! metadata indexes and the summary offsets; the footer carries the summary's CRC. So indexed
+//! readers (Foxglove, `mcap` with a summary) seek by time and streaming ones read it front to
+//! back.
+//!
+//! We write this container ourselves (`writer.rs`); the `mcap` crate only reads it (replay,
+//! tests). Its writer streamed every message into zstd as about seven small writes, each a
+//! compression call and two CRC updates, which made a recorded trial cost over 3x the
+//! unrecorded one (issue 16); ours appends records to a buffer and compresses a full chunk in
+//! one zstd call (single-threaded, so one run's file is byte for byte the same on every
+//! machine) with one CRC of it.
 //!
 //! ## Topics
 //!
@@ -58,14 +74,18 @@
 //! the summary and footer; dropping an unfinished sink finishes it, ignoring errors, so an early
 //! return or a panic still leaves a file every MCAP reader opens — call
 //! [`RecordSink::finish`] (or [`McapSink::into_inner`]) to see the errors. Only a failure of the
-//! underlying writer itself (disk full) can leave a truncated file.
+//! underlying writer itself (disk full) can leave a truncated file; after one, every call
+//! fails and nothing more is written. Messages reach the underlying writer a chunk at a time,
+//! so a process killed outright (not a panic) loses the open chunk and the summary.
 //!
-//! The code: `schema.rs` holds the formats and the JSON schemas, `tests.rs` the tests.
+//! The code: `schema.rs` holds the formats and the JSON schemas, `writer.rs` the MCAP
+//! container, `tests.rs` the tests of what the sink records and `indexed_tests.rs` those of the
+//! container (indexes, CRCs, statistics, many chunks).
 
 mod schema;
+mod writer;
 pub use schema::{can_schema, event_schema, result_schema, sanitize, values_schema, RecordFormat};
 
-use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::fmt;
 use std::fs::File;
@@ -73,12 +93,11 @@ use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
 use super::proto;
-use ::mcap::records::{MessageHeader, Metadata};
-use ::mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
 use hilbench_core::record::{RecordError, RecordSink};
 use hilbench_core::{CanFrame, Frame, SimTime};
 use serde::Serialize;
 use serde_json::Value;
+use writer::McapWriter;
 
 /// The header's library field.
 pub const LIBRARY: &str = concat!("hilbench ", env!("CARGO_PKG_VERSION"));
@@ -98,18 +117,8 @@ pub const RESULT_SCHEMA_NAME: &str = "hilbench.Result";
 const JSON: &str = "json";
 const JSON_SCHEMA: &str = "jsonschema";
 const PROTOBUF: &str = "protobuf";
-/// The chunks' zstd level: 1, zstd's fastest (the default, 3, spent more time compressing than
-/// the whole trial took to simulate, for a file 10 % smaller).
-const ZSTD_LEVEL: u32 = 1;
 /// Per-trial topic names that a values channel may not take.
 const RESERVED_CHANNELS: [&str; 3] = ["can", "events", "result"];
-
-fn mcap_error(e: McapError) -> RecordError {
-    match e {
-        McapError::Io(e) => RecordError::Io(e),
-        other => RecordError::Format(format!("mcap: {other}")),
-    }
-}
 
 fn format_error(msg: impl Into<String>) -> RecordError {
     RecordError::Format(format!("mcap: {}", msg.into()))
@@ -176,7 +185,7 @@ struct EventMessage<'a> {
 /// Records a run as MCAP; see the [module documentation](self).
 pub struct McapSink<W: Write + Seek> {
     /// `None` once finished.
-    writer: Option<Writer<W>>,
+    writer: Option<McapWriter<W>>,
     format: RecordFormat,
     /// The underlying writer after `finish`, for [`McapSink::into_inner`].
     inner: Option<W>,
@@ -282,29 +291,21 @@ impl<W: Write + Seek> McapSink<W> {
                 return Err(format_error(format!("metadata key {k:?} given twice")));
             }
         }
-        let options = WriteOptions::new()
-            .compression(Some(Compression::Zstd))
-            .compression_level(ZSTD_LEVEL)
-            .compression_threads(0)
-            .profile("")
-            .library(LIBRARY);
-        let mut w = options.create(writer).map_err(mcap_error)?;
-        w.attach(&Attachment {
-            log_time: 0,
-            create_time: 0,
-            name: scenario_name.to_string(),
-            media_type: SCENARIO_MEDIA_TYPE.to_string(),
-            data: Cow::Borrowed(scenario_text.as_bytes()),
-        })
-        .map_err(mcap_error)?;
-        w.write_metadata(&Metadata {
-            name: METADATA_NAME.to_string(),
-            metadata: pairs,
-        })
-        .map_err(mcap_error)?;
+        let mut writer = writer;
+        let start = writer.stream_position()?;
+        let mut w = McapWriter::new(writer, start, "", LIBRARY)?;
+        w.attachment(
+            0,
+            0,
+            scenario_name,
+            SCENARIO_MEDIA_TYPE,
+            scenario_text.as_bytes(),
+        )?;
+        let pairs: Vec<(&str, &str)> = pairs.iter().map(|(k, v)| (&**k, &**v)).collect();
+        w.metadata(METADATA_NAME, &pairs)?;
         let mut json_schema = |name: &str, value: Value| -> Result<u16, RecordError> {
             let bytes = serde_json::to_vec(&value).map_err(|e| format_error(e.to_string()))?;
-            w.add_schema(name, JSON_SCHEMA, &bytes).map_err(mcap_error)
+            w.add_schema(name, JSON_SCHEMA, &bytes)
         };
         let (can_schema, event_schema) = match format {
             RecordFormat::Json => (
@@ -312,17 +313,14 @@ impl<W: Write + Seek> McapSink<W> {
                 json_schema(EVENT_SCHEMA_NAME, event_schema())?,
             ),
             RecordFormat::Protobuf => (
-                w.add_schema(CAN_SCHEMA_NAME, PROTOBUF, &proto::can_descriptor())
-                    .map_err(mcap_error)?,
-                w.add_schema(EVENT_SCHEMA_NAME, PROTOBUF, &proto::event_descriptor())
-                    .map_err(mcap_error)?,
+                w.add_schema(CAN_SCHEMA_NAME, PROTOBUF, &proto::can_descriptor())?,
+                w.add_schema(EVENT_SCHEMA_NAME, PROTOBUF, &proto::event_descriptor())?,
             ),
         };
         let result_schema = {
             let bytes =
                 serde_json::to_vec(&result_schema()).map_err(|e| format_error(e.to_string()))?;
-            w.add_schema(RESULT_SCHEMA_NAME, JSON_SCHEMA, &bytes)
-                .map_err(mcap_error)?
+            w.add_schema(RESULT_SCHEMA_NAME, JSON_SCHEMA, &bytes)?
         };
         Ok(McapSink {
             writer: Some(w),
@@ -350,58 +348,47 @@ impl<W: Write + Seek> McapSink<W> {
             .ok_or_else(|| format_error("the writer was lost when finishing failed"))
     }
 
-    fn open_writer(writer: &mut Option<Writer<W>>) -> Result<&mut Writer<W>, RecordError> {
+    fn open_writer(writer: &mut Option<McapWriter<W>>) -> Result<&mut McapWriter<W>, RecordError> {
         writer
             .as_mut()
             .ok_or_else(|| format_error("the recording is already finished"))
     }
 }
 
-/// The channel in `slot`, added on first use.
-fn channel<W: Write + Seek>(
-    w: &mut Writer<W>,
+/// The channel in `slot`, added on first use; a per-trial channel (`trial` given) carries the
+/// metadata `case` and `trial`.
+fn channel<W: Write>(
+    w: &mut McapWriter<W>,
     slot: &mut Option<Chan>,
     schema_id: u16,
     topic: &str,
     message_encoding: &str,
-    metadata: &BTreeMap<String, String>,
+    trial: Option<(&str, u32)>,
 ) -> Result<Chan, RecordError> {
     if let Some(c) = slot {
         return Ok(*c);
     }
-    let id = w
-        .add_channel(schema_id, topic, message_encoding, metadata)
-        .map_err(mcap_error)?;
+    let id = match trial {
+        Some((case, trial)) => {
+            let k = trial.to_string();
+            let meta = [("case", case), ("trial", k.as_str())];
+            w.add_channel(schema_id, topic, message_encoding, &meta)?
+        }
+        None => w.add_channel(schema_id, topic, message_encoding, &[])?,
+    };
     let c = Chan { id, seq: 0 };
     *slot = Some(c);
     Ok(c)
 }
 
-fn trial_metadata(trial: &Trial) -> BTreeMap<String, String> {
-    BTreeMap::from([
-        ("case".to_string(), trial.case.clone()),
-        ("trial".to_string(), trial.trial.to_string()),
-    ])
-}
-
 /// Writes `data` on `chan` at `t` and advances its sequence number.
-fn put<W: Write + Seek>(
-    w: &mut Writer<W>,
+fn put<W: Write>(
+    w: &mut McapWriter<W>,
     chan: &mut Chan,
     t: SimTime,
     data: &[u8],
 ) -> Result<(), RecordError> {
-    let ns = t.as_nanos();
-    w.write_to_known_channel(
-        &MessageHeader {
-            channel_id: chan.id,
-            sequence: chan.seq,
-            log_time: ns,
-            publish_time: ns,
-        },
-        data,
-    )
-    .map_err(mcap_error)?;
+    w.message(chan.id, chan.seq, t.as_nanos(), data)?;
     chan.seq = chan.seq.wrapping_add(1);
     Ok(())
 }
@@ -492,10 +479,10 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
         let mut chan = match trial.can {
             Some(c) => c,
             None => {
-                let meta = trial_metadata(trial);
+                let meta = Some((trial.case.as_str(), trial.trial));
                 let topic = format!("{}/can", trial.prefix);
                 let encoding = self.format.message_encoding();
-                channel(w, &mut trial.can, self.can_schema, &topic, encoding, &meta)?
+                channel(w, &mut trial.can, self.can_schema, &topic, encoding, meta)?
             }
         };
         self.buf.clear();
@@ -571,13 +558,11 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
                     RecordFormat::Json => {
                         let schema = serde_json::to_vec(&values_schema(channel_name, names))
                             .map_err(|e| format_error(e.to_string()))?;
-                        let schema_id = w
-                            .add_schema(
-                                &format!("hilbench.values.{channel_name}"),
-                                JSON_SCHEMA,
-                                &schema,
-                            )
-                            .map_err(mcap_error)?;
+                        let schema_id = w.add_schema(
+                            &format!("hilbench.values.{channel_name}"),
+                            JSON_SCHEMA,
+                            &schema,
+                        )?;
                         let mut keys = Vec::with_capacity(names.len());
                         for name in names {
                             let mut key = b",".to_vec();
@@ -589,13 +574,11 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
                         (schema_id, ValuesEncoder::Json(keys))
                     }
                     RecordFormat::Protobuf => {
-                        let schema_id = w
-                            .add_schema(
-                                &proto::values_message_name(channel_name),
-                                PROTOBUF,
-                                &proto::values_descriptor(channel_name, names),
-                            )
-                            .map_err(mcap_error)?;
+                        let schema_id = w.add_schema(
+                            &proto::values_message_name(channel_name),
+                            PROTOBUF,
+                            &proto::values_descriptor(channel_name, names),
+                        )?;
                         let keys = proto::ValuesKeys::new(names.len());
                         (schema_id, ValuesEncoder::Protobuf(keys))
                     }
@@ -622,13 +605,10 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
         let mut chan = match *slot {
             Some(c) => c,
             None => {
-                let meta = BTreeMap::from([
-                    ("case".to_string(), trial.case.clone()),
-                    ("trial".to_string(), trial.trial.to_string()),
-                ]);
+                let meta = Some((trial.case.as_str(), trial.trial));
                 let topic = format!("{}/{channel_name}", trial.prefix);
                 let encoding = self.format.message_encoding();
-                channel(w, slot, def.schema_id, &topic, encoding, &meta)?
+                channel(w, slot, def.schema_id, &topic, encoding, meta)?
             }
         };
         self.buf.clear();
@@ -661,7 +641,7 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
         let mut chan = match trial.events {
             Some(c) => c,
             None => {
-                let meta = trial_metadata(trial);
+                let meta = Some((trial.case.as_str(), trial.trial));
                 let topic = format!("{}/events", trial.prefix);
                 let encoding = self.format.message_encoding();
                 channel(
@@ -670,7 +650,7 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
                     self.event_schema,
                     &topic,
                     encoding,
-                    &meta,
+                    meta,
                 )?
             }
         };
@@ -708,16 +688,9 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
                 trial.prefix
             )));
         }
-        let meta = trial_metadata(trial);
+        let meta = Some((trial.case.as_str(), trial.trial));
         let topic = format!("{}/result", trial.prefix);
-        let mut chan = channel(
-            w,
-            &mut trial.result,
-            self.result_schema,
-            &topic,
-            JSON,
-            &meta,
-        )?;
+        let mut chan = channel(w, &mut trial.result, self.result_schema, &topic, JSON, meta)?;
         put(w, &mut chan, t, json.as_bytes())?;
         trial.result = Some(chan);
         Ok(())
@@ -733,7 +706,7 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
             self.result_schema,
             RUN_RESULT_TOPIC,
             JSON,
-            &BTreeMap::new(),
+            None,
         )?;
         put(w, &mut chan, SimTime::ZERO, json.as_bytes())?;
         self.run_result = Some(chan);
@@ -745,13 +718,10 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
         let Some(mut w) = self.writer.take() else {
             return Ok(());
         };
-        let finished = w.finish().map(|_| ());
-        let mut inner = w.into_inner();
-        let flushed = inner.flush();
-        self.inner = Some(inner);
-        finished.map_err(mcap_error)?;
-        flushed?;
-        Ok(())
+        // The writer flushes after the footer.
+        let finished = w.finish();
+        self.inner = Some(w.into_inner());
+        finished
     }
 }
 
@@ -762,5 +732,7 @@ impl<W: Write + Seek> Drop for McapSink<W> {
     }
 }
 
+#[cfg(test)]
+mod indexed_tests;
 #[cfg(test)]
 mod tests;

@@ -18,7 +18,10 @@ fn new_sink(file: &mut Cursor<Vec<u8>>) -> McapSink<&mut Cursor<Vec<u8>>> {
     new_sink_as(file, RecordFormat::Protobuf)
 }
 
-fn new_sink_as(file: &mut Cursor<Vec<u8>>, format: RecordFormat) -> McapSink<&mut Cursor<Vec<u8>>> {
+pub(super) fn new_sink_as(
+    file: &mut Cursor<Vec<u8>>,
+    format: RecordFormat,
+) -> McapSink<&mut Cursor<Vec<u8>>> {
     McapSink::new_with_format(
         file,
         format,
@@ -31,7 +34,7 @@ fn new_sink_as(file: &mut Cursor<Vec<u8>>, format: RecordFormat) -> McapSink<&mu
 
 /// Two trials of "Kp=2 Ki=0.5" and one of "Kp=4", then the run result. Per trial: 3 frames
 /// (standard, extended, remote), `k + 2` truth records, 1 event, 1 result.
-fn record(sink: &mut impl RecordSink) {
+pub(super) fn record(sink: &mut impl RecordSink) {
     let std_frame = CanFrame::standard(0x100, &[0x00, 0x02]).expect("frame");
     let ext = ExtendedId::new(0x1234_5678).expect("id");
     let ext_frame = CanFrame::new(ext, &[0xde, 0xad, 0xbe, 0xef]).expect("frame");
