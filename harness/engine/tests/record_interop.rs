@@ -262,7 +262,7 @@ const REFERENCE: [&str; 1] = ["setpoint_deg"];
 /// Steps per trial.
 const STEPS: u64 = 20;
 /// Steps per trial of the long recording, whose three trials (about 2 MB of records) fill
-/// more than one 1 MiB chunk.
+/// many chunks.
 const LONG_STEPS: u64 = 2000;
 
 /// One trial's records at 5 ms steps: per step the three servo frames, truth, sensors,
@@ -483,7 +483,7 @@ fn mcap_many_chunks_read_with_python_mcap() {
         return;
     }
     let chunks = python_reads(&python, RecordFormat::Protobuf, LONG_STEPS);
-    assert!(chunks >= 2, "{chunks} chunks");
+    assert!(chunks >= 4, "{chunks} chunks");
 }
 
 /// Records the interop run in `format` with `steps` steps per trial and has `read_mcap.py`

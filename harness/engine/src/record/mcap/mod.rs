@@ -5,7 +5,7 @@
 //! The magic and a header (profile `""`, library `"hilbench <version>"`); then, outside chunks,
 //! the scenario file as an attachment (`application/toml`, log and create time 0, with its CRC)
 //! and one metadata record named `"hilbench"` holding the pairs given to [`McapSink::new`];
-//! then zstd chunks (level 1, about 1 MiB of records each) holding the messages, each channel's
+//! then zstd chunks (level 1, about 128 KiB of records each) holding the messages, each channel's
 //! record in the chunk where the channel is first used (its schema's there too, the first time),
 //! each chunk followed by one message index per channel in it; the data end record with the
 //! data section's CRC. The summary section repeats every schema and channel, and holds the
