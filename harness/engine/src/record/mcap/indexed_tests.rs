@@ -330,3 +330,76 @@ fn the_crcs_catch_a_changed_byte() {
         checked_records(&crc)
     );
 }
+
+/// A file that takes `room` bytes, then fails every write (a full disk).
+struct FullDisk {
+    bytes: Vec<u8>,
+    room: usize,
+}
+
+impl std::io::Write for FullDisk {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = buf.len().min(self.room - self.bytes.len());
+        if n == 0 && !buf.is_empty() {
+            return Err(std::io::Error::other("disk full"));
+        }
+        self.bytes.extend_from_slice(&buf[..n]);
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl std::io::Seek for FullDisk {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        match pos {
+            std::io::SeekFrom::Current(0) => Ok(self.bytes.len() as u64),
+            _ => Err(std::io::Error::other("only the position")),
+        }
+    }
+}
+
+#[test]
+fn a_failed_write_stops_the_file_there() {
+    let whole = synthetic(RecordFormat::Protobuf, Some(700)).len();
+    // Room for the header, attachment and metadata and part of the chunks.
+    let room = whole / 2;
+    let mut sink = McapSink::new(
+        FullDisk {
+            bytes: Vec::new(),
+            room,
+        },
+        "step.toml",
+        "name = \"step\"\nseed = 7\n",
+        &[("seed", "7"), ("version", "0.1.0")],
+    )
+    .expect("the start fits");
+    if let Some(w) = sink.writer.as_mut() {
+        w.set_chunk_size(700);
+    }
+    let f = CanFrame::standard(0x100, &[1, 2, 3]).expect("frame");
+    sink.begin_trial("a", 0).expect("begin");
+    let mut first_error = None;
+    for i in 0..2000u64 {
+        if let Err(e) = sink.frame(SimTime::from_micros(i), "PLANT", &f) {
+            first_error = Some((i, e));
+            break;
+        }
+    }
+    let (at, e) = first_error.expect("the disk fills");
+    assert!(matches!(e, RecordError::Io(_)), "{e:?}");
+    assert!(at > 10, "messages went in before ({at})");
+    // Every later call fails, and nothing more is written.
+    let refused = sink.frame(SimTime::from_micros(at + 1), "PLANT", &f);
+    assert!(
+        matches!(refused, Err(RecordError::Format(_))),
+        "{refused:?}"
+    );
+    let finished = sink.finish();
+    assert!(finished.is_err(), "finish reports the failure");
+    assert!(sink.finish().is_ok(), "a second finish does nothing");
+    let disk = sink.into_inner().expect("the writer is kept");
+    assert_eq!(disk.bytes.len(), room, "truncated where the disk filled");
+    assert!(!disk.bytes.ends_with(::mcap::MAGIC));
+}
