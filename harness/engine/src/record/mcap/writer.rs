@@ -34,14 +34,17 @@ pub(super) const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 /// The chunks' uncompressed size, 128 KiB: a chunk is closed once its records reach it (the
 /// `mcap` crate's default is 1 MiB). Measured on a recorded 15 s servo trial (1.9 MB of
 /// records): 64 KiB, 128 KiB, 256 KiB, 1 MiB and 4 MiB chunks gave files of 776, 769, 784, 783
-/// and 782 kB, and the recorded process took 10.0, 11.1, 10.9, 15.1 and 13.6 ms of CPU (the
-/// unrecorded one about 4 ms). At 128 KiB and below zstd's level 1 uses a minimum match of 5
-/// bytes rather than 6, which suits these small records; the chunk, its compressed copy and
-/// zstd's tables stay in the L2 cache instead of faulting in a few MB; readers decompress less
-/// to reach one message. The price: a trial has ~15 chunks, each with a chunk index in the
-/// summary and a message index record per channel (about 2 kB of the file per trial in all;
-/// the message index entries themselves, 16 uncompressed bytes per message, are over half of
-/// the file whatever the chunk size).
+/// and 782 kB, and the recorded process took 10.0, 11.1, 10.9, 15.1 and 13.6 ms of CPU (`perf
+/// stat` task-clock, means of 21 runs on a loaded machine; the unrecorded one about 4 ms) with
+/// 451, 435, 495, 945 and 1052 page faults. A chunk of just over 128 KiB gets zstd's level-1
+/// parameters for inputs up to 256 KB (`clevels.h`): a minimum match of 6 bytes, where inputs
+/// over 256 KB get 7, which suits these small records (so does a 64 KiB chunk, but it
+/// compresses less of the history at once); the chunk, its compressed copy and zstd's tables
+/// stay small (no 2 MB more faulted in, as at 1 MiB), and readers decompress less to reach one
+/// message. The price: a trial has ~15 chunks, each with a chunk index in the summary and a
+/// message index record per channel (about 2 kB of the file per trial in all; the message
+/// index entries themselves, 16 uncompressed bytes per message, are over half of the file
+/// whatever the chunk size).
 pub(super) const CHUNK_SIZE: usize = 128 << 10;
 
 /// The chunks' zstd level: 1, zstd's fastest (the default, 3, spent more time compressing than
