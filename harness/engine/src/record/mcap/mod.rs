@@ -279,7 +279,7 @@ impl<W: Write + Seek> McapSink<W> {
 
     /// [`McapSink::new`] with the messages in `format`.
     pub fn new_with_format(
-        writer: W,
+        mut writer: W,
         format: RecordFormat,
         scenario_name: &str,
         scenario_text: &str,
@@ -291,7 +291,7 @@ impl<W: Write + Seek> McapSink<W> {
                 return Err(format_error(format!("metadata key {k:?} given twice")));
             }
         }
-        let mut writer = writer;
+        // Offsets in the file count from where `writer` is now (0 for a new file).
         let start = writer.stream_position()?;
         let mut w = McapWriter::new(writer, start, "", LIBRARY)?;
         w.attachment(
