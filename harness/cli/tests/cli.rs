@@ -1198,3 +1198,27 @@ fn verbose_run_lists_every_trial_with_its_seed_and_failed_checks() {
     let o = hilbench(&["run", "-q", "--trials", "1", "--case", "4"]);
     assert!(!stdout(&o).contains("trials:\n"), "only with -v");
 }
+
+/// A precision limit with one trial a case: the report says why its check cannot pass, and
+/// the check still fails (a run of one trial is not graded more leniently).
+#[test]
+fn one_trial_runs_say_why_a_precision_limit_cannot_pass() {
+    let sc = repo().join("scenarios/elbow/table5_ps_m60.toml");
+    let o = hilbench(&["run", s(&sc), "-q", "--trials", "1"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stdout(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains(
+            "note: 1 trial per case: the precision across trials needs at least 2, so \
+             ps_displacement_deg.precision cannot pass (run with --trials 2 or more)"
+        ),
+        "{out}"
+    );
+    assert!(
+        out.contains("ps_displacement_deg.precision <= 1 violated: not reached"),
+        "{out}"
+    );
+    // The servo step has no precision limit: no note.
+    let o = hilbench(&["run", "-q", "--trials", "1", "--case", "4"]);
+    assert!(!stdout(&o).contains("note: "), "{}", stdout(&o));
+}

@@ -53,6 +53,29 @@ fn open_sinks(args: &RunArgs, composed: &Composed) -> anyhow::Result<Sinks> {
     Ok((mcap, candump))
 }
 
+/// The report's note when a channel limits the precision across trials and the run has one
+/// trial a case: that check needs two or more, so it fails as "not reached".
+fn precision_needs_trials(sc: &Scenario) -> Option<String> {
+    if sc.trials >= 2 {
+        return None;
+    }
+    let limited: Vec<String> = sc
+        .grading
+        .channels
+        .iter()
+        .filter(|c| c.pass.max_precision.is_some())
+        .map(|c| format!("{}.precision", c.name))
+        .collect();
+    (!limited.is_empty()).then(|| {
+        format!(
+            "note: {} trial per case: the precision across trials needs at least 2, so {} \
+             cannot pass (run with --trials 2 or more)\n",
+            sc.trials,
+            limited.join(", ")
+        )
+    })
+}
+
 /// Runs the scenario; exit code 3 when a case fails its thresholds.
 pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
     let mut scenario = match &args.scenario {
@@ -239,6 +262,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<Outcome> {
                     cal.display()
                 ),
             );
+        }
+        // A precision limit with one trial a case cannot pass, and its "not reached" alone does
+        // not say why (a lab's quick `--trials 1` of an Appendix B scenario, say).
+        if let Some(note) = precision_needs_trials(&composed.scenario) {
+            let at = report.find('\n').map_or(report.len(), |i| i + 1);
+            report.insert_str(at, &note);
         }
         out!("{report}");
         if args.verbose {
