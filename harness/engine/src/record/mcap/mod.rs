@@ -361,20 +361,22 @@ fn channel<W: Write>(
     w: &mut McapWriter<W>,
     slot: &mut Option<Chan>,
     schema_id: u16,
-    topic: &str,
+    topic: impl FnOnce() -> String,
     message_encoding: &str,
     trial: Option<(&str, u32)>,
 ) -> Result<Chan, RecordError> {
     if let Some(c) = slot {
         return Ok(*c);
     }
+    // The topic is built only here, once per channel, not at every message.
+    let topic = topic();
     let id = match trial {
         Some((case, trial)) => {
             let k = trial.to_string();
             let meta = [("case", case), ("trial", k.as_str())];
-            w.add_channel(schema_id, topic, message_encoding, &meta)?
+            w.add_channel(schema_id, &topic, message_encoding, &meta)?
         }
-        None => w.add_channel(schema_id, topic, message_encoding, &[])?,
+        None => w.add_channel(schema_id, &topic, message_encoding, &[])?,
     };
     let c = Chan { id, seq: 0 };
     *slot = Some(c);
@@ -476,15 +478,14 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
     fn frame(&mut self, t: SimTime, sender: &str, frame: &CanFrame) -> Result<(), RecordError> {
         let w = Self::open_writer(&mut self.writer)?;
         let trial = self.trial.as_mut().ok_or_else(|| no_trial("a frame"))?;
-        let mut chan = match trial.can {
-            Some(c) => c,
-            None => {
-                let meta = Some((trial.case.as_str(), trial.trial));
-                let topic = format!("{}/can", trial.prefix);
-                let encoding = self.format.message_encoding();
-                channel(w, &mut trial.can, self.can_schema, &topic, encoding, meta)?
-            }
-        };
+        let mut chan = channel(
+            w,
+            &mut trial.can,
+            self.can_schema,
+            || format!("{}/can", trial.prefix),
+            self.format.message_encoding(),
+            Some((trial.case.as_str(), trial.trial)),
+        )?;
         self.buf.clear();
         match self.format {
             RecordFormat::Protobuf => proto::encode_can(
@@ -602,15 +603,14 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
             trial.values.resize(index + 1, None);
         }
         let slot = &mut trial.values[index];
-        let mut chan = match *slot {
-            Some(c) => c,
-            None => {
-                let meta = Some((trial.case.as_str(), trial.trial));
-                let topic = format!("{}/{channel_name}", trial.prefix);
-                let encoding = self.format.message_encoding();
-                channel(w, slot, def.schema_id, &topic, encoding, meta)?
-            }
-        };
+        let mut chan = channel(
+            w,
+            slot,
+            def.schema_id,
+            || format!("{}/{channel_name}", trial.prefix),
+            self.format.message_encoding(),
+            Some((trial.case.as_str(), trial.trial)),
+        )?;
         self.buf.clear();
         match &def.encoder {
             ValuesEncoder::Protobuf(keys) => keys.encode(&mut self.buf, t.as_nanos(), values),
@@ -638,22 +638,14 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
     fn event(&mut self, t: SimTime, kind: &str, detail: &str) -> Result<(), RecordError> {
         let w = Self::open_writer(&mut self.writer)?;
         let trial = self.trial.as_mut().ok_or_else(|| no_trial("an event"))?;
-        let mut chan = match trial.events {
-            Some(c) => c,
-            None => {
-                let meta = Some((trial.case.as_str(), trial.trial));
-                let topic = format!("{}/events", trial.prefix);
-                let encoding = self.format.message_encoding();
-                channel(
-                    w,
-                    &mut trial.events,
-                    self.event_schema,
-                    &topic,
-                    encoding,
-                    meta,
-                )?
-            }
-        };
+        let mut chan = channel(
+            w,
+            &mut trial.events,
+            self.event_schema,
+            || format!("{}/events", trial.prefix),
+            self.format.message_encoding(),
+            Some((trial.case.as_str(), trial.trial)),
+        )?;
         self.buf.clear();
         match self.format {
             RecordFormat::Protobuf => {
@@ -688,9 +680,14 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
                 trial.prefix
             )));
         }
-        let meta = Some((trial.case.as_str(), trial.trial));
-        let topic = format!("{}/result", trial.prefix);
-        let mut chan = channel(w, &mut trial.result, self.result_schema, &topic, JSON, meta)?;
+        let mut chan = channel(
+            w,
+            &mut trial.result,
+            self.result_schema,
+            || format!("{}/result", trial.prefix),
+            JSON,
+            Some((trial.case.as_str(), trial.trial)),
+        )?;
         put(w, &mut chan, t, json.as_bytes())?;
         trial.result = Some(chan);
         Ok(())
@@ -704,7 +701,7 @@ impl<W: Write + Seek> RecordSink for McapSink<W> {
             w,
             &mut self.run_result,
             self.result_schema,
-            RUN_RESULT_TOPIC,
+            || RUN_RESULT_TOPIC.to_string(),
             JSON,
             None,
         )?;

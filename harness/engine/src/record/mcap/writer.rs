@@ -484,6 +484,24 @@ impl<W: Write> McapWriter<W> {
         Ok(())
     }
 
+    /// Writes one record outside chunks, closing the open chunk first: `build` puts it into the
+    /// reused scratch buffer. Returns its offset and length, for its index record.
+    fn outside_chunks(
+        &mut self,
+        build: impl FnOnce(&mut Vec<u8>),
+    ) -> Result<(u64, u64), RecordError> {
+        self.check_open()?;
+        self.close_chunk()?;
+        let offset = self.pos;
+        let mut rec = std::mem::take(&mut self.scratch);
+        rec.clear();
+        build(&mut rec);
+        let written = self.emit(&rec);
+        let length = rec.len() as u64;
+        self.scratch = rec;
+        written.map(|()| (offset, length))
+    }
+
     /// Writes an Attachment record (outside chunks, closing the open one first), with the CRC
     /// of its fields.
     pub(super) fn attachment(
@@ -494,25 +512,18 @@ impl<W: Write> McapWriter<W> {
         media_type: &str,
         data: &[u8],
     ) -> Result<(), RecordError> {
-        self.check_open()?;
-        self.close_chunk()?;
-        let offset = self.pos;
-        let mut rec = std::mem::take(&mut self.scratch);
-        rec.clear();
-        let at = rec.open(op::ATTACHMENT);
-        rec.u64(log_time);
-        rec.u64(create_time);
-        rec.string(name);
-        rec.string(media_type);
-        rec.u64(data.len() as u64);
-        rec.extend_from_slice(data);
-        let crc = crc32fast::hash(&rec[at + 8..]);
-        rec.u32(crc);
-        rec.close(at);
-        let written = self.emit(&rec);
-        let length = rec.len() as u64;
-        self.scratch = rec;
-        written?;
+        let (offset, length) = self.outside_chunks(|rec| {
+            let at = rec.open(op::ATTACHMENT);
+            rec.u64(log_time);
+            rec.u64(create_time);
+            rec.string(name);
+            rec.string(media_type);
+            rec.u64(data.len() as u64);
+            rec.extend_from_slice(data);
+            let crc = crc32fast::hash(&rec[at + 8..]);
+            rec.u32(crc);
+            rec.close(at);
+        })?;
 
         let mut index = Vec::new();
         let at = index.open(op::ATTACHMENT_INDEX);
@@ -534,19 +545,12 @@ impl<W: Write> McapWriter<W> {
         name: &str,
         pairs: &[(&str, &str)],
     ) -> Result<(), RecordError> {
-        self.check_open()?;
-        self.close_chunk()?;
-        let offset = self.pos;
-        let mut rec = std::mem::take(&mut self.scratch);
-        rec.clear();
-        let at = rec.open(op::METADATA);
-        rec.string(name);
-        put_string_map(&mut rec, pairs.iter().copied());
-        rec.close(at);
-        let written = self.emit(&rec);
-        let length = rec.len() as u64;
-        self.scratch = rec;
-        written?;
+        let (offset, length) = self.outside_chunks(|rec| {
+            let at = rec.open(op::METADATA);
+            rec.string(name);
+            put_string_map(rec, pairs.iter().copied());
+            rec.close(at);
+        })?;
 
         let mut index = Vec::new();
         let at = index.open(op::METADATA_INDEX);
