@@ -78,7 +78,9 @@ fn same_when_printed(m: f64, published: f64, decimals: Option<u32>) -> bool {
     {
         Some(n) => {
             let k = 10f64.powi(n);
-            (m * k).round() == (published * k).round() || exact
+            let (a, b) = ((m * k).round(), (published * k).round());
+            // Past about 1e293 the scaled figures overflow, and two infinities are no match.
+            (a.is_finite() && a == b) || exact
         }
         None => exact,
     }
@@ -141,6 +143,11 @@ mod tests {
         assert_eq!(
             Verdict::of(Some(1.004), 1.0, Some(0.001), Some(0)),
             Verdict::Off
+        );
+        // Figures too large to scale are compared as they are: 1e300 is not 1.5e300.
+        assert_eq!(
+            Verdict::of(Some(1e300), 1.5e300, None, Some(15)),
+            Verdict::Near
         );
         // Integers: 12 against 11.6 at no decimals.
         assert_eq!(
