@@ -111,3 +111,34 @@ fn tables_scores_the_servo_s_published_figures_with_their_roles_in_its_calibrati
         .sum();
     assert_eq!(n, 72, "{summary}");
 }
+
+#[test]
+fn a_scenario_of_two_tables_gives_each_its_own_role() {
+    // tables1_2_fe_only.toml grades Table 1 (F/E) and Table 2 (the triceps channel); its fit
+    // (fe_only_000.fit.toml) fits on Table 1's figures and holds out Table 2's.
+    let dir = scratch("tables-roles");
+    let out = hilbench(&[
+        "tables",
+        "scenarios/elbow/tables1_2_fe_only.toml",
+        "--trials",
+        "2",
+        "-q",
+        "--out",
+        s(&dir),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let md = stdout(&out);
+    let role = md
+        .lines()
+        .find(|l| l.starts_with("Role: "))
+        .expect("a role line");
+    assert!(
+        role.starts_with("Role: Table 1 fitted; Table 2 held out."),
+        "{role}"
+    );
+    assert!(role.contains("fe_only_000.fit.toml"), "{role}");
+}

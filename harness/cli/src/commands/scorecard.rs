@@ -91,10 +91,13 @@ impl Roles {
     }
 }
 
-/// The role of a whole scenario in its calibration's fit (000 Appendix B, where a scenario is
-/// one table's columns): fitted when the fit file lists it under `[[fit.data]]`, held out under
-/// `[[validate]]`, else not fitted; `None` when it runs on no calibration. With the fit file.
-pub fn scenario_role(sc: &Scenario) -> anyhow::Result<Option<(Role, String)>> {
+/// The role of a scenario's `channels` in its calibration's fit (000 Appendix B, where a
+/// scenario is one table's columns, or two tables' where a channel names its own): fitted when
+/// the fit file lists the scenario under `[[fit.data]]` with figures of one of these channels,
+/// held out likewise under `[[validate]]`, else not fitted; `None` when it runs on no
+/// calibration. With the fit file. A data set that is not a summary table (a recording) counts
+/// for every channel.
+pub fn scenario_role(sc: &Scenario, channels: &[&str]) -> anyhow::Result<Option<(Role, String)>> {
     let roles = Roles::of(sc)?;
     let Some(fit_file) = roles.fit_file else {
         return Ok(None);
@@ -106,12 +109,22 @@ pub fn scenario_role(sc: &Scenario) -> anyhow::Result<Option<(Role, String)>> {
         .unwrap_or(std::path::Path::new("."))
         .to_path_buf();
     let me = std::path::Path::new(&sc.file).canonicalize().ok();
-    let is_me = |d: &hilbench_cli::fit::spec::Dataset| {
-        me.is_some() && dir.join(&d.scenario_file).canonicalize().ok() == me
+    let covers = |d: &hilbench_cli::fit::spec::Dataset| {
+        let mine = me.is_some() && dir.join(&d.scenario_file).canonicalize().ok() == me;
+        mine && match &d.data {
+            Data::Summary(t) => t.rows.iter().any(|r| {
+                let channel = r
+                    .metric
+                    .split_once('.')
+                    .map_or(r.metric.as_str(), |(c, _)| c);
+                channels.contains(&channel)
+            }),
+            _ => true,
+        }
     };
-    let role = if spec.fit.iter().any(is_me) {
+    let role = if spec.fit.iter().any(covers) {
         Role::Fitted
-    } else if spec.validate.iter().any(is_me) {
+    } else if spec.validate.iter().any(covers) {
         Role::HeldOut
     } else {
         Role::NotFitted

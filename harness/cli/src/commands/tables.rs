@@ -176,21 +176,33 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
         // scenarios; a table whose scenarios differ says so).
         let mut roles: Vec<(String, Vec<String>)> = Vec::new();
         let mut fit_files: Vec<String> = Vec::new();
-        for c in composed.iter().filter(|c| c.table.is_some()) {
-            let id = c.table.as_ref().map(|t| t.id.clone()).unwrap_or_default();
-            let role = match super::scorecard::scenario_role(&c.scenario)? {
-                None => "no calibration".to_string(),
-                Some((r, fit)) => {
-                    if !fit_files.contains(&fit) {
-                        fit_files.push(fit);
-                    }
-                    r.as_str().to_string()
+        for c in composed.iter() {
+            let Some(spec) = &c.table else { continue };
+            // The scenario's tables: its own, and any a channel names (Tables 1 and 2 are one
+            // scenario's two channels), each with its channels.
+            let mut tables: Vec<(String, Vec<&str>)> = Vec::new();
+            for ch in &c.scenario.grading.channels {
+                let id = ch.table.clone().unwrap_or_else(|| spec.id.clone());
+                match tables.iter_mut().find(|(t, _)| *t == id) {
+                    Some((_, chs)) => chs.push(&ch.name),
+                    None => tables.push((id, vec![&ch.name])),
                 }
-            };
-            match roles.iter_mut().find(|(t, _)| *t == id) {
-                Some((_, rs)) if !rs.contains(&role) => rs.push(role),
-                Some(_) => {}
-                None => roles.push((id, vec![role])),
+            }
+            for (id, channels) in tables {
+                let role = match super::scorecard::scenario_role(&c.scenario, &channels)? {
+                    None => "no calibration".to_string(),
+                    Some((r, fit)) => {
+                        if !fit_files.contains(&fit) {
+                            fit_files.push(fit);
+                        }
+                        r.as_str().to_string()
+                    }
+                };
+                match roles.iter_mut().find(|(t, _)| *t == id) {
+                    Some((_, rs)) if !rs.contains(&role) => rs.push(role),
+                    Some(_) => {}
+                    None => roles.push((id, vec![role])),
+                }
             }
         }
         roles.sort_by(|a, b| key(&a.0).total_cmp(&key(&b.0)));
