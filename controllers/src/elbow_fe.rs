@@ -27,8 +27,19 @@
 //! **Timing.** The printed code has no `DWL`; its reference `30·SIN(360·(SV0−100)/510)` over
 //! 1219 iterations, logged in 500-sample arrays every 50 ms (25 s), fits a 10 s period at
 //! ≈ 19.6 ms per iteration (a loop period of 0.0196 s, no overrun by default).
+//!
+//! **Reference.** That reference is the code's own generator, indexed by the sample counter
+//! `SV0` (0 for `SV0 ≤ 100`, the sine up to `SV0 = 1120`, then 0 again): `fe_sine`, as the final
+//! controller's (`{ offset_deg = 90, amplitude_deg = 30, start_sample = 100, period_samples =
+//! 510, cycles = 2 }` in anatomical degrees). A pass that runs long or short moves the
+//! reference with the counter, not with the clock, so the loop's varying length (000 Figure
+//! 46) shows in the precision across trials. Without `fe_sine` the reference is
+//! `fe_setpoint_deg` from the bus. Either way the controller reports the reference each
+//! iteration used (`ElbowDutReference`).
 
-use super::elbow_hybrid::{check, parse_table, Io, Jog, Readings, ReportValues, MUSCLES};
+use super::elbow_hybrid::{
+    check, parse_table, Io, Jog, Readings, ReportValues, SampleSine, MUSCLES,
+};
 use crate::DutError;
 use hilbench_core::dbc::Dbc;
 use hilbench_core::{Controller, ControllerError, DutInfo, Outbox, SimTime, Step, TimedFrame};
@@ -64,6 +75,9 @@ pub struct FeParams {
     pub samples: u32,
     /// Time each iteration takes beyond the loop period, s. Default 0 (no `DWL` in this code).
     pub extra_s: f64,
+    /// The code's own F/E reference generator (`SV1`), indexed by the sample counter; `None`
+    /// (the default): `fe_setpoint_deg` from the bus.
+    pub fe_sine: Option<SampleSine>,
 }
 
 impl Default for FeParams {
@@ -80,6 +94,7 @@ impl Default for FeParams {
             brachialis_ki: 0.0015,
             samples: 1219,
             extra_s: 0.0,
+            fe_sine: None,
         }
     }
 }
@@ -123,7 +138,16 @@ impl FeParams {
             1.0..=1e7,
             "1..=10000000",
         )?;
-        check("extra_s", self.extra_s, 0.0..=10.0, "0..=10 s")
+        check("extra_s", self.extra_s, 0.0..=10.0, "0..=10 s")?;
+        if let Some(g) = &self.fe_sine {
+            g.validate([
+                "fe_sine.offset_deg",
+                "fe_sine.amplitude_deg",
+                "fe_sine.phase_deg",
+                "fe_sine.period_samples",
+            ])?;
+        }
+        Ok(())
     }
 }
 
@@ -229,6 +253,8 @@ pub struct ElbowFe {
     readings: Readings,
     done: u32,
     last_error: f64,
+    /// The F/E reference of the last iteration.
+    last_reference: Option<f64>,
 }
 
 impl ElbowFe {
@@ -241,6 +267,7 @@ impl ElbowFe {
             readings: Readings::default(),
             done: 0,
             last_error: 0.0,
+            last_reference: None,
         })
     }
 
@@ -268,14 +295,21 @@ impl Controller for ElbowFe {
         self.io.read(rx, &mut self.readings);
         let mut overrun = SimTime::ZERO;
         let r = self.readings;
+        // SV1: the code's generator at this iteration's SV0 (= iterations done + 1), else the
+        // bus's reference.
+        let fe_ref = match &self.law.params.fe_sine {
+            Some(g) => Some(g.at(self.done + 1)),
+            None => r.fe_ref,
+        };
         if self.done >= self.law.params.samples {
             self.law.jogs = [Jog::STOP; MUSCLES.len()];
         } else if let (Some(fe), Some(br), Some(t), Some(fe_ref)) =
-            (r.fe, r.load[BRACHIALIS], r.load[TRICEPS], r.fe_ref)
+            (r.fe, r.load[BRACHIALIS], r.load[TRICEPS], fe_ref)
         {
             self.law.iterate(fe, br, t, fe_ref);
             self.done += 1;
             self.last_error = fe - fe_ref;
+            self.last_reference = Some(fe_ref);
             overrun = SimTime::from_secs_f64(self.law.params.extra_s).unwrap_or(SimTime::ZERO);
         }
         let report = ReportValues {
@@ -285,6 +319,12 @@ impl Controller for ElbowFe {
             pt_ref: 0.0,
         };
         self.io.write(now, &self.law.jogs, report, tx)?;
+        if let Some(fe_ref) = self.last_reference {
+            // This code has no P/S reference: the report carries the bus's
+            // `ps_setpoint_deg`, or 0 without one.
+            self.io
+                .write_reference([fe_ref, r.ps_ref.unwrap_or(0.0)], tx)?;
+        }
         Ok(Step { overrun })
     }
 }
@@ -292,6 +332,7 @@ impl Controller for ElbowFe {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use hilbench_core::Frame;
 
     #[test]
     fn brachialis_displacement_with_the_doubled_gain() {
@@ -321,6 +362,72 @@ mod tests {
         assert!((l.jogs[BRACHIALIS].velocity - 0.1 * 0.1015 * 0.5).abs() < 1e-12);
     }
 
+    /// One iteration of `c` at `k` ms with the F/E setpoint `setpoint` on the bus; the
+    /// reference it reports, if any.
+    fn step_reporting(c: &mut ElbowFe, dbc: &Dbc, k: u64, setpoint: f64) -> Option<[f64; 2]> {
+        let frame = |name: &str, v: &[f64]| TimedFrame {
+            t: SimTime::from_millis(k),
+            frame: dbc.message(name).expect(name).encode(v).expect("encodes"),
+        };
+        let rx = [
+            frame("ElbowAngles", &[90.0, -90.0]),
+            frame("ElbowLoads", &[0.0, 5.0, 0.0, 8.0]),
+            frame("ElbowSetpoint", &[setpoint, -90.0]),
+        ];
+        let mut tx = Outbox::new();
+        c.step(SimTime::from_millis(20 * k), &rx, &mut tx)
+            .expect("steps");
+        let m = dbc.message("ElbowDutReference").expect("in the DBC");
+        let reported = tx.frames().find(|f| f.id() == m.id).map(|f| {
+            let mut out = [0.0; 2];
+            m.decode(f, &mut out).expect("decodes");
+            out
+        });
+        reported
+    }
+
+    #[test]
+    fn the_reference_is_the_codes_generator_or_the_bus_and_is_reported() {
+        let dbc = Dbc::parse(include_str!("../../scenarios/elbow/elbow.dbc")).expect("dbc");
+        // From the bus: reported as received; the P/S reference is the bus's too.
+        let mut bus = ElbowFe::new(&dbc, &FeParams::default()).expect("controller");
+        assert_eq!(
+            step_reporting(&mut bus, &dbc, 1, 100.0),
+            Some([100.0, -90.0])
+        );
+        // Appendix A's F/E code: SV1 = 30*SIN(360*(SV0-100)/510) for 100 < SV0 <= 1120, else
+        // 0 (about 90 deg), with SV0 = 1 at the first iteration, whatever the bus says.
+        let p = FeParams {
+            fe_sine: Some(SampleSine {
+                offset_deg: 90.0,
+                amplitude_deg: 30.0,
+                phase_deg: 0.0,
+                start_sample: 100,
+                period_samples: 510,
+                cycles: 2,
+            }),
+            ..FeParams::default()
+        };
+        let mut own = ElbowFe::new(&dbc, &p).expect("controller");
+        for sv0 in 1..=1219_u32 {
+            let got = step_reporting(&mut own, &dbc, u64::from(sv0), 10.0).expect("reported");
+            let sv1 = if sv0 > 100 && sv0 <= 1120 {
+                30.0 * (360.0 * (f64::from(sv0) - 100.0) / 510.0)
+                    .to_radians()
+                    .sin()
+            } else {
+                0.0
+            };
+            // The report's resolution is 0.01 deg.
+            assert!((got[0] - (90.0 + sv1)).abs() <= 0.006, "SV0 {sv0}: {got:?}");
+        }
+        assert_eq!(
+            own.law().e1,
+            0.0,
+            "the last iteration tracked SV1 = 0 at 90 deg"
+        );
+    }
+
     #[test]
     fn params_table_is_checked() {
         let t: toml::Table = toml::from_str("samples = 0").expect("toml");
@@ -330,6 +437,16 @@ mod tests {
         assert_eq!(
             FeParams::from_table(&t).expect("valid").triceps_load_lbf,
             4.0
+        );
+        let t: toml::Table = toml::from_str(
+            "fe_sine = { offset_deg = 90.0, amplitude_deg = 30.0, start_sample = 100, \
+             period_samples = 0, cycles = 2 }",
+        )
+        .expect("toml");
+        let e = FeParams::from_table(&t).expect_err("zero period");
+        assert!(
+            e.to_string().contains("dut.params.fe_sine.period_samples"),
+            "{e}"
         );
     }
 }

@@ -111,7 +111,7 @@ impl SampleSine {
 
     /// Checks the fields; `names` are their full names under `dut.params` (offset, amplitude,
     /// phase, period).
-    fn validate(&self, names: [&'static str; 4]) -> Result<(), DutError> {
+    pub(crate) fn validate(&self, names: [&'static str; 4]) -> Result<(), DutError> {
         check(names[0], self.offset_deg, -360.0..=360.0, "-360..=360 deg")?;
         check(
             names[1],

@@ -30,36 +30,46 @@ def match(text, value):
         return text == str(value)
 
 
+def write(name, table_id, path, params, out):
+    with open(f"data/fit/{name}.csv", "w", newline="") as f:
+        f.write(f"# 000 Appendix B Table {table_id} for {path}: written by data/make_fit_tables.py\n")
+        f.write("# from data/000_appendix_b.csv. One figure per cell (mean of 3 trials), no SD.\n")
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(params + ["metric", "mean", "sd"])
+        w.writerows(out)
+
+
 for path in sorted(glob.glob("table*.toml")):
     sc = tomllib.load(open(path, "rb"))
     table = sc.get("table")
     if not table:
         continue
-    graded = {c["name"] for c in sc.get("grading", {}).get("channels", [])}
+    # A channel with its own `table` id (tables1_2_fe_only: the triceps channel is Table 2) is
+    # written to its own file, <scenario>.table<id>.csv, so that a fit can hold it out.
+    graded = {}
+    for c in sc.get("grading", {}).get("channels", []):
+        graded[c["name"]] = str(c.get("table", table["id"]))
     param = table.get("param")
-    mine = [r for r in rows if r["table"] == str(table["id"])]
-    if "value" in table:
-        # One case: the scenario's condition value selects the column.
-        v = table["value"]
-        mine = [r for r in mine if match(r["condition_value"], v)]
-        params = []
-    else:
-        params = [param]
-    out = []
-    for r in mine:
-        if r["controlled_variable"] not in graded:
-            continue
-        for col, metric in COLUMNS.items():
-            if r.get(col, "") == "":
-                continue
-            case = [r["condition_value"]] if params else []
-            out.append(case + [f"{r['controlled_variable']}.{metric}", r[col], ""])
-    if not out:
-        continue
     name = path.removesuffix(".toml")
-    with open(f"data/fit/{name}.csv", "w", newline="") as f:
-        f.write(f"# 000 Appendix B Table {table['id']} for {path}: written by data/make_fit_tables.py\n")
-        f.write("# from data/000_appendix_b.csv. One figure per cell (mean of 3 trials), no SD.\n")
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(params + ["metric", "mean", "sd"])
-        w.writerows(out)
+    for table_id in sorted(set(graded.values())):
+        mine = [r for r in rows if r["table"] == table_id]
+        if "value" in table:
+            # One case: the scenario's condition value selects the column.
+            v = table["value"]
+            mine = [r for r in mine if match(r["condition_value"], v)]
+            params = []
+        else:
+            params = [param]
+        out = []
+        for r in mine:
+            if graded.get(r["controlled_variable"]) != table_id:
+                continue
+            for col, metric in COLUMNS.items():
+                if r.get(col, "") == "":
+                    continue
+                case = [r["condition_value"]] if params else []
+                out.append(case + [f"{r['controlled_variable']}.{metric}", r[col], ""])
+        if not out:
+            continue
+        own = table_id != str(table["id"])
+        write(f"{name}.table{table_id}" if own else name, table_id, path, params, out)
