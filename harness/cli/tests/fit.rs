@@ -677,3 +677,71 @@ fn a_fit_reads_its_own_output_as_empty_so_it_runs_before_that_file_exists() {
     assert!(e.to_string().contains("missing.cal.toml"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_data_set_with_seeds_is_fitted_on_the_mean_of_its_seeds_runs() {
+    // 000's precision across three trials scatters from seed to seed (above); `seeds` makes
+    // each model figure the mean over several base seeds' runs.
+    let dir = scratch("seeds");
+    let scenario = repo().join("scenarios/elbow/table5_ps_m90.toml");
+    let seed = Scenario::load(&scenario).expect("scenario").seed;
+    std::fs::write(
+        dir.join("precision.csv"),
+        "metric,mean,sd\nfe_displacement_deg.precision,1.0,\n",
+    )
+    .expect("write");
+    let write = |seeds: &str| {
+        let path = dir.join("seeds.fit.toml");
+        std::fs::write(
+            &path,
+            format!(
+                "[fit]\nscenario = {:?}\noutput = \"c.toml\"\n\
+                 [fit.free]\n\"loop_period.pass_variation_max_s\" = [0.0, 0.03]\n\
+                 [[fit.data]]\nfile = \"precision.csv\"\n{seeds}",
+                scenario.display().to_string()
+            ),
+        )
+        .expect("write");
+        path
+    };
+    let model = |path: &Path| {
+        let spec = FitSpec::load(path).expect("fit file");
+        let out = fit::objective::evaluate(&spec.fit, &spec.free, &[0.012], &spec.scale, 2)
+            .expect("evaluates");
+        match &out[0] {
+            fit::objective::Outcome::Summary(cells) => cells[0].model.expect("a figure"),
+            fit::objective::Outcome::Recording(_) => panic!("a summary set"),
+        }
+    };
+    let seeds = [seed, seed + 7, seed + 100];
+    let each: Vec<f64> = seeds
+        .iter()
+        .map(|&s| elbow_precision(&scenario, 0.012, s))
+        .collect();
+    // Without seeds: the scenario's own, once.
+    assert_eq!(model(&write("")).to_bits(), each[0].to_bits());
+    // With them: the mean of the three, which is none of them (the draws differ).
+    let mean = each.iter().sum::<f64>() / 3.0;
+    let got = model(&write(&format!(
+        "seeds = [{}, {}, {}]\n",
+        seeds[0], seeds[1], seeds[2]
+    )));
+    assert!(
+        (got - mean).abs() < 1e-12,
+        "{got} against {mean} of {each:?}"
+    );
+    assert!(each.iter().all(|&x| x != got), "{each:?} {got}");
+    // Bad seeds name the field.
+    for (bad, why) in [
+        ("seeds = []\n", "1 to 64 seeds"),
+        ("seeds = [3, -1]\n", "seeds of 0 or more"),
+        ("seeds = [3, 3]\n", "each seed once"),
+    ] {
+        let e = FitSpec::load(&write(bad)).expect_err(bad).to_string();
+        assert!(
+            e.contains("seeds.fit.toml") && e.contains("fit.data[0].seeds") && e.contains(why),
+            "{bad}: {e}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -30,6 +30,8 @@ pub struct SetReport {
     pub label: String,
     /// Its file, as the fit file names it.
     pub file: String,
+    /// The seeds its figures are the mean over (empty: the scenario's own, once).
+    pub seeds: Vec<u64>,
     /// At the start point.
     pub before: Outcome,
     /// At the fitted point.
@@ -246,6 +248,7 @@ pub fn fit(
             .map(|(d, (before, after))| SetReport {
                 label: d.label.clone(),
                 file: d.file.clone(),
+                seeds: d.seeds.clone(),
                 before,
                 after,
             })

@@ -167,12 +167,14 @@ fn with_params(sc: &Scenario, free: &[Free], values: &[f64]) -> Scenario {
     sc
 }
 
-/// One unit of work: a case of a summary data set, or a whole recording.
+/// One unit of work: a case of a summary data set at one of its seeds, or a whole recording.
 enum Task {
     Case {
         set: usize,
         case: usize,
         spec: CaseSpec,
+        /// The base seed to run with; `None`: the scenario's.
+        seed: Option<u64>,
     },
     Recording {
         set: usize,
@@ -214,13 +216,21 @@ pub fn evaluate(
             Data::Summary(table) => {
                 let composed =
                     crate::compose::compose(set.scenario.clone()).map_err(|e| e.to_string())?;
+                let seeds: Vec<Option<u64>> = if set.seeds.is_empty() {
+                    vec![None]
+                } else {
+                    set.seeds.iter().copied().map(Some).collect()
+                };
                 for (ci, c) in composed.cases.into_iter().enumerate() {
                     if table.rows.iter().any(|r| matches(&r.params, &c.params)) {
-                        tasks.push(Task::Case {
-                            set: si,
-                            case: ci,
-                            spec: c,
-                        });
+                        for &seed in &seeds {
+                            tasks.push(Task::Case {
+                                set: si,
+                                case: ci,
+                                spec: c.clone(),
+                                seed,
+                            });
+                        }
                     }
                 }
             }
@@ -228,7 +238,12 @@ pub fn evaluate(
         }
     }
     let done = super::parallel_map(&tasks, jobs, |task| match task {
-        Task::Case { set, case, spec } => run_case(&sets[*set], free, values, *case, spec),
+        Task::Case {
+            set,
+            case,
+            spec,
+            seed,
+        } => run_case(&sets[*set], free, values, *case, spec, *seed),
         Task::Recording { set } => match &sets[*set].data {
             Data::Recording(rec) => replay(&sets[*set], rec, free, values).map(Done::Recording),
             Data::Summary(_) => Err("internal: a summary set given as a recording".into()),
@@ -267,13 +282,15 @@ pub fn evaluate(
     Ok(out)
 }
 
-/// Runs case `case` (written as `spec`) of the set's scenario with the parameters in place.
+/// Runs case `case` (written as `spec`) of the set's scenario with the parameters in place,
+/// from base seed `seed` (`None`: the scenario's).
 fn run_case(
     set: &Dataset,
     free: &[Free],
     values: &[f64],
     case: usize,
     spec: &CaseSpec,
+    seed: Option<u64>,
 ) -> Result<Done, String> {
     let failed = |why: String| Done::Failed {
         label: spec.label.clone(),
@@ -282,7 +299,11 @@ fn run_case(
     };
     // Parameters that are each within their bounds may still be refused together (the servo's
     // spike_min_deg above its spike_max_deg, say): like a failed run, a point to avoid.
-    let mut composed = match crate::compose::compose(with_params(&set.scenario, free, values)) {
+    let mut sc = with_params(&set.scenario, free, values);
+    if let Some(seed) = seed {
+        sc.seed = seed;
+    }
+    let mut composed = match crate::compose::compose(sc) {
         Ok(c) => c,
         Err(e) => return Ok(failed(e.to_string())),
     };
@@ -327,21 +348,28 @@ fn cells(
             });
             continue;
         }
-        let Some(case) = cases.iter().find(|c| matches(&row.params, &c.params)) else {
+        // The case's runs: one per seed of the set (one when it names none).
+        let runs: Vec<&CaseResult> = cases
+            .iter()
+            .copied()
+            .filter(|c| matches(&row.params, &c.params))
+            .collect();
+        let Some(case) = runs.first() else {
             continue;
         };
-        let Some(s) = case
-            .summary
-            .iter()
-            .find(|s| s.name == row.metric)
-            .map(|s| (s.mean, s.sd))
-            .or_else(|| {
-                case.case_metrics
-                    .iter()
-                    .find(|m| m.name == row.metric)
-                    .map(|m| (m.value, None))
-            })
-        else {
+        let figure = |case: &CaseResult| {
+            case.summary
+                .iter()
+                .find(|s| s.name == row.metric)
+                .map(|s| (s.mean, s.sd))
+                .or_else(|| {
+                    case.case_metrics
+                        .iter()
+                        .find(|m| m.name == row.metric)
+                        .map(|m| (m.value, None))
+                })
+        };
+        let Some(first) = figure(case) else {
             let mut known: Vec<&str> = case.summary.iter().map(|s| s.name.as_str()).collect();
             known.extend(case.case_metrics.iter().map(|m| m.name.as_str()));
             return Err(format!(
@@ -351,6 +379,24 @@ fn cells(
                 set.scenario_file,
                 known.join(", ")
             ));
+        };
+        // Over several seeds: the mean of each run's figure, and the mean of their SDs over
+        // trials; a run without the figure makes it missing.
+        let s = if runs.len() == 1 {
+            first
+        } else {
+            let figures: Vec<(Option<f64>, Option<f64>)> =
+                runs.iter().filter_map(|c| figure(c)).collect();
+            let n = runs.len() as f64;
+            let mean = (figures.len() == runs.len())
+                .then(|| figures.iter().map(|f| f.0).sum::<Option<f64>>())
+                .flatten()
+                .map(|sum| sum / n);
+            let sd = (figures.len() == runs.len())
+                .then(|| figures.iter().map(|f| f.1).sum::<Option<f64>>())
+                .flatten()
+                .map(|sum| sum / n);
+            (mean, sd)
         };
         // `[fit.scale]` names a metric whole (`ps_displacement_deg.error_sd`) or by the part
         // after a channel's name (`error_sd`, for every channel).

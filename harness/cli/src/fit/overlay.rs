@@ -43,6 +43,10 @@ fn set_lines(out: &mut String, table: &str, sets: &[SetReport]) {
         let _ = writeln!(out, "\n[[{table}]]");
         let _ = writeln!(out, "label = {}", toml_str(&s.label));
         let _ = writeln!(out, "file = {}", toml_str(&s.file));
+        if !s.seeds.is_empty() {
+            let seeds: Vec<String> = s.seeds.iter().map(u64::to_string).collect();
+            let _ = writeln!(out, "seeds = [{}]", seeds.join(", "));
+        }
         let _ = writeln!(out, "cost_before = {}", toml_float(s.before.cost()));
         let _ = writeln!(out, "cost_after = {}", toml_float(s.after.cost()));
         if let Some([w, n, o]) = verdict_counts(&s.after) {
@@ -176,9 +180,13 @@ fn fmt(x: Option<f64>) -> String {
 }
 
 fn set_report(out: &mut String, role: &str, s: &SetReport, verbose: bool) {
+    let seeds = match s.seeds.len() {
+        0 => String::new(),
+        n => format!(", each figure the mean over {n} seeds"),
+    };
     let _ = writeln!(
         out,
-        "  {role}: {} ({}): cost {:.3} -> {:.3}",
+        "  {role}: {} ({}{seeds}): cost {:.3} -> {:.3}",
         s.label,
         s.file,
         s.before.cost(),

@@ -23,7 +23,13 @@
 //! [[validate]]                           # held out; `scenario` defaults to fit.scenario
 //! file = "data/003_table10.csv"
 //! scenario = "triangle.toml"
+//! seeds = [2014, 1, 2, 3]                # optional: each figure the mean over these base
+//!                                        # seeds' runs (a summary table only)
 //! ```
+//!
+//! `seeds` is for figures of few trials whose sampling spread rivals the parameters' effect
+//! (000's precision across 3 trials): a fit to one seed fits that seed's draw. Each seed runs
+//! the set's cases once; the cost is the set's figures averaged over them.
 //!
 //! A data file is either a summary table (`p1,…,metric,mean,sd`, the rows matched to the
 //! scenario's cases by their parameters, as `[compare]` files are) or a recording: CSV (`t_s`
@@ -114,6 +120,7 @@ struct RawData {
     file: String,
     label: Option<String>,
     scenario: Option<String>,
+    seeds: Option<Vec<i64>>,
 }
 
 /// The one free parameter that is not a `[plant_params]` entry: the largest change of one
@@ -170,6 +177,11 @@ pub struct Dataset {
     pub scenario_file: String,
     /// The figures or the recording.
     pub data: Data,
+    /// Base seeds to run a summary table's cases with, each figure the mean over them
+    /// (`seeds = [...]`); empty: the scenario's own seed, once. Figures of a few trials (000's
+    /// precision across 3) vary from seed to seed as much as with the parameters, and a fit to
+    /// one seed fits that seed's draw.
+    pub seeds: Vec<u64>,
 }
 
 /// A parsed, checked fit file.
@@ -353,12 +365,44 @@ impl FitSpec {
                     message,
                 })?;
             }
+            let seeds = match d.seeds {
+                None => Vec::new(),
+                Some(seeds) => {
+                    let field = format!("{field}.seeds");
+                    if matches!(data, Data::Recording(_)) {
+                        return Err(invalid(
+                            &field,
+                            format!("{seeds:?}"),
+                            "no seeds for a recording (it is replayed once, open loop)",
+                        ));
+                    }
+                    if seeds.is_empty() || seeds.len() > 64 {
+                        return Err(invalid(&field, format!("{seeds:?}"), "1 to 64 seeds"));
+                    }
+                    let mut out: Vec<u64> = Vec::with_capacity(seeds.len());
+                    for &x in &seeds {
+                        let Ok(x) = u64::try_from(x) else {
+                            return Err(invalid(&field, x.to_string(), "seeds of 0 or more"));
+                        };
+                        if out.contains(&x) {
+                            return Err(invalid(
+                                &field,
+                                format!("{seeds:?}"),
+                                "each seed once (a repeated seed repeats its runs)",
+                            ));
+                        }
+                        out.push(x);
+                    }
+                    out
+                }
+            };
             Ok(Dataset {
                 label: d.label.unwrap_or_else(|| d.file.clone()),
                 file: d.file,
                 scenario,
                 scenario_file,
                 data,
+                seeds,
             })
         };
         let fit = raw
