@@ -137,9 +137,9 @@
 //!   gravity. Which of friction, damping and P/S gravity the specimen had is for `hilbench fit`
 //!   (the defaults are not tuned to remove the cycle). `hilbench fit
 //!   scenarios/elbow/elbow_000.fit.toml` (Appendix B Tables 3, 5 and 6; held out 4, 7 and 9)
-//!   gives viscous damping 0.154 ± 0.007 N·m·s/rad and no break-away friction, with the
-//!   loop's pass variation, a lighter specimen (0.51) and F/E damping: held P/S SD 1.31° /
-//!   1.18° at −60° / −30°. Those values live in `scenarios/elbow/elbow_000.cal.toml`, which
+//!   gives viscous damping 0.160 ± 0.007 N·m·s/rad and no break-away friction, with the
+//!   loop's pass variation, a lighter specimen (0.51) and F/E damping: held P/S SD 1.24° /
+//!   1.20° at −60° / −30°. Those values live in `scenarios/elbow/elbow_000.cal.toml`, which
 //!   the Appendix B scenarios name; the defaults here stay the design values.
 //! - **Gravity on P/S.** The radius and hand (half the forearm's mass, [MoBL]'s ≈ 2 cm offset
 //!   from the P/S axis, low confidence) sit on top of the axis at neutral rotation with the
