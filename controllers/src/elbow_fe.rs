@@ -38,7 +38,7 @@
 //! iteration used (`ElbowDutReference`).
 
 use super::elbow_hybrid::{
-    check, parse_table, Io, Jog, Readings, ReportValues, SampleSine, MUSCLES,
+    check, parse_table, Io, Jog, Readings, ReportValues, SampleSine, FE_SINE_FIELDS, MUSCLES,
 };
 use crate::DutError;
 use hilbench_core::dbc::Dbc;
@@ -140,12 +140,7 @@ impl FeParams {
         )?;
         check("extra_s", self.extra_s, 0.0..=10.0, "0..=10 s")?;
         if let Some(g) = &self.fe_sine {
-            g.validate([
-                "fe_sine.offset_deg",
-                "fe_sine.amplitude_deg",
-                "fe_sine.phase_deg",
-                "fe_sine.period_samples",
-            ])?;
+            g.validate(FE_SINE_FIELDS)?;
         }
         Ok(())
     }
@@ -332,7 +327,7 @@ impl Controller for ElbowFe {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hilbench_core::Frame;
+    use crate::elbow_hybrid::tests::step_reporting;
 
     #[test]
     fn brachialis_displacement_with_the_doubled_gain() {
@@ -362,37 +357,13 @@ mod tests {
         assert!((l.jogs[BRACHIALIS].velocity - 0.1 * 0.1015 * 0.5).abs() < 1e-12);
     }
 
-    /// One iteration of `c` at `k` ms with the F/E setpoint `setpoint` on the bus; the
-    /// reference it reports, if any.
-    fn step_reporting(c: &mut ElbowFe, dbc: &Dbc, k: u64, setpoint: f64) -> Option<[f64; 2]> {
-        let frame = |name: &str, v: &[f64]| TimedFrame {
-            t: SimTime::from_millis(k),
-            frame: dbc.message(name).expect(name).encode(v).expect("encodes"),
-        };
-        let rx = [
-            frame("ElbowAngles", &[90.0, -90.0]),
-            frame("ElbowLoads", &[0.0, 5.0, 0.0, 8.0]),
-            frame("ElbowSetpoint", &[setpoint, -90.0]),
-        ];
-        let mut tx = Outbox::new();
-        c.step(SimTime::from_millis(20 * k), &rx, &mut tx)
-            .expect("steps");
-        let m = dbc.message("ElbowDutReference").expect("in the DBC");
-        let reported = tx.frames().find(|f| f.id() == m.id).map(|f| {
-            let mut out = [0.0; 2];
-            m.decode(f, &mut out).expect("decodes");
-            out
-        });
-        reported
-    }
-
     #[test]
     fn the_reference_is_the_codes_generator_or_the_bus_and_is_reported() {
         let dbc = Dbc::parse(include_str!("../../scenarios/elbow/elbow.dbc")).expect("dbc");
         // From the bus: reported as received; the P/S reference is the bus's too.
         let mut bus = ElbowFe::new(&dbc, &FeParams::default()).expect("controller");
         assert_eq!(
-            step_reporting(&mut bus, &dbc, 1, 100.0),
+            step_reporting(&mut bus, &dbc, 1, [100.0, -90.0]),
             Some([100.0, -90.0])
         );
         // Appendix A's F/E code: SV1 = 30*SIN(360*(SV0-100)/510) for 100 < SV0 <= 1120, else
@@ -410,7 +381,8 @@ mod tests {
         };
         let mut own = ElbowFe::new(&dbc, &p).expect("controller");
         for sv0 in 1..=1219_u32 {
-            let got = step_reporting(&mut own, &dbc, u64::from(sv0), 10.0).expect("reported");
+            let got =
+                step_reporting(&mut own, &dbc, u64::from(sv0), [10.0, -90.0]).expect("reported");
             let sv1 = if sv0 > 100 && sv0 <= 1120 {
                 30.0 * (360.0 * (f64::from(sv0) - 100.0) / 510.0)
                     .to_radians()

@@ -395,4 +395,4 @@ impl Controller for ElbowHybrid {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

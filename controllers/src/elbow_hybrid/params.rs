@@ -94,6 +94,15 @@ pub struct SampleSine {
     pub cycles: u32,
 }
 
+/// The full names of an `fe_sine` generator's checked fields under `dut.params` (offset,
+/// amplitude, phase, period), for both of 000's controllers.
+pub(crate) const FE_SINE_FIELDS: [&str; 4] = [
+    "fe_sine.offset_deg",
+    "fe_sine.amplitude_deg",
+    "fe_sine.phase_deg",
+    "fe_sine.period_samples",
+];
+
 impl SampleSine {
     /// The reference at sample counter `sv0`.
     pub fn at(&self, sv0: u32) -> f64 {
@@ -248,12 +257,7 @@ impl HybridParams {
             check(f, v, 0.0..=10.0, "0..=10 s")?;
         }
         if let Some(g) = &self.fe_sine {
-            g.validate([
-                "fe_sine.offset_deg",
-                "fe_sine.amplitude_deg",
-                "fe_sine.phase_deg",
-                "fe_sine.period_samples",
-            ])?;
+            g.validate(FE_SINE_FIELDS)?;
         }
         if let Some(g) = &self.ps_sine {
             g.validate([

@@ -156,9 +156,14 @@ fn sample_sines_are_appendix_a_generators() {
     assert!(e.to_string().contains("start_sample"), "{e}");
 }
 
-/// One step of `c` with every input on the bus, the setpoint at `setpoint`; the reported
-/// references, if sent.
-fn step_reporting(c: &mut ElbowHybrid, dbc: &Dbc, k: u64, setpoint: [f64; 2]) -> Option<[f64; 2]> {
+/// One step of `c` (either of 000's controllers) with every input on the bus, the setpoint at
+/// `setpoint`; the reported references, if sent.
+pub(crate) fn step_reporting(
+    c: &mut dyn Controller,
+    dbc: &Dbc,
+    k: u64,
+    setpoint: [f64; 2],
+) -> Option<[f64; 2]> {
     let frame = |name: &str, v: &[f64]| TimedFrame {
         t: SimTime::from_millis(k),
         frame: dbc.message(name).expect(name).encode(v).expect("encodes"),
