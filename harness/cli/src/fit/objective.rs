@@ -385,17 +385,16 @@ fn cells(
         let s = if runs.len() == 1 {
             first
         } else {
-            let figures: Vec<(Option<f64>, Option<f64>)> =
-                runs.iter().filter_map(|c| figure(c)).collect();
+            type Figure = (Option<f64>, Option<f64>);
+            let figures: Vec<Figure> = runs.iter().filter_map(|c| figure(c)).collect();
             let n = runs.len() as f64;
-            let mean = (figures.len() == runs.len())
-                .then(|| figures.iter().map(|f| f.0).sum::<Option<f64>>())
-                .flatten()
-                .map(|sum| sum / n);
-            let sd = (figures.len() == runs.len())
-                .then(|| figures.iter().map(|f| f.1).sum::<Option<f64>>())
-                .flatten()
-                .map(|sum| sum / n);
+            let mean_of = |part: fn(&Figure) -> Option<f64>| {
+                (figures.len() == runs.len())
+                    .then(|| figures.iter().map(part).sum::<Option<f64>>())
+                    .flatten()
+                    .map(|sum| sum / n)
+            };
+            let (mean, sd) = (mean_of(|f| f.0), mean_of(|f| f.1));
             (mean, sd)
         };
         // `[fit.scale]` names a metric whole (`ps_displacement_deg.error_sd`) or by the part
