@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{hilbench, s, scratch, stdout};
+use common::{hilbench, repo, s, scratch, stdout};
 
 #[test]
 fn tables_writes_markdown_beside_the_thesis_and_csv_in_its_format() {
@@ -112,33 +112,90 @@ fn tables_scores_the_servo_s_published_figures_with_their_roles_in_its_calibrati
     assert_eq!(n, 72, "{summary}");
 }
 
-#[test]
-fn a_scenario_of_two_tables_gives_each_its_own_role() {
-    // tables1_2_fe_only.toml grades Table 1 (F/E) and Table 2 (the triceps channel); its fit
-    // (fe_only_000.fit.toml) fits on Table 1's figures and holds out Table 2's.
-    let dir = scratch("tables-roles");
-    let out = hilbench(&[
-        "tables",
-        "scenarios/elbow/tables1_2_fe_only.toml",
-        "--trials",
-        "2",
-        "-q",
-        "--out",
-        s(&dir),
-    ]);
+/// The role line of `hilbench tables` for `scenario`.
+fn role_line(scenario: &str, dir: &std::path::Path) -> String {
+    let out = hilbench(&["tables", scenario, "--trials", "2", "-q", "--out", s(dir)]);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let md = stdout(&out);
-    let role = md
+    stdout(&out)
         .lines()
         .find(|l| l.starts_with("Role: "))
-        .expect("a role line");
+        .expect("a role line")
+        .to_string()
+}
+
+#[test]
+fn a_scenario_of_two_tables_gives_each_its_own_role() {
+    // tables1_2_fe_only.toml grades Table 1 (F/E) and Table 2 (the triceps channel). Its copy
+    // here runs on a calibration whose fit file fits on one table's figures and holds out the
+    // other's, or holds out some cases of one.
+    let dir = scratch("tables-roles");
+    let root = repo();
+    let scenario = std::fs::read_to_string(root.join("scenarios/elbow/tables1_2_fe_only.toml"))
+        .expect("scenario")
+        .replace(
+            "calibration = \"fe_only_000.cal.toml\"",
+            "calibration = \"cal.toml\"",
+        )
+        .replace(
+            "published = \"data/000_appendix_b.csv\"",
+            &format!(
+                "published = {:?}",
+                root.join("scenarios/elbow/data/000_appendix_b.csv")
+            ),
+        );
+    let write = |name: &str, text: &str| std::fs::write(dir.join(name), text).expect(name);
+    write("sc.toml", &scenario);
+    write(
+        "cal.toml",
+        "[plant_params]\n[calibration]\nfit_file = \"fit.toml\"\n",
+    );
+    let header = "triceps_load_lbf,metric,mean,sd\n";
+    write(
+        "table1.csv",
+        &format!("{header}4,fe_displacement_deg.error_sd,1.13,\n"),
+    );
+    write(
+        "table2.csv",
+        &format!("{header}4,triceps_load_lb.error_sd,0.55,\n"),
+    );
+    write(
+        "table2_6lb.csv",
+        &format!("{header}6,triceps_load_lb.error_sd,0.55,\n"),
+    );
+    let fit = |fitted: &str, held_out: &str| {
+        format!(
+            "[fit]\nscenario = \"sc.toml\"\noutput = \"out.cal.toml\"\n\
+             [fit.free]\n\"loop_period.pass_variation_max_s\" = \
+             {{ min = 0.0, max = 0.015, start = 0.002 }}\n\
+             {fitted}[[validate]]\nfile = \"{held_out}\"\n"
+        )
+    };
+    let sc = dir.join("sc.toml");
+    write(
+        "fit.toml",
+        &fit("[[fit.data]]\nfile = \"table1.csv\"\n", "table2.csv"),
+    );
+    let role = role_line(s(&sc), &dir);
     assert!(
         role.starts_with("Role: Table 1 fitted; Table 2 held out."),
         "{role}"
     );
-    assert!(role.contains("fe_only_000.fit.toml"), "{role}");
+    assert!(role.contains("fit.toml"), "{role}");
+    // Table 2 fitted at 4 lb, its 6 lb case held out.
+    write(
+        "fit.toml",
+        &fit(
+            "[[fit.data]]\nfile = \"table1.csv\"\n[[fit.data]]\nfile = \"table2.csv\"\n",
+            "table2_6lb.csv",
+        ),
+    );
+    let role = role_line(s(&sc), &dir);
+    assert!(
+        role.starts_with("Role: Table 1 fitted; Table 2 fitted, some cases held out."),
+        "{role}"
+    );
 }

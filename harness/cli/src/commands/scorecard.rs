@@ -92,12 +92,16 @@ impl Roles {
 }
 
 /// The role of a scenario's `channels` in its calibration's fit (000 Appendix B, where a
-/// scenario is one table's columns, or two tables' where a channel names its own): fitted when
-/// the fit file lists the scenario under `[[fit.data]]` with figures of one of these channels,
-/// held out likewise under `[[validate]]`, else not fitted; `None` when it runs on no
-/// calibration. With the fit file. A data set that is not a summary table (a recording) counts
-/// for every channel.
-pub fn scenario_role(sc: &Scenario, channels: &[&str]) -> anyhow::Result<Option<(Role, String)>> {
+/// scenario is one table's columns, or two tables' where a channel names its own), as printed:
+/// `fitted` when the fit file lists the scenario under `[[fit.data]]` with figures of one of
+/// these channels, `held out` likewise under `[[validate]]`, `fitted, some cases held out`
+/// when it is under both (a fit that holds out some of a table's columns), else `not fitted`;
+/// `None` when it runs on no calibration. With the fit file. A data set that is not a summary
+/// table (a recording) counts for every channel.
+pub fn scenario_role(
+    sc: &Scenario,
+    channels: &[&str],
+) -> anyhow::Result<Option<(&'static str, String)>> {
     let roles = Roles::of(sc)?;
     let Some(fit_file) = roles.fit_file else {
         return Ok(None);
@@ -122,12 +126,14 @@ pub fn scenario_role(sc: &Scenario, channels: &[&str]) -> anyhow::Result<Option<
             _ => true,
         }
     };
-    let role = if spec.fit.iter().any(covers) {
-        Role::Fitted
-    } else if spec.validate.iter().any(covers) {
-        Role::HeldOut
-    } else {
-        Role::NotFitted
+    let role = match (
+        spec.fit.iter().any(covers),
+        spec.validate.iter().any(covers),
+    ) {
+        (true, true) => "fitted, some cases held out",
+        (true, false) => Role::Fitted.as_str(),
+        (false, true) => Role::HeldOut.as_str(),
+        (false, false) => Role::NotFitted.as_str(),
     };
     Ok(Some((role, fit_file)))
 }
