@@ -279,9 +279,13 @@ pub struct ElbowParams {
     /// Rate of the pronator teres spring, lbf/in. Default 21: design value, as the biceps.
     /// Allowed 0.5..=1000.
     pub pronator_teres_spring_lbf_per_in: f64,
-    /// Rate of the triceps spring, lbf/in. Default 7.65: design value, to be fitted by
-    /// `hilbench fit`: with the cable path, a whole cable of 7.5 lbf/in for the triceps load
-    /// loop (module docs). Allowed 0.5..=1000.
+    /// Rate of the triceps spring, lbf/in. Default 7.65: design value, with the cable path a
+    /// whole cable of 7.5 lbf/in for the triceps load loop (module docs). Allowed 0.5..=1000.
+    /// `hilbench fit scenarios/elbow/fe_only_000.fit.toml` estimates 2.43 ± 0.41 from the
+    /// F/E-only runs (Appendix B Tables 1-2, whose slow P-only triceps loop shows the spring in
+    /// its load error; validated on held-out trials), in `fe_only_000.cal.toml`. The final
+    /// controller's tables do not resolve it (Tables 3-9 keep their off counts at 2.43), so
+    /// `elbow_000.cal.toml` runs the default.
     pub triceps_spring_lbf_per_in: f64,
     /// Whether the biceps cable is attached. Default true. 000 section 3.3.2's F/E-only tests
     /// use only brachialis and triceps (its Figure 5).

@@ -21,6 +21,13 @@ COLUMNS = {
 
 rows = list(csv.DictReader(open("data/000_appendix_b.csv")))
 
+# Scenarios whose fit holds out columns (cases) rather than a whole table: every graded table's
+# rows of these cases go to <scenario>.held_out.csv, the rest to <scenario>.fit.csv.
+# tables1_2_fe_only: Tables 1 and 2 are two channels of the same 21 trials; the fit needs both
+# (the pass variation shows in Table 1's F/E precision, the triceps spring in Table 2's triceps
+# error), so the trials at 6, 10 and 14 lb are held out instead: runs the fit did not see.
+HELD_OUT_CASES = {"tables1_2_fe_only": {"6", "10", "14"}}
+
 
 def match(text, value):
     """The CSV's condition value is the scenario's `[table] value` (a number or a name)."""
@@ -32,7 +39,8 @@ def match(text, value):
 
 def write(name, table_id, path, params, out):
     with open(f"data/fit/{name}.csv", "w", newline="") as f:
-        f.write(f"# 000 Appendix B Table {table_id} for {path}: written by data/make_fit_tables.py\n")
+        tables = f"Tables {table_id}" if " and " in table_id else f"Table {table_id}"
+        f.write(f"# 000 Appendix B {tables} for {path}: written by data/make_fit_tables.py\n")
         f.write("# from data/000_appendix_b.csv. One figure per cell (mean of 3 trials), no SD.\n")
         w = csv.writer(f, lineterminator="\n")
         w.writerow(params + ["metric", "mean", "sd"])
@@ -51,6 +59,8 @@ for path in sorted(glob.glob("table*.toml")):
         graded[c["name"]] = str(c.get("table", table["id"]))
     param = table.get("param")
     name = path.removesuffix(".toml")
+    held_out = HELD_OUT_CASES.get(name)
+    split = {"fit": [], "held_out": []}
     for table_id in sorted(set(graded.values())):
         mine = [r for r in rows if r["table"] == table_id]
         if "value" in table:
@@ -71,5 +81,15 @@ for path in sorted(glob.glob("table*.toml")):
                 out.append(case + [f"{r['controlled_variable']}.{metric}", r[col], ""])
         if not out:
             continue
+        if held_out is not None:
+            for row in out:
+                split["held_out" if row[0] in held_out else "fit"].append(row)
+            continue
         own = table_id != str(table["id"])
         write(f"{name}.table{table_id}" if own else name, table_id, path, params, out)
+    if held_out is not None:
+        ids = " and ".join(sorted(set(graded.values())))
+        cases = ", ".join(sorted(held_out, key=float))
+        for part, out in split.items():
+            which = f"without the cases {cases}" if part == "fit" else f"the cases {cases}"
+            write(f"{name}.{part}", f"{ids} ({which})", path, [param], out)
