@@ -195,7 +195,7 @@ fn a_scenario_of_two_tables_gives_each_its_own_role() {
     );
     let role = role_line(s(&sc), &dir);
     assert!(
-        role.starts_with("Role: Table 1 fitted; Table 2 fitted, some cases held out."),
+        role.starts_with("Role: Table 1 fitted; Table 2 fitted, triceps_load_lbf 6 held out."),
         "{role}"
     );
 }

@@ -94,14 +94,12 @@ impl Roles {
 /// The role of a scenario's `channels` in its calibration's fit (000 Appendix B, where a
 /// scenario is one table's columns, or two tables' where a channel names its own), as printed:
 /// `fitted` when the fit file lists the scenario under `[[fit.data]]` with figures of one of
-/// these channels, `held out` likewise under `[[validate]]`, `fitted, some cases held out`
-/// when it is under both (a fit that holds out some of a table's columns), else `not fitted`;
+/// these channels, `held out` likewise under `[[validate]]`, `fitted, <cases> held out` when
+/// it is under both (a fit that holds out some of a table's columns, named by their case
+/// parameters: `fitted, triceps_load_lbf 6, 10, 14 held out`), else `not fitted`;
 /// `None` when it runs on no calibration. With the fit file. A data set that is not a summary
 /// table (a recording) counts for every channel.
-pub fn scenario_role(
-    sc: &Scenario,
-    channels: &[&str],
-) -> anyhow::Result<Option<(&'static str, String)>> {
+pub fn scenario_role(sc: &Scenario, channels: &[&str]) -> anyhow::Result<Option<(String, String)>> {
     let roles = Roles::of(sc)?;
     let Some(fit_file) = roles.fit_file else {
         return Ok(None);
@@ -113,27 +111,59 @@ pub fn scenario_role(
         .unwrap_or(std::path::Path::new("."))
         .to_path_buf();
     let me = std::path::Path::new(&sc.file).canonicalize().ok();
+    let mine = |d: &hilbench_cli::fit::spec::Dataset| {
+        me.is_some() && dir.join(&d.scenario_file).canonicalize().ok() == me
+    };
+    let of_channels = |r: &hilbench_core::result::ComparisonRow| {
+        let channel = r
+            .metric
+            .split_once('.')
+            .map_or(r.metric.as_str(), |(c, _)| c);
+        channels.contains(&channel)
+    };
     let covers = |d: &hilbench_cli::fit::spec::Dataset| {
-        let mine = me.is_some() && dir.join(&d.scenario_file).canonicalize().ok() == me;
-        mine && match &d.data {
-            Data::Summary(t) => t.rows.iter().any(|r| {
-                let channel = r
-                    .metric
-                    .split_once('.')
-                    .map_or(r.metric.as_str(), |(c, _)| c);
-                channels.contains(&channel)
-            }),
-            _ => true,
-        }
+        mine(d)
+            && match &d.data {
+                Data::Summary(t) => t.rows.iter().any(of_channels),
+                _ => true,
+            }
     };
     let role = match (
         spec.fit.iter().any(covers),
         spec.validate.iter().any(covers),
     ) {
-        (true, true) => "fitted, some cases held out",
-        (true, false) => Role::Fitted.as_str(),
-        (false, true) => Role::HeldOut.as_str(),
-        (false, false) => Role::NotFitted.as_str(),
+        (true, true) => {
+            // The held-out cases, by their parameters, in the data's order.
+            let mut names: Vec<&str> = Vec::new();
+            let mut values: Vec<String> = Vec::new();
+            for d in spec.validate.iter().filter(|d| mine(d)) {
+                let Data::Summary(t) = &d.data else { continue };
+                for r in t.rows.iter().filter(|r| of_channels(r)) {
+                    for p in &r.params {
+                        if !names.contains(&p.name.as_str()) {
+                            names.push(&p.name);
+                        }
+                    }
+                    let v = r
+                        .params
+                        .iter()
+                        .map(|p| p.value.map_or("none".to_string(), |x| format!("{x}")))
+                        .collect::<Vec<_>>()
+                        .join("/");
+                    if !values.contains(&v) {
+                        values.push(v);
+                    }
+                }
+            }
+            if values.is_empty() || names.is_empty() {
+                "fitted, some cases held out".to_string()
+            } else {
+                format!("fitted, {} {} held out", names.join("/"), values.join(", "))
+            }
+        }
+        (true, false) => Role::Fitted.as_str().to_string(),
+        (false, true) => Role::HeldOut.as_str().to_string(),
+        (false, false) => Role::NotFitted.as_str().to_string(),
     };
     Ok(Some((role, fit_file)))
 }

@@ -195,7 +195,7 @@ pub fn run(args: TablesArgs) -> anyhow::Result<Outcome> {
                         if !fit_files.contains(&fit) {
                             fit_files.push(fit);
                         }
-                        r.to_string()
+                        r
                     }
                 };
                 match roles.iter_mut().find(|(t, _)| *t == id) {
