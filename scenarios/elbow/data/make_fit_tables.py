@@ -37,9 +37,9 @@ def match(text, value):
         return text == str(value)
 
 
-def write(name, table_id, path, params, out):
+def write(name, tables, path, params, out):
+    """Writes data/fit/<name>.csv; `tables` names what it holds ("Table 3")."""
     with open(f"data/fit/{name}.csv", "w", newline="") as f:
-        tables = f"Tables {table_id}" if " and " in table_id else f"Table {table_id}"
         f.write(f"# 000 Appendix B {tables} for {path}: written by data/make_fit_tables.py\n")
         f.write("# from data/000_appendix_b.csv. One figure per cell (mean of 3 trials), no SD.\n")
         w = csv.writer(f, lineterminator="\n")
@@ -86,10 +86,10 @@ for path in sorted(glob.glob("table*.toml")):
                 split["held_out" if row[0] in held_out else "fit"].append(row)
             continue
         own = table_id != str(table["id"])
-        write(f"{name}.table{table_id}" if own else name, table_id, path, params, out)
+        write(f"{name}.table{table_id}" if own else name, f"Table {table_id}", path, params, out)
     if held_out is not None:
         ids = " and ".join(sorted(set(graded.values())))
         cases = ", ".join(sorted(held_out, key=float))
         for part, out in split.items():
             which = f"without the cases {cases}" if part == "fit" else f"the cases {cases}"
-            write(f"{name}.{part}", f"{ids} ({which})", path, [param], out)
+            write(f"{name}.{part}", f"Tables {ids} ({which})", path, [param], out)

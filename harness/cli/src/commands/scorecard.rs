@@ -5,8 +5,8 @@
 
 use hilbench_cli::fit::data::Data;
 use hilbench_cli::fit::objective::matches;
-use hilbench_cli::fit::spec::FitSpec;
-use hilbench_core::result::{CaseResult, Comparison, Metric, RunResult};
+use hilbench_cli::fit::spec::{Dataset, FitSpec};
+use hilbench_core::result::{CaseResult, Comparison, ComparisonRow, Metric, RunResult};
 use hilbench_core::scenario::Scenario;
 use hilbench_reports::score::Verdict;
 use std::fmt::Write as _;
@@ -39,6 +39,8 @@ pub struct Roles {
     rows: Vec<(Vec<Metric>, String, u64, Role)>,
     /// The fit file, for the heading.
     pub fit_file: Option<String>,
+    /// The fit file as loaded.
+    spec: Option<FitSpec>,
 }
 
 impl Roles {
@@ -80,6 +82,7 @@ impl Roles {
         Ok(Roles {
             rows,
             fit_file: Some(path.display().to_string()),
+            spec: Some(spec),
         })
     }
 
@@ -101,30 +104,26 @@ impl Roles {
 /// table (a recording) counts for every channel.
 pub fn scenario_role(sc: &Scenario, channels: &[&str]) -> anyhow::Result<Option<(String, String)>> {
     let roles = Roles::of(sc)?;
-    let Some(fit_file) = roles.fit_file else {
+    let (Some(fit_file), Some(spec)) = (roles.fit_file, roles.spec) else {
         return Ok(None);
     };
-    let spec = FitSpec::load(std::path::Path::new(&fit_file))
-        .map_err(|e| anyhow::anyhow!("{fit_file}: {e}"))?;
     let dir = std::path::Path::new(&spec.file)
         .parent()
         .unwrap_or(std::path::Path::new("."))
         .to_path_buf();
     let me = std::path::Path::new(&sc.file).canonicalize().ok();
-    let mine = |d: &hilbench_cli::fit::spec::Dataset| {
-        me.is_some() && dir.join(&d.scenario_file).canonicalize().ok() == me
-    };
-    let of_channels = |r: &hilbench_core::result::ComparisonRow| {
+    let mine = |d: &&Dataset| me.is_some() && dir.join(&d.scenario_file).canonicalize().ok() == me;
+    let of_channels = |r: &&ComparisonRow| {
         let channel = r
             .metric
             .split_once('.')
             .map_or(r.metric.as_str(), |(c, _)| c);
         channels.contains(&channel)
     };
-    let covers = |d: &hilbench_cli::fit::spec::Dataset| {
-        mine(d)
+    let covers = |d: &Dataset| {
+        mine(&d)
             && match &d.data {
-                Data::Summary(t) => t.rows.iter().any(of_channels),
+                Data::Summary(t) => t.rows.iter().any(|r| of_channels(&r)),
                 _ => true,
             }
     };
@@ -133,32 +132,39 @@ pub fn scenario_role(sc: &Scenario, channels: &[&str]) -> anyhow::Result<Option<
         spec.validate.iter().any(covers),
     ) {
         (true, true) => {
-            // The held-out cases, by their parameters, in the data's order.
+            // The held-out cases, by their parameters (`triceps_load_lbf 6, 10, 14`), in the
+            // data's order.
+            let rows = spec
+                .validate
+                .iter()
+                .filter(mine)
+                .filter_map(|d| match &d.data {
+                    Data::Summary(t) => Some(t.rows.iter().filter(of_channels)),
+                    _ => None,
+                })
+                .flatten();
             let mut names: Vec<&str> = Vec::new();
-            let mut values: Vec<String> = Vec::new();
-            for d in spec.validate.iter().filter(|d| mine(d)) {
-                let Data::Summary(t) = &d.data else { continue };
-                for r in t.rows.iter().filter(|r| of_channels(r)) {
-                    for p in &r.params {
-                        if !names.contains(&p.name.as_str()) {
-                            names.push(&p.name);
-                        }
-                    }
-                    let v = r
-                        .params
-                        .iter()
-                        .map(|p| p.value.map_or("none".to_string(), |x| format!("{x}")))
-                        .collect::<Vec<_>>()
-                        .join("/");
-                    if !values.contains(&v) {
-                        values.push(v);
+            let mut cases: Vec<String> = Vec::new();
+            for r in rows {
+                let case: Vec<String> = r
+                    .params
+                    .iter()
+                    .map(|p| p.value.map_or("none".to_string(), |x| format!("{x}")))
+                    .collect();
+                let case = case.join("/");
+                if !cases.contains(&case) {
+                    cases.push(case);
+                }
+                for p in &r.params {
+                    if !names.contains(&p.name.as_str()) {
+                        names.push(&p.name);
                     }
                 }
             }
-            if values.is_empty() || names.is_empty() {
+            if cases.is_empty() || names.is_empty() {
                 "fitted, some cases held out".to_string()
             } else {
-                format!("fitted, {} {} held out", names.join("/"), values.join(", "))
+                format!("fitted, {} {} held out", names.join("/"), cases.join(", "))
             }
         }
         (true, false) => Role::Fitted.as_str().to_string(),

@@ -394,8 +394,7 @@ fn cells(
                     .flatten()
                     .map(|sum| sum / n)
             };
-            let (mean, sd) = (mean_of(|f| f.0), mean_of(|f| f.1));
-            (mean, sd)
+            (mean_of(|f| f.0), mean_of(|f| f.1))
         };
         // `[fit.scale]` names a metric whole (`ps_displacement_deg.error_sd`) or by the part
         // after a channel's name (`error_sd`, for every channel).
